@@ -1,0 +1,9 @@
+# Physics only: knows nothing of solvers.
+add_library(lpesim_model
+  combustion_table.cpp
+  engine_input.cpp
+  sizing.cpp
+  engine_model.cpp
+)
+target_include_directories(lpesim_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lpesim_model PUBLIC tomlplusplus::tomlplusplus)

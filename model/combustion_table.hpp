@@ -1,0 +1,56 @@
+#pragma once
+// The paper's offline combustion table (Eq. 23 text): T, c*, k, R of the products as functions
+// of chamber pressure and O/F, read by bilinear interpolation. Outside the grid the nearest
+// edge value is used (documented clamp), so start-up states at 1 atm or extreme O/F are defined.
+#include <string>
+#include <vector>
+
+#include "model/scalar.hpp"
+
+namespace lpesim::model {
+
+struct GasProperties {
+  double T_K, cstar_m_s, gamma, R_J_kgK;
+};
+
+class CombustionTable {
+ public:
+  // Reads the CSV (columns p_Pa,of,T_K,cstar_m_s,gamma_s,R_J_kgK[,M]); '#' lines are comments.
+  // Throws std::runtime_error naming the file and line on a malformed or non-rectangular table.
+  static CombustionTable load(const std::string& path);
+
+  const std::vector<double>& pressures() const { return p_; }
+  const std::vector<double>& mixture_ratios() const { return of_; }
+
+  // Interpolates column c (0 T, 1 c*, 2 gamma, 3 R) at (p, of).
+  template <class T>
+  T lookup(int c, const T& p, const T& of) const {
+    int i; int j; double wp; double wo;
+    locate(value_of(p), p_, i, wp);
+    locate(value_of(of), of_, j, wo);
+    const double* v = &val_[4 * 0];
+    auto at = [&](int ii, int jj) { return v[4 * (ii * nof() + jj) + c]; };
+    // Weights are affine in p and of inside a cell, so the Jet carries the cell's slopes.
+    T tp = clamped_weight(p, i, p_, wp);
+    T to = clamped_weight(of, j, of_, wo);
+    T a0 = at(i, j) + (at(i, j + 1) - at(i, j)) * to;
+    T a1 = at(i + 1, j) + (at(i + 1, j + 1) - at(i + 1, j)) * to;
+    return a0 + (a1 - a0) * tp;
+  }
+  GasProperties at(double p, double of) const {
+    return {lookup(0, p, of), lookup(1, p, of), lookup(2, p, of), lookup(3, p, of)};
+  }
+
+ private:
+  int nof() const { return static_cast<int>(of_.size()); }
+  static void locate(double x, const std::vector<double>& g, int& i, double& w);
+  // Inside the grid the weight is (x - g_i)/(g_{i+1} - g_i); outside it is frozen (0 or 1).
+  template <class T>
+  static T clamped_weight(const T& x, int i, const std::vector<double>& g, double w) {
+    if (w <= 0.0 || w >= 1.0) return T(w);
+    return (x - g[i]) / (g[i + 1] - g[i]);
+  }
+  std::vector<double> p_, of_, val_;  // val_: [ip][iof][4]
+};
+
+}  // namespace lpesim::model

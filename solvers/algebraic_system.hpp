@@ -1,0 +1,42 @@
+#pragma once
+// The one interface every algebraic back end sees: a square system r(x) = 0 at one time step.
+// Residuals are already scaled by the model (dimensionless, O(1) at typical values); unknowns
+// are physical, with typical scales and limits given so that a back end can scale them.
+// Nothing here knows of engines: the experiments layer adapts a model to this interface.
+#include <string>
+#include <vector>
+
+namespace lpesim::solvers {
+
+// Compressed sparse rows: row i (an equation) has columns col[row_ptr[i] .. row_ptr[i+1]).
+struct SparsityPattern {
+  int rows = 0, cols = 0;
+  std::vector<int> row_ptr, col;
+  int nnz() const { return static_cast<int>(col.size()); }
+};
+
+class AlgebraicSystem {
+ public:
+  virtual ~AlgebraicSystem() = default;
+  virtual int size() const = 0;
+  // Scaled residuals r(x), all of them.
+  virtual void residual(const double* x, double* r) = 0;
+  // Fixed structural pattern of dr/dx (the union over the model's discrete modes).
+  virtual const SparsityPattern& sparsity() const = 0;
+  // Exact dr/dx in the order of sparsity().col.
+  virtual void jacobian(const double* x, double* values) = 0;
+  virtual const std::vector<double>& variable_scales() const = 0;
+  virtual const std::vector<double>& lower_bounds() const = 0;
+  virtual const std::vector<double>& upper_bounds() const = 0;
+  virtual std::string variable_name(int i) const = 0;
+  virtual std::string equation_name(int i) const = 0;
+
+  // Single-equation access, for nested single-variable methods.
+  virtual double residual_one(int eq, const double* x) = 0;
+  // d r_eq / d x_var at x.
+  virtual double derivative_one(int eq, int var, const double* x) = 0;
+  // Solves equation eq for unknown var in closed form if the model knows one; else false.
+  virtual bool solve_one(int /*eq*/, int /*var*/, double* /*x*/) { return false; }
+};
+
+}  // namespace lpesim::solvers

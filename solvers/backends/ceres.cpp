@@ -1,0 +1,5 @@
+// Placeholder until the adapter lands (issue 3).
+#include "solvers/backends/backends.hpp"
+namespace lpesim::solvers {
+std::vector<BackendInfo> ceres_backends() { return {}; }
+}  // namespace lpesim::solvers

@@ -1,0 +1,27 @@
+#pragma once
+// The list of back ends, for `lpesim solvers` and for choosing one by name.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "solvers/algebraic_solver.hpp"
+#include "solvers/options.hpp"
+
+namespace lpesim::solvers {
+
+enum class BackendKind { Nested, Algebraic, Dae };
+
+struct BackendInfo {
+  std::string name;
+  BackendKind kind;
+  std::string summary;               // one line for `lpesim solvers`
+  std::vector<OptionDoc> options;    // every option with its default
+  // For Algebraic back ends: builds one from checked options. Empty for the others.
+  std::function<std::unique_ptr<AlgebraicSolver>(const OptionMap&)> make;
+};
+
+const std::vector<BackendInfo>& backends();
+const BackendInfo* find_backend(const std::string& name);
+
+}  // namespace lpesim::solvers
