@@ -1,5 +1,486 @@
-// Placeholder until the IDA adapter lands (issue 3).
+// The `ida` back end: SUNDIALS IDA (6.x) on a DaeSystem.
+//
+// Outputs are taken in IDA_NORMAL mode, each IDASolve call aiming at the next output time (or the
+// next breakpoint, if earlier), so that max_steps bounds the work per output interval and IDA's
+// own interpolation gives the solution at the output time. Breakpoints are IDA stop times; roots
+// and breakpoints end a segment, after which on_event, IDAReInit and IDACalcIC start the next.
+#include "solvers/backends/ida.hpp"
+
+#include <ida/ida.h>
+#include <ida/ida_ls.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunlinsol/sunlinsol_klu.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <limits>
+#include <string>
+#include <vector>
+
 #include "solvers/backends/backends.hpp"
+
 namespace lpesim::solvers {
-BackendInfo ida_backend_info() { return {"ida", BackendKind::Dae, "SUNDIALS IDA on the whole DAE (not yet built)", {}, {}}; }
+
+std::vector<OptionDoc> ida_option_docs() {
+  return {
+      {"rtol", "1e-6", "relative tolerance of IDA's local error test"},
+      {"atol", "1e-8", "absolute tolerance, multiplied per component by the model's scale of w"},
+      {"linear_solver", "klu", "klu (sparse, CSR pattern of the model) | dense"},
+      {"max_order", "5", "maximum BDF order, 1..5"},
+      {"max_steps", "100000", "maximum internal steps per output interval (IDASetMaxNumSteps)"},
+      {"initial_step", "0", "first step size; 0 = IDA chooses"},
+      {"max_step", "0", "largest step size; 0 = unlimited"},
+      {"min_step", "0", "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"},
+      {"suppress_alg", "false", "exclude algebraic components from the local error test"},
+      {"max_events", "10000", "give up after this many root events (guards against chattering modes)"},
+  };
+}
+
+BackendInfo ida_backend_info() {
+  return {"ida", BackendKind::Dae,
+          "SUNDIALS IDA: variable-order BDF on the whole DAE w = [y; x], KLU or dense, with events",
+          ida_option_docs(), {}};
+}
+
+namespace {
+
+struct Settings {
+  double rtol, atol;
+  bool dense;
+  int max_order;
+  long max_steps;
+  double initial_step, max_step, min_step;
+  bool suppress_alg;
+  int max_events;
+};
+
+Settings read_settings(const OptionMap& o) {
+  o.check_known("ida", ida_option_docs());
+  Settings s{};
+  s.rtol = o.get_double("rtol", 1e-6);
+  s.atol = o.get_double("atol", 1e-8);
+  if (!(s.rtol > 0) || !std::isfinite(s.rtol)) throw OptionError("option 'rtol': must be a positive number");
+  // atol = 0 would make the error weight of a component that is exactly 0 infinite (IDA_BAD_EWT).
+  if (!(s.atol > 0) || !std::isfinite(s.atol)) throw OptionError("option 'atol': must be a positive number");
+  std::string ls = o.get_string("linear_solver", "klu");
+  if (ls != "klu" && ls != "dense") throw OptionError("option 'linear_solver': expected klu or dense, got '" + ls + "'");
+  s.dense = ls == "dense";
+  s.max_order = o.get_int("max_order", 5);
+  if (s.max_order < 1 || s.max_order > 5) throw OptionError("option 'max_order': must be in 1..5");
+  s.max_steps = o.get_int("max_steps", 100000);
+  if (s.max_steps < 1) throw OptionError("option 'max_steps': must be positive");
+  s.initial_step = o.get_double("initial_step", 0.0);
+  if (!(s.initial_step >= 0) || !std::isfinite(s.initial_step))
+    throw OptionError("option 'initial_step': must be >= 0");
+  s.max_step = o.get_double("max_step", 0.0);
+  if (!(s.max_step >= 0) || !std::isfinite(s.max_step)) throw OptionError("option 'max_step': must be >= 0");
+  s.min_step = o.get_double("min_step", 0.0);
+  if (!(s.min_step >= 0) || !std::isfinite(s.min_step)) throw OptionError("option 'min_step': must be >= 0");
+  s.suppress_alg = o.get_bool("suppress_alg", false);
+  s.max_events = o.get_int("max_events", 10000);
+  if (s.max_events < 0) throw OptionError("option 'max_events': must be >= 0");
+  return s;
+}
+
+// RAII owners, declared in creation order so that destruction runs IDA memory first, context last.
+struct Context {
+  SUNContext ctx = nullptr;
+  ~Context() {
+    if (ctx) SUNContext_Free(&ctx);
+  }
+};
+struct Vector {
+  N_Vector v = nullptr;
+  ~Vector() {
+    if (v) N_VDestroy(v);
+  }
+  double* data() const { return N_VGetArrayPointer(v); }
+};
+struct Matrix {
+  SUNMatrix m = nullptr;
+  ~Matrix() {
+    if (m) SUNMatDestroy(m);
+  }
+};
+struct LinearSolver {
+  SUNLinearSolver s = nullptr;
+  ~LinearSolver() {
+    if (s) SUNLinSolFree(s);
+  }
+};
+struct IdaMemory {
+  void* mem = nullptr;
+  ~IdaMemory() {
+    if (mem) IDAFree(&mem);
+  }
+};
+
+// What the C callbacks reach through user_data. A C++ exception must not unwind through IDA's C
+// frames, so callbacks catch, remember the message and return an unrecoverable error.
+struct Callbacks {
+  DaeSystem* dae = nullptr;
+  const SparsityPattern* pattern = nullptr;
+  bool dense = false;
+  std::vector<double> jac_values;
+  std::string exception;
+  std::string last_message;  // IDA's last error or warning text, silenced from stderr
+};
+
+void remember_exception(Callbacks& c, const char* where) {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    c.exception = std::string(where) + " threw: " + e.what();
+  } catch (...) {
+    c.exception = std::string(where) + " threw a non-standard exception";
+  }
+}
+
+int residual_fn(realtype t, N_Vector yy, N_Vector yp, N_Vector rr, void* user_data) {
+  auto& c = *static_cast<Callbacks*>(user_data);
+  double* F = N_VGetArrayPointer(rr);
+  try {
+    c.dae->residual(t, N_VGetArrayPointer(yy), N_VGetArrayPointer(yp), F);
+  } catch (...) {
+    remember_exception(c, "DaeSystem::residual");
+    return -1;
+  }
+  // Recoverable: IDA retries with a smaller step, which is what a model leaving its domain needs.
+  const sunindextype n = N_VGetLength(rr);
+  for (sunindextype i = 0; i < n; ++i)
+    if (!std::isfinite(F[i])) return 1;
+  return 0;
+}
+
+int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMatrix J, void* user_data, N_Vector,
+                N_Vector, N_Vector) {
+  auto& c = *static_cast<Callbacks*>(user_data);
+  const SparsityPattern& p = *c.pattern;
+  try {
+    c.dae->jacobian(t, N_VGetArrayPointer(yy), cj, c.jac_values.data());
+  } catch (...) {
+    remember_exception(c, "DaeSystem::jacobian");
+    return -1;
+  }
+  for (double v : c.jac_values)
+    if (!std::isfinite(v)) return 1;
+  if (c.dense) {
+    SUNMatZero(J);
+    for (int i = 0; i < p.rows; ++i)
+      for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) SM_ELEMENT_D(J, i, p.col[k]) += c.jac_values[k];
+  } else {
+    // IDA zeroes the matrix (indices included) before each call, so the structure is written every time.
+    sunindextype* ptr = SUNSparseMatrix_IndexPointers(J);
+    sunindextype* idx = SUNSparseMatrix_IndexValues(J);
+    double* val = SUNSparseMatrix_Data(J);
+    for (int i = 0; i <= p.rows; ++i) ptr[i] = p.row_ptr[i];
+    for (int k = 0; k < p.nnz(); ++k) {
+      idx[k] = p.col[k];
+      val[k] = c.jac_values[k];
+    }
+  }
+  return 0;
+}
+
+int root_fn(realtype t, N_Vector yy, N_Vector, realtype* g, void* user_data) {
+  auto& c = *static_cast<Callbacks*>(user_data);
+  try {
+    c.dae->events(t, N_VGetArrayPointer(yy), g);
+  } catch (...) {
+    remember_exception(c, "DaeSystem::events");
+    return -1;
+  }
+  return 0;
+}
+
+void error_handler(int, const char* module, const char* function, char* msg, void* user_data) {
+  auto& c = *static_cast<Callbacks*>(user_data);
+  c.last_message = std::string(module ? module : "") + "/" + (function ? function : "") + ": " + (msg ? msg : "");
+}
+
+std::string flag_name(long flag) {
+  // IDAGetReturnFlagName returns a malloc'ed string.
+  char* s = IDAGetReturnFlagName(flag);
+  std::string r = s ? s : "IDA flag " + std::to_string(flag);
+  std::free(s);
+  return r;
+}
+
+std::string time_text(double t) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", t);
+  return buf;
+}
+
+std::string check_structure(DaeSystem& dae, const std::vector<double>& w) {
+  const int n = dae.size(), ns = dae.n_states();
+  if (n <= 0 || ns < 0 || ns > n) return "bad DAE dimensions (n_states " + std::to_string(ns) + ", size " + std::to_string(n) + ")";
+  if (static_cast<int>(w.size()) != n)
+    return "w has " + std::to_string(w.size()) + " entries, the DAE " + std::to_string(n);
+  if (static_cast<int>(dae.scales().size()) != n) return "scales() has the wrong size";
+  if (dae.n_events() < 0) return "negative n_events()";
+  const SparsityPattern& p = dae.jacobian_pattern();
+  if (p.rows != n || p.cols != n || static_cast<int>(p.row_ptr.size()) != n + 1 || p.row_ptr[0] != 0 ||
+      p.row_ptr[n] != p.nnz())
+    return "jacobian_pattern() does not describe an n x n CSR matrix";
+  for (int i = 0; i < n; ++i)
+    if (p.row_ptr[i + 1] < p.row_ptr[i]) return "jacobian_pattern(): row_ptr decreases";
+  for (int c : p.col)
+    if (c < 0 || c >= n) return "jacobian_pattern(): column index out of range";
+  return {};
+}
+
+class Run {
+ public:
+  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, DaeReport& rep)
+      : dae_(dae), s_(s), t0_(t0), t_end_(t_end), dt_(dt), w_(w), rep_(rep) {}
+
+  void execute() {
+    rep_.t_reached = t0_;
+    if (!prepare()) return;
+    try {
+      if (setup()) integrate();
+    } catch (...) {
+      std::string e;
+      try {
+        throw;
+      } catch (const std::exception& ex) {
+        e = ex.what();
+      } catch (...) {
+        e = "non-standard exception";
+      }
+      fail("DaeSystem threw at t = " + time_text(rep_.t_reached) + ": " + e);
+    }
+    harvest();
+  }
+
+ private:
+  bool prepare() {
+    if (!(t_end_ > t0_) || !std::isfinite(t0_) || !std::isfinite(t_end_))
+      return fail("t_end (" + time_text(t_end_) + ") must be finite and after t0 (" + time_text(t0_) + ")");
+    if (std::string e = check_structure(dae_, w_); !e.empty()) return fail(e);
+    teps_ = 1e-12 * std::max({1.0, std::abs(t0_), std::abs(t_end_)});
+    if (dt_ > 0 && std::isfinite(dt_)) {
+      const double r = (t_end_ - t0_) / dt_;
+      if (r > 1e9) return fail("output_interval gives more than 1e9 output times");
+      n_out_ = std::max<long long>(1, static_cast<long long>(std::ceil(r - 1e-9)));
+    }
+    for (double b : dae_.breakpoints())
+      if (b > t0_ + teps_ && b < t_end_ - teps_) breakpoints_.push_back(b);
+    std::sort(breakpoints_.begin(), breakpoints_.end());
+    return true;
+  }
+
+  bool fail(const std::string& why) {
+    rep_.completed = false;
+    rep_.reason = why;
+    return false;
+  }
+
+  // Turns an IDA error into the report; the state IDA returned (the solution at its last step)
+  // is kept in w.
+  bool fail_ida(const char* call, int flag, double t) {
+    rep_.t_reached = t;
+    copy_out();
+    std::string r = std::string(call) + " failed with " + flag_name(flag) + " at t = " + time_text(t);
+    if (!cb_.exception.empty()) r += ": " + cb_.exception;
+    else if (!cb_.last_message.empty()) r += ": " + cb_.last_message;
+    return fail(r);
+  }
+
+  bool check(const char* call, int flag) { return flag >= 0 || fail_ida(call, flag, rep_.t_reached); }
+
+  void copy_out() {
+    if (yy_.v) std::copy(yy_.data(), yy_.data() + n_, w_.begin());
+  }
+
+  double output_time(long long k) const { return k >= n_out_ ? t_end_ : t0_ + static_cast<double>(k) * dt_; }
+
+  double next_stop(double t) const {
+    for (double b : breakpoints_)
+      if (b > t + teps_) return b;
+    return t_end_;
+  }
+
+  bool setup() {
+    n_ = dae_.size();
+    const int ns = dae_.n_states();
+    cb_.dae = &dae_;
+    cb_.pattern = &dae_.jacobian_pattern();
+    cb_.dense = s_.dense;
+    cb_.jac_values.assign(cb_.pattern->nnz(), 0.0);
+
+    if (SUNContext_Create(nullptr, &ctx_.ctx) != 0) return fail("SUNContext_Create failed");
+    yy_.v = N_VNew_Serial(n_, ctx_.ctx);
+    yp_.v = N_VNew_Serial(n_, ctx_.ctx);
+    id_.v = N_VNew_Serial(n_, ctx_.ctx);
+    atol_.v = N_VNew_Serial(n_, ctx_.ctx);
+    if (!yy_.v || !yp_.v || !id_.v || !atol_.v) return fail("N_VNew_Serial failed");
+    const std::vector<double>& scales = dae_.scales();
+    for (int i = 0; i < n_; ++i) {
+      yy_.data()[i] = w_[i];
+      yp_.data()[i] = 0.0;
+      id_.data()[i] = i < ns ? 1.0 : 0.0;
+      // A missing (zero or non-finite) scale must not give a zero or infinite error weight.
+      const double sc = std::abs(scales[i]);
+      atol_.data()[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
+    }
+
+    ida_.mem = IDACreate(ctx_.ctx);
+    if (!ida_.mem) return fail("IDACreate failed");
+    void* m = ida_.mem;
+    if (!check("IDASetErrHandlerFn", IDASetErrHandlerFn(m, error_handler, &cb_))) return false;
+    if (!check("IDASetUserData", IDASetUserData(m, &cb_))) return false;
+    if (!check("IDAInit", IDAInit(m, residual_fn, t0_, yy_.v, yp_.v))) return false;
+    if (!check("IDASVtolerances", IDASVtolerances(m, s_.rtol, atol_.v))) return false;
+    if (!check("IDASetId", IDASetId(m, id_.v))) return false;
+    if (!check("IDASetSuppressAlg", IDASetSuppressAlg(m, s_.suppress_alg ? SUNTRUE : SUNFALSE))) return false;
+    if (!check("IDASetMaxOrd", IDASetMaxOrd(m, s_.max_order))) return false;
+    if (!check("IDASetMaxNumSteps", IDASetMaxNumSteps(m, s_.max_steps))) return false;
+    if (!check("IDASetInitStep", IDASetInitStep(m, s_.initial_step))) return false;
+    if (!check("IDASetMaxStep", IDASetMaxStep(m, s_.max_step))) return false;
+    // Without a floor, a model that fails just past some t makes IDA take steps that round to
+    // zero progress until max_steps runs out; with one, it stops at once with a clear flag.
+    const double hmin = s_.min_step > 0 ? s_.min_step
+                                        : 4 * std::numeric_limits<double>::epsilon() *
+                                              std::max({1.0, std::abs(t0_), std::abs(t_end_)});
+    if (!check("IDASetMinStep", IDASetMinStep(m, hmin))) return false;
+
+    if (s_.dense) {
+      A_.m = SUNDenseMatrix(n_, n_, ctx_.ctx);
+      if (A_.m) LS_.s = SUNLinSol_Dense(yy_.v, A_.m, ctx_.ctx);
+    } else {
+      A_.m = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_.ctx);
+      if (A_.m) LS_.s = SUNLinSol_KLU(yy_.v, A_.m, ctx_.ctx);
+    }
+    if (!A_.m || !LS_.s) return fail("creating the matrix or linear solver failed");
+    if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_.s, A_.m))) return false;
+    if (!check("IDASetJacFn", IDASetJacFn(m, jacobian_fn))) return false;
+
+    if (dae_.n_events() > 0) {
+      if (!check("IDARootInit", IDARootInit(m, dae_.n_events(), root_fn))) return false;
+      // A root function is legitimately zero right after on_event clamped w onto it.
+      if (!check("IDASetNoInactiveRootWarn", IDASetNoInactiveRootWarn(m))) return false;
+    }
+    return true;
+  }
+
+  // After IDAInit/IDAReInit at t: sets the stop time of the segment and makes w consistent.
+  bool start_segment(double t) {
+    tstop_ = next_stop(t);
+    if (!check("IDASetStopTime", IDASetStopTime(ida_.mem, tstop_))) return false;
+    // tout1 only gives IDACalcIC the direction and a time scale; it must differ from t.
+    double tout1 = std::min(output_time(k_), tstop_);
+    if (!(tout1 > t + teps_)) tout1 = t + 1e-3 * (t_end_ - t0_);
+    int flag = IDACalcIC(ida_.mem, IDA_YA_YDP_INIT, tout1);
+    if (flag < 0) return fail_ida("IDACalcIC", flag, t);
+    if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_.mem, yy_.v, yp_.v))) return false;
+    copy_out();
+    return true;
+  }
+
+  bool restart(double t) {
+    dae_.on_event(t, yy_.data());
+    harvest();
+    if (!check("IDAReInit", IDAReInit(ida_.mem, t, yy_.v, yp_.v))) return false;
+    // IDAReInit zeroes IDA's counters, and the IDACalcIC that follows zeroes the linear solver's.
+    std::fill(std::begin(seen_), std::end(seen_), 0L);
+    ++rep_.reinitialisations;
+    return start_segment(t);
+  }
+
+  bool integrate() {
+    double t = t0_;
+    k_ = 1;
+    if (!start_segment(t)) return false;
+    dae_.on_output(t, yy_.data());
+
+    while (t < t_end_ - teps_) {
+      const double tout = std::min(output_time(k_), tstop_);
+      double tret = t;
+      const int flag = IDASolve(ida_.mem, tout, &tret, yy_.v, yp_.v, IDA_NORMAL);
+      if (flag < 0) return fail_ida("IDASolve", flag, tret);
+      t = tret;
+      rep_.t_reached = t;
+      copy_out();
+      while (k_ <= n_out_ && output_time(k_) <= t + teps_) {
+        dae_.on_output(t, yy_.data());
+        ++k_;
+      }
+      if (flag == IDA_ROOT_RETURN) {
+        if (++rep_.events > s_.max_events)
+          return fail("more than max_events = " + std::to_string(s_.max_events) + " events by t = " + time_text(t));
+        if (!restart(t)) return false;
+      } else if (tstop_ < t_end_ && std::abs(t - tstop_) <= teps_) {
+        if (!restart(t)) return false;
+      }
+    }
+    rep_.t_reached = t;
+    rep_.completed = true;
+    rep_.reason = "reached t_end = " + time_text(t_end_);
+    return true;
+  }
+
+  // Adds IDA's counters, less what was already added since the last (re-)initialisation.
+  void harvest() {
+    if (!ida_.mem) return;
+    long nst = 0, nre = 0, nje = 0, nni = 0, netf = 0, ncfn = 0;
+    IDAGetNumSteps(ida_.mem, &nst);
+    IDAGetNumResEvals(ida_.mem, &nre);
+    IDAGetNumJacEvals(ida_.mem, &nje);
+    IDAGetNumNonlinSolvIters(ida_.mem, &nni);
+    IDAGetNumErrTestFails(ida_.mem, &netf);
+    IDAGetNumNonlinSolvConvFails(ida_.mem, &ncfn);
+    const long now[6] = {nst, nre, nje, nni, netf, ncfn};
+    int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.nonlinear_iterations,
+                   &rep_.error_test_failures, &rep_.nonlinear_convergence_failures};
+    for (int i = 0; i < 6; ++i) {
+      *dst[i] += static_cast<int>(now[i] - seen_[i]);
+      seen_[i] = now[i];
+    }
+  }
+
+  DaeSystem& dae_;
+  const Settings& s_;
+  double t0_, t_end_, dt_;
+  std::vector<double>& w_;
+  DaeReport& rep_;
+
+  int n_ = 0;
+  double teps_ = 0, tstop_ = 0;
+  long long n_out_ = 1, k_ = 1;
+  std::vector<double> breakpoints_;
+  long seen_[6] = {0, 0, 0, 0, 0, 0};
+
+  Callbacks cb_;
+  Context ctx_;
+  Vector yy_, yp_, id_, atol_;
+  Matrix A_;
+  LinearSolver LS_;
+  IdaMemory ida_;
+};
+
+}  // namespace
+
+DaeReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval, std::vector<double>& w,
+                        const OptionMap& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const Settings s = read_settings(options);
+  DaeReport rep;
+  {
+    Run run(dae, s, t0, t_end, output_interval, w, rep);
+    run.execute();
+  }
+  rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return rep;
+}
+
 }  // namespace lpesim::solvers

@@ -1,0 +1,40 @@
+#pragma once
+// SUNDIALS IDA on a whole DaeSystem: w = [y; x] integrated together with variable-order,
+// variable-step BDF, instead of an algebraic solve per fixed time step.
+#include <string>
+#include <vector>
+
+#include "solvers/dae_system.hpp"
+#include "solvers/options.hpp"
+
+namespace lpesim::solvers {
+
+struct DaeReport {
+  bool completed = false;
+  std::string reason;   // "reached t_end", or IDA's return flag name, the time and IDA's last message
+  double t_reached = 0;
+  // Summed over every (re-)initialisation; IDAReInit zeroes IDA's own counters.
+  int steps = 0, residual_evaluations = 0, jacobian_evaluations = 0, nonlinear_iterations = 0,
+      error_test_failures = 0, nonlinear_convergence_failures = 0, events = 0, reinitialisations = 0;
+  double wall_time_s = 0;
+};
+
+// The documented options of the `ida` back end, with their defaults.
+std::vector<OptionDoc> ida_option_docs();
+
+// Integrates dae from t0 to t_end. On entry w holds the states y (first n_states entries, taken
+// as exact) and a guess of the algebraic x; IDACalcIC makes x and y' consistent at t0 and after
+// every event and breakpoint. On exit w is the solution at report.t_reached.
+//
+// dae.on_output is called at t0, t0 + k * output_interval and t_end (output_interval <= 0: only
+// t0 and t_end), with IDA's interpolated solution there. At an output time that coincides with an
+// event or breakpoint the state passed is the one before on_event. Each IDASolve call aims at the
+// next output time or breakpoint, so max_steps bounds the steps per output interval (per part of
+// one, when events split it).
+//
+// Throws OptionError for unknown keys or bad values, before anything is integrated. Integration
+// failures (IDA errors, exceptions from the DaeSystem) never throw: completed = false with reason.
+DaeReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval,
+                        std::vector<double>& w, const OptionMap& options);
+
+}  // namespace lpesim::solvers

@@ -1,0 +1,318 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "solvers/backends/backends.hpp"
+#include "solvers/backends/ida.hpp"
+#include "solvers/registry.hpp"
+
+using namespace lpesim::solvers;
+
+namespace {
+
+// Common plumbing: a pattern given as rows of columns, unit scales, recorded outputs and events.
+class SmallDae : public DaeSystem {
+ public:
+  SmallDae(int ns, int na, const std::vector<std::vector<int>>& rows) : ns_(ns), na_(na), scales_(ns + na, 1.0) {
+    p_.rows = p_.cols = ns + na;
+    p_.row_ptr.push_back(0);
+    for (auto& r : rows) {
+      for (int c : r) p_.col.push_back(c);
+      p_.row_ptr.push_back(static_cast<int>(p_.col.size()));
+    }
+  }
+  int n_states() const override { return ns_; }
+  int n_algebraic() const override { return na_; }
+  const SparsityPattern& jacobian_pattern() const override { return p_; }
+  const std::vector<double>& scales() const override { return scales_; }
+  int n_events() const override { return 0; }
+  void events(double, const double*, double*) override {}
+  void on_event(double t, double*) override { event_calls.push_back(t); }
+  std::vector<double> breakpoints() const override { return {}; }
+  void on_output(double t, const double* w) override {
+    out_t.push_back(t);
+    out_w.emplace_back(w, w + size());
+  }
+
+  std::vector<double> event_calls, out_t;
+  std::vector<std::vector<double>> out_w;
+
+ private:
+  int ns_, na_;
+  SparsityPattern p_;
+  std::vector<double> scales_;
+};
+
+// y1' = x1, y2' = x2, 0 = x1 + y1, 0 = x2 - cos t:  y1 = y10 e^-t, y2 = y20 + sin t.
+class LinearDae : public SmallDae {
+ public:
+  LinearDae() : SmallDae(2, 2, {{0, 2}, {1, 3}, {0, 2}, {3}}) {}
+  void residual(double t, const double* w, const double* wp, double* F) override {
+    F[0] = wp[0] - w[2];
+    F[1] = wp[1] - w[3];
+    F[2] = w[2] + w[0];
+    F[3] = w[3] - std::cos(t);
+  }
+  void jacobian(double, const double*, double cj, double* v) override {
+    const double vals[] = {cj, -1, cj, -1, 1, 1, 1};
+    for (int k = 0; k < 7; ++k) v[k] = vals[k];
+  }
+};
+
+// A tank filling at unit rate until y = 1 (root 1 - y), then full: y' = x, 0 = x - 1 | 0 = x.
+class FillingDae : public SmallDae {
+ public:
+  FillingDae() : SmallDae(1, 1, {{0, 1}, {1}}) {}
+  void residual(double, const double* w, const double* wp, double* F) override {
+    F[0] = wp[0] - w[1];
+    F[1] = filling ? w[1] - 1.0 : w[1];
+  }
+  void jacobian(double, const double*, double cj, double* v) override {
+    v[0] = cj;
+    v[1] = -1;
+    v[2] = 1;
+  }
+  int n_events() const override { return 1; }
+  void events(double, const double* w, double* g) override { g[0] = filling ? 1.0 - w[0] : 1.0; }
+  void on_event(double t, double* w) override {
+    SmallDae::on_event(t, w);
+    if (filling && w[0] >= 1.0 - 1e-6) {
+      filling = false;
+      event_time = t;
+      w[0] = 1.0;
+    }
+  }
+  bool filling = true;
+  double event_time = -1;
+};
+
+// y' = x, 0 = x - min(t, 1): a kink in the input at the breakpoint t = 1; y(2) = 1.5.
+class KinkDae : public SmallDae {
+ public:
+  KinkDae() : SmallDae(1, 1, {{0, 1}, {1}}) {}
+  void residual(double t, const double* w, const double* wp, double* F) override {
+    F[0] = wp[0] - w[1];
+    F[1] = w[1] - std::min(t, 1.0);
+  }
+  void jacobian(double, const double*, double cj, double* v) override {
+    v[0] = cj;
+    v[1] = -1;
+    v[2] = 1;
+  }
+  std::vector<double> breakpoints() const override { return {1.0, 5.0}; }  // 5 lies beyond t_end
+};
+
+// 0 = x^2 + 1 has no real solution: IDACalcIC must fail.
+class ImpossibleDae : public SmallDae {
+ public:
+  ImpossibleDae() : SmallDae(1, 1, {{0, 1}, {1}}) {}
+  void residual(double, const double* w, const double* wp, double* F) override {
+    F[0] = wp[0] - w[1];
+    F[1] = w[1] * w[1] + 1.0;
+  }
+  void jacobian(double, const double* w, double cj, double* v) override {
+    v[0] = cj;
+    v[1] = -1;
+    v[2] = 2 * w[1];
+  }
+};
+
+// y' = 1 whose model leaves its domain at t = 1 (NaN residuals), or throws there.
+class BreakingDae : public SmallDae {
+ public:
+  explicit BreakingDae(bool throws) : SmallDae(1, 1, {{0, 1}, {1}}), throws_(throws) {}
+  void residual(double t, const double* w, const double* wp, double* F) override {
+    if (t > 1.0 && throws_) throw std::runtime_error("model broke");
+    F[0] = wp[0] - w[1];
+    F[1] = t > 1.0 ? std::numeric_limits<double>::quiet_NaN() : w[1] - 1.0;
+  }
+  void jacobian(double, const double*, double cj, double* v) override {
+    v[0] = cj;
+    v[1] = -1;
+    v[2] = 1;
+  }
+
+ private:
+  bool throws_;
+};
+
+OptionMap opt(const std::string& key, const std::string& value) {
+  OptionMap m;
+  m.set(key, value);
+  return m;
+}
+OptionMap with_solver(const std::string& ls) { return opt("linear_solver", ls); }
+
+}  // namespace
+
+class IdaLinearSolver : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(IdaLinearSolver, AnalyticSolutionFromInconsistentAlgebraicGuess) {
+  LinearDae dae;
+  std::vector<double> w = {2.0, 0.5, 7.0, -3.0};  // x deliberately wrong
+  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, with_solver(GetParam()));
+  ASSERT_TRUE(r.completed) << r.reason;
+  EXPECT_DOUBLE_EQ(r.t_reached, 2.0);
+  EXPECT_NEAR(w[0], 2.0 * std::exp(-2.0), 1e-5 * 2.0 * std::exp(-2.0));
+  EXPECT_NEAR(w[1], 0.5 + std::sin(2.0), 1e-5 * (0.5 + std::sin(2.0)));
+  EXPECT_NEAR(w[2], -w[0], 1e-9);
+  EXPECT_NEAR(w[3], std::cos(2.0), 1e-9);
+
+  ASSERT_EQ(dae.out_t.size(), 5u);
+  for (size_t i = 0; i < dae.out_t.size(); ++i) {
+    const double t = 0.5 * static_cast<double>(i);
+    EXPECT_NEAR(dae.out_t[i], t, 1e-12);
+    EXPECT_NEAR(dae.out_w[i][0], 2.0 * std::exp(-t), 1e-5 * 2.0 * std::exp(-t));
+    EXPECT_NEAR(dae.out_w[i][1], 0.5 + std::sin(t), 1e-5);
+  }
+  // IDACalcIC fixed the algebraic guess at t0 and left the states alone.
+  EXPECT_DOUBLE_EQ(dae.out_w[0][0], 2.0);
+  EXPECT_DOUBLE_EQ(dae.out_w[0][1], 0.5);
+  EXPECT_NEAR(dae.out_w[0][2], -2.0, 1e-9);
+  EXPECT_NEAR(dae.out_w[0][3], 1.0, 1e-9);
+
+  EXPECT_GT(r.steps, 10);
+  EXPECT_GE(r.residual_evaluations, r.steps);
+  EXPECT_GT(r.jacobian_evaluations, 0);
+  EXPECT_GT(r.nonlinear_iterations, 0);
+  EXPECT_EQ(r.events, 0);
+  EXPECT_EQ(r.reinitialisations, 0);
+  EXPECT_GE(r.wall_time_s, 0.0);
+}
+
+TEST_P(IdaLinearSolver, FillingEventReinitialisesAndClamps) {
+  FillingDae dae;
+  std::vector<double> w = {0.0, 0.0};
+  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.25, w, with_solver(GetParam()));
+  ASSERT_TRUE(r.completed) << r.reason;
+  EXPECT_NEAR(dae.event_time, 1.0, 1e-6);
+  EXPECT_FALSE(dae.filling);
+  EXPECT_EQ(r.events, 1);
+  EXPECT_EQ(r.reinitialisations, 1);
+  EXPECT_DOUBLE_EQ(w[0], 1.0);
+  EXPECT_NEAR(w[1], 0.0, 1e-12);
+
+  ASSERT_EQ(dae.out_t.size(), 9u);
+  for (size_t i = 0; i < dae.out_t.size(); ++i) {
+    const double t = 0.25 * static_cast<double>(i);
+    EXPECT_NEAR(dae.out_t[i], t, 1e-9);
+    EXPECT_NEAR(dae.out_w[i][0], std::min(t, 1.0), 1e-6) << "at t = " << t;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Ida, IdaLinearSolver, ::testing::Values("klu", "dense"));
+
+TEST(Ida, BreakpointStopsExactlyAndRestarts) {
+  KinkDae dae;
+  std::vector<double> w = {0.0, 0.0};
+  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
+  ASSERT_TRUE(r.completed) << r.reason;
+  ASSERT_EQ(dae.event_calls.size(), 1u);
+  EXPECT_DOUBLE_EQ(dae.event_calls[0], 1.0);
+  EXPECT_EQ(r.events, 0);
+  EXPECT_EQ(r.reinitialisations, 1);
+  EXPECT_NEAR(w[0], 1.5, 1e-6);
+  EXPECT_NEAR(w[1], 1.0, 1e-9);
+}
+
+TEST(Ida, OnlyEndPointsWithoutOutputInterval) {
+  LinearDae dae;
+  std::vector<double> w = {1.0, 0.0, 0.0, 0.0};
+  DaeReport r = integrate_ida(dae, 0.0, 1.0, 0.0, w, OptionMap());
+  ASSERT_TRUE(r.completed) << r.reason;
+  ASSERT_EQ(dae.out_t.size(), 2u);
+  EXPECT_EQ(dae.out_t[0], 0.0);
+  EXPECT_EQ(dae.out_t[1], 1.0);
+}
+
+TEST(Ida, ImpossibleDaeFailsWithReasonInsteadOfThrowing) {
+  ImpossibleDae dae;
+  std::vector<double> w = {0.0, 0.5};
+  DaeReport r;
+  ASSERT_NO_THROW(r = integrate_ida(dae, 0.0, 1.0, 0.1, w, OptionMap()));
+  EXPECT_FALSE(r.completed);
+  EXPECT_NE(r.reason.find("IDACalcIC"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("IDA_"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.t_reached, 0.0);
+  EXPECT_TRUE(dae.out_t.empty());
+}
+
+TEST(Ida, NanResidualsStopTheRunWhereTheModelBreaks) {
+  BreakingDae dae(false);
+  std::vector<double> w = {0.0, 1.0};
+  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
+  EXPECT_FALSE(r.completed);
+  EXPECT_NE(r.reason.find("IDASolve"), std::string::npos) << r.reason;
+  EXPECT_GT(r.t_reached, 0.9);
+  EXPECT_LE(r.t_reached, 1.0 + 1e-9);
+  EXPECT_NEAR(w[0], r.t_reached, 1e-6);
+  EXPECT_GT(r.steps, 0);
+  // The automatic minimum step ends the run promptly instead of creeping until max_steps.
+  EXPECT_NE(r.reason.find("IDA_REP_RES_ERR"), std::string::npos) << r.reason;
+  EXPECT_LT(r.steps, 1000);
+}
+
+TEST(Ida, ModelExceptionIsReportedNotPropagated) {
+  BreakingDae dae(true);
+  std::vector<double> w = {0.0, 1.0};
+  DaeReport r;
+  ASSERT_NO_THROW(r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap()));
+  EXPECT_FALSE(r.completed);
+  EXPECT_NE(r.reason.find("model broke"), std::string::npos) << r.reason;
+  EXPECT_LE(r.t_reached, 1.0 + 1e-9);
+}
+
+TEST(Ida, BadArgumentsFailCleanly) {
+  LinearDae dae;
+  std::vector<double> short_w = {1.0, 0.0};
+  EXPECT_FALSE(integrate_ida(dae, 0.0, 1.0, 0.1, short_w, OptionMap()).completed);
+  std::vector<double> w = {1.0, 0.0, 0.0, 0.0};
+  EXPECT_FALSE(integrate_ida(dae, 1.0, 1.0, 0.1, w, OptionMap()).completed);
+}
+
+TEST(Ida, OptionValidation) {
+  LinearDae dae;
+  std::vector<double> w = {1.0, 0.0, 0.0, 0.0};
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("bogus", "1")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("linear_solver", "lapack")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("max_order", "6")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("rtol", "-1")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("suppress_alg", "maybe")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("atol", "abc")), OptionError);
+
+  // Every documented default, given explicitly, is accepted and works.
+  BackendInfo info = ida_backend_info();
+  EXPECT_EQ(info.name, "ida");
+  EXPECT_EQ(info.kind, BackendKind::Dae);
+  EXPECT_FALSE(info.make);
+  EXPECT_FALSE(info.summary.empty());
+  OptionMap defaults;
+  for (auto& d : info.options) {
+    EXPECT_FALSE(d.default_value.empty()) << d.key;
+    defaults.set(d.key, d.default_value);
+  }
+  for (const char* key : {"rtol", "atol", "linear_solver", "max_order", "max_steps", "initial_step", "max_step",
+                          "min_step", "suppress_alg", "max_events"})
+    EXPECT_TRUE(defaults.values().count(key)) << key;
+  DaeReport r = integrate_ida(dae, 0, 1, 0.1, w, defaults);
+  EXPECT_TRUE(r.completed) << r.reason;
+
+  // Non-default values reach IDA: a tiny step cap makes it take many more steps.
+  LinearDae dae2;
+  std::vector<double> w2 = {1.0, 0.0, 0.0, 0.0};
+  DaeReport capped = integrate_ida(dae2, 0, 1, 0.1, w2,
+                                   OptionMap({{"max_step", "1e-3"}, {"max_order", "2"}, {"suppress_alg", "true"}}));
+  ASSERT_TRUE(capped.completed) << capped.reason;
+  EXPECT_GE(capped.steps, 1000);
+  DaeReport starved = integrate_ida(dae2, 0, 1, 0.1, w2, OptionMap({{"max_step", "1e-3"}, {"max_steps", "10"}}));
+  EXPECT_FALSE(starved.completed);
+  EXPECT_NE(starved.reason.find("IDA_TOO_MUCH_WORK"), std::string::npos) << starved.reason;
+
+  const BackendInfo* reg = find_backend("ida");
+  ASSERT_NE(reg, nullptr);
+  EXPECT_EQ(reg->kind, BackendKind::Dae);
+}
