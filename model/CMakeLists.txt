@@ -1,6 +1,7 @@
 # Physics only: knows nothing of solvers.
 add_library(lpesim_model
   combustion_table.cpp
+  engine_spec.cpp
   engine_input.cpp
   sizing.cpp
   engine_model.cpp

@@ -28,7 +28,7 @@ class CombustionTable {
     int i; int j; double wp; double wo;
     locate(value_of(p), p_, i, wp);
     locate(value_of(of), of_, j, wo);
-    const double* v = &val_[4 * 0];
+    const double* v = val_.data();
     auto at = [&](int ii, int jj) { return v[4 * (ii * nof() + jj) + c]; };
     // Weights are affine in p and of inside a cell, so the Jet carries the cell's slopes.
     T tp = clamped_weight(p, i, p_, wp);

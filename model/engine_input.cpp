@@ -1,0 +1,457 @@
+#include "model/engine_input.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace lpesim::model {
+namespace {
+
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const toml::node* n, const std::string& key, const std::string& msg) const {
+    int line = n ? static_cast<int>(n->source().begin.line) : 0;
+    throw InputError(file_ + ":" + std::to_string(line) + ": key '" + key + "': " + msg);
+  }
+
+  const toml::table& table(const toml::table& t, const std::string& prefix, const char* key, bool required) const {
+    static const toml::table empty;
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (required) fail(&t, join(prefix, key), "required table is missing");
+      return empty;
+    }
+    if (!n->is_table()) fail(n, join(prefix, key), "expected a table");
+    return *n->as_table();
+  }
+
+  double num(const toml::table& t, const std::string& prefix, const char* key, const double* def,
+             double lo = -INFINITY, double hi = INFINITY) const {
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (!def) fail(&t, join(prefix, key), "required number is missing");
+      return *def;
+    }
+    std::optional<double> v = n->value<double>();
+    if (!v || !(n->is_floating_point() || n->is_integer())) fail(n, join(prefix, key), "expected a number");
+    if (!std::isfinite(*v) || *v < lo || *v > hi) {
+      std::ostringstream m;
+      m << "value " << *v << " is outside [" << lo << ", " << hi << "]";
+      fail(n, join(prefix, key), m.str());
+    }
+    return *v;
+  }
+  double num(const toml::table& t, const std::string& prefix, const char* key, double def, double lo = -INFINITY,
+             double hi = INFINITY) const {
+    return num(t, prefix, key, &def, lo, hi);
+  }
+  double req(const toml::table& t, const std::string& prefix, const char* key, double lo = -INFINITY,
+             double hi = INFINITY) const {
+    return num(t, prefix, key, nullptr, lo, hi);
+  }
+
+  std::string str(const toml::table& t, const std::string& prefix, const char* key, const std::string* def) const {
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (!def) fail(&t, join(prefix, key), "required string is missing");
+      return *def;
+    }
+    if (!n->is_string()) fail(n, join(prefix, key), "expected a string");
+    return *n->value<std::string>();
+  }
+  std::string str(const toml::table& t, const std::string& prefix, const char* key) const {
+    return str(t, prefix, key, nullptr);
+  }
+
+  bool boolean(const toml::table& t, const std::string& prefix, const char* key, bool def) const {
+    const toml::node* n = t.get(key);
+    if (!n) return def;
+    if (!n->is_boolean()) fail(n, join(prefix, key), "expected true or false");
+    return *n->value<bool>();
+  }
+
+  void only(const toml::table& t, const std::string& prefix, std::initializer_list<const char*> keys) const {
+    for (auto& [k, v] : t) {
+      bool ok = std::any_of(keys.begin(), keys.end(), [&](const char* a) { return k.str() == a; });
+      if (!ok) {
+        std::string list;
+        for (auto* a : keys) list += (list.empty() ? "" : ", ") + std::string(a);
+        fail(&v, join(prefix, std::string(k.str())), "unknown key (allowed here: " + list + ")");
+      }
+    }
+  }
+
+  std::map<std::string, double> number_map(const toml::table& t, const std::string& prefix, const char* key,
+                                           double lo) const {
+    std::map<std::string, double> m;
+    const toml::table& s = table(t, prefix, key, true);
+    std::string p = join(prefix, key);
+    for (auto& [k, v] : s) m[std::string(k.str())] = num(s, p, std::string(k.str()).c_str(), nullptr, lo);
+    return m;
+  }
+
+  Schedule schedule(const toml::table& t, const std::string& prefix, const char* key) const {
+    Schedule s;
+    const toml::node* n = t.get(key);
+    std::string p = join(prefix, key);
+    if (!n) fail(&t, p, "required schedule [[t_s, value], ...] is missing");
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) fail(n, p, "expected a non-empty array of [t_s, value] pairs");
+    for (auto& e : *a) {
+      const toml::array* pr = e.as_array();
+      if (!pr || pr->size() != 2 || !pr->get(0)->value<double>() || !pr->get(1)->value<double>())
+        fail(&e, p, "each point must be [t_s, value]");
+      double tt = *pr->get(0)->value<double>(), v = *pr->get(1)->value<double>();
+      if (!s.points.empty() && tt < s.points.back().first) fail(&e, p, "times must not decrease");
+      if (v < 0.0 || v > 1.0) fail(&e, p, "an opening must lie in [0, 1]");
+      s.points.push_back({tt, v});
+    }
+    return s;
+  }
+
+  static std::string join(const std::string& prefix, const std::string& key) {
+    return prefix.empty() ? key : prefix + "." + key;
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+ElementType element_type(const Reader& rd, const toml::table& t, const std::string& prefix) {
+  std::string s = rd.str(t, prefix, "type");
+  if (s == "orifice") return ElementType::Orifice;
+  if (s == "valve") return ElementType::Valve;
+  if (s == "pump") return ElementType::Pump;
+  if (s == "stabilizer") return ElementType::Stabilizer;
+  rd.fail(t.get("type"), prefix + ".type", "unknown element type '" + s + "' (orifice, valve, pump, stabilizer)");
+}
+
+}  // namespace
+
+EngineSpec read_engine_file(const std::string& path) {
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream m;
+    m << path << ":" << e.source().begin.line << ": " << e.description();
+    throw InputError(m.str());
+  }
+  Reader rd(path);
+  EngineSpec s;
+  s.source_path = path;
+  rd.only(root, "", {"engine", "simulation", "propellants", "tank", "element", "chamber", "turbine", "starter",
+                     "turbopump", "design", "solver"});
+
+  const toml::table& en = rd.table(root, "", "engine", true);
+  rd.only(en, "engine", {"name", "combustion_table", "ambient_pressure_Pa", "gravity_m_s2", "laminar_transition_fraction"});
+  s.name = rd.str(en, "engine", "name");
+  std::string table = rd.str(en, "engine", "combustion_table");
+  std::filesystem::path tp(table);
+  if (tp.is_relative()) tp = std::filesystem::path(path).parent_path() / tp;
+  s.table_path = tp.lexically_normal().string();
+  if (!std::filesystem::exists(s.table_path))
+    rd.fail(en.get("combustion_table"), "engine.combustion_table", "file not found: " + s.table_path);
+  s.p_amb_Pa = rd.num(en, "engine", "ambient_pressure_Pa", 101325.0, 1.0);
+  s.g_m_s2 = rd.num(en, "engine", "gravity_m_s2", 9.81, 0.1);
+  s.laminar_fraction = rd.num(en, "engine", "laminar_transition_fraction", 0.01, 1e-6, 0.5);
+
+  const toml::table& sim = rd.table(root, "", "simulation", false);
+  rd.only(sim, "simulation", {"dt_s", "t_end_s", "output_interval_s"});
+  s.simulation.dt_s = rd.num(sim, "simulation", "dt_s", 1e-4, 1e-8, 1.0);
+  s.simulation.t_end_s = rd.num(sim, "simulation", "t_end_s", 5.0, 0.0, 1e5);
+  s.simulation.output_interval_s = rd.num(sim, "simulation", "output_interval_s", 1e-3, 1e-8);
+
+  const toml::table& pr = rd.table(root, "", "propellants", true);
+  for (auto& [k, v] : pr) {
+    std::string p = "propellants." + std::string(k.str());
+    if (!v.is_table()) rd.fail(&v, p, "expected a table { density_kg_m3 = ... }");
+    rd.only(*v.as_table(), p, {"density_kg_m3"});
+    s.density[std::string(k.str())] = rd.req(*v.as_table(), p, "density_kg_m3", 1.0, 1e5);
+  }
+
+  auto array_of_tables = [&](const char* key) {
+    std::vector<const toml::table*> out;
+    const toml::node* n = root.get(key);
+    if (!n) rd.fail(&root, key, "required array of tables [[" + std::string(key) + "]] is missing");
+    const toml::array* a = n->as_array();
+    if (!a) rd.fail(n, key, "expected [[" + std::string(key) + "]] entries");
+    for (auto& e : *a) {
+      if (!e.is_table()) rd.fail(&e, key, "expected a table");
+      out.push_back(e.as_table());
+    }
+    return out;
+  };
+
+  std::set<std::string> names;
+  auto unique_name = [&](const toml::table& t, const std::string& p) {
+    std::string nm = rd.str(t, p, "name");
+    if (!names.insert(nm).second) rd.fail(t.get("name"), p + ".name", "name '" + nm + "' is used twice");
+    return nm;
+  };
+  auto propellant = [&](const toml::table& t, const std::string& p) {
+    std::string pn = rd.str(t, p, "propellant");
+    if (!s.density.count(pn)) rd.fail(t.get("propellant"), p + ".propellant", "unknown propellant '" + pn + "'");
+    return pn;
+  };
+
+  int i = 0;
+  for (auto* t : array_of_tables("tank")) {
+    std::string p = "tank[" + std::to_string(i++) + "]";
+    rd.only(*t, p, {"name", "propellant", "pressure_Pa"});
+    TankSpec tk;
+    tk.name = unique_name(*t, p);
+    tk.propellant = propellant(*t, p);
+    tk.pressure_Pa = rd.req(*t, p, "pressure_Pa", 1.0);
+    s.tanks.push_back(tk);
+  }
+
+  i = 0;
+  for (auto* t : array_of_tables("element")) {
+    std::string p = "element[" + std::to_string(i++) + "]";
+    ElementSpec e;
+    e.line = static_cast<int>(t->source().begin.line);
+    e.type = element_type(rd, *t, p);
+    switch (e.type) {
+      case ElementType::Orifice: rd.only(*t, p, {"name", "type", "from", "to", "volume_m3", "a_m2"}); break;
+      case ElementType::Valve: rd.only(*t, p, {"name", "type", "from", "to", "volume_m3", "a_m2", "opening"}); break;
+      case ElementType::Pump:
+        rd.only(*t, p, {"name", "type", "from", "to", "volume_m3", "efficiency", "efficiency_curvature", "q_p",
+                        "blade_factor_Kz", "hydraulic_efficiency_zp", "H_p_J_kg", "Q_p_m3_s"});
+        break;
+      case ElementType::Stabilizer:
+        rd.only(*t, p, {"name", "type", "from", "to", "volume_m3", "a_m2", "metering", "design_opening",
+                        "diaphragm_area_m2", "stroke_m", "droop", "natural_frequency_Hz", "damping_ratio"});
+        break;
+    }
+    e.name = unique_name(*t, p);
+    p = "element '" + e.name + "'";
+    e.from = rd.str(*t, p, "from");
+    e.to = rd.str(*t, p, "to");
+    if (e.from == e.to) rd.fail(t->get("to"), p + ".to", "an element cannot end where it starts");
+    e.volume_m3 = rd.num(*t, p, "volume_m3", 0.0, 0.0);
+    e.a_m2 = rd.num(*t, p, "a_m2", -1.0);
+    if (t->get("a_m2") && e.a_m2 <= 0) rd.fail(t->get("a_m2"), p + ".a_m2", "must be > 0");
+    if (e.type == ElementType::Valve) e.opening = rd.schedule(*t, p, "opening");
+    if (e.type == ElementType::Pump) {
+      e.pump.efficiency = rd.req(*t, p, "efficiency", 0.01, 1.0);
+      e.pump.efficiency_curvature = rd.num(*t, p, "efficiency_curvature", 0.5, 0.0, 0.9);
+      e.pump.q_p = rd.num(*t, p, "q_p", 0.35, 0.01, 0.99);
+      e.pump.Kz = rd.num(*t, p, "blade_factor_Kz", 0.8, 0.01, 2.0);
+      e.pump.eta_zp = rd.num(*t, p, "hydraulic_efficiency_zp", 0.9, 0.01, 1.0);
+      e.pump.H_p = rd.num(*t, p, "H_p_J_kg", 0.0, 0.0);
+      e.pump.Q_p = rd.num(*t, p, "Q_p_m3_s", 0.0, 0.0);
+    }
+    if (e.type == ElementType::Stabilizer) {
+      auto& st = e.stabilizer;
+      st.metering = rd.str(*t, p, "metering");
+      st.design_opening = rd.num(*t, p, "design_opening", 0.6, 0.05, 0.95);
+      st.diaphragm_area_m2 = rd.num(*t, p, "diaphragm_area_m2", 2e-3, 1e-6);
+      st.stroke_m = rd.num(*t, p, "stroke_m", 0.01, 1e-5);
+      st.droop = rd.num(*t, p, "droop", 0.1, 1e-3, 1.0);
+      st.natural_frequency_Hz = rd.num(*t, p, "natural_frequency_Hz", 25.0, 0.1, 1e4);
+      st.damping_ratio = rd.num(*t, p, "damping_ratio", 0.8, 0.01, 10.0);
+    }
+    s.elements.push_back(e);
+  }
+
+  i = 0;
+  for (auto* t : array_of_tables("chamber")) {
+    std::string p = "chamber[" + std::to_string(i++) + "]";
+    rd.only(*t, p, {"name", "kind", "Lstar_m", "delay_s", "throat_area_m2", "area_ratio", "design_thrust_N",
+                    "correction_T", "correction_cstar", "correction_gamma", "correction_R",
+                    "size_temperature_correction"});
+    ChamberSpec c;
+    c.name = unique_name(*t, p);
+    p = "chamber '" + c.name + "'";
+    std::string kind = rd.str(*t, p, "kind");
+    if (kind == "thrust_chamber") c.kind = ChamberKind::ThrustChamber;
+    else if (kind == "gas_generator") c.kind = ChamberKind::GasGenerator;
+    else rd.fail(t->get("kind"), p + ".kind", "unknown kind '" + kind + "' (thrust_chamber, gas_generator)");
+    c.Lstar_m = rd.req(*t, p, "Lstar_m", 1e-3, 100.0);
+    c.delay_s = rd.num(*t, p, "delay_s", 0.0, 0.0, 1.0);
+    c.throat_area_m2 = rd.num(*t, p, "throat_area_m2", -1.0);
+    c.area_ratio = rd.num(*t, p, "area_ratio", -1.0);
+    if (t->get("area_ratio") && c.area_ratio <= 1.0) rd.fail(t->get("area_ratio"), p + ".area_ratio", "must be > 1");
+    c.design_thrust_N = rd.num(*t, p, "design_thrust_N", 0.0, 0.0);
+    if (c.kind == ChamberKind::ThrustChamber && c.area_ratio < 0 && c.design_thrust_N <= 0)
+      rd.fail(t, p, "a thrust chamber needs area_ratio or design_thrust_N");
+    c.corr_T = rd.num(*t, p, "correction_T", 1.0, 0.1, 10.0);
+    c.corr_cstar = rd.num(*t, p, "correction_cstar", 1.0, 0.1, 10.0);
+    c.corr_gamma = rd.num(*t, p, "correction_gamma", 1.0, 0.5, 2.0);
+    c.corr_R = rd.num(*t, p, "correction_R", 1.0, 0.1, 10.0);
+    c.size_temperature_correction = rd.boolean(*t, p, "size_temperature_correction", false);
+    s.chambers.push_back(c);
+  }
+
+  const toml::table& tu = rd.table(root, "", "turbine", true);
+  rd.only(tu, "turbine", {"mean_diameter_m", "exit_pressure_Pa", "efficiency_coefficients", "gas_generator"});
+  s.turbine.mean_diameter_m = rd.req(tu, "turbine", "mean_diameter_m", 1e-3, 10.0);
+  s.turbine.exit_pressure_Pa = rd.req(tu, "turbine", "exit_pressure_Pa", 1.0);
+  if (const toml::node* n = tu.get("efficiency_coefficients")) {
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 3) rd.fail(n, "turbine.efficiency_coefficients", "expected three numbers [c0, c1, c2]");
+    for (int k = 0; k < 3; ++k) {
+      auto v = a->get(k)->value<double>();
+      if (!v) rd.fail(n, "turbine.efficiency_coefficients", "expected numbers");
+      s.turbine.eta_c[k] = *v;
+    }
+  }
+  s.turbine.gas_generator = rd.str(tu, "turbine", "gas_generator");
+
+  const toml::table& st = rd.table(root, "", "starter", true);
+  rd.only(st, "starter", {"flow_kg_s", "ignition_s", "rise_s", "burn_s", "tailoff_s", "T_K", "gamma", "R_J_kgK",
+                          "pressure_Pa", "throat_area_m2"});
+  s.starter.flow_kg_s = rd.req(st, "starter", "flow_kg_s", 0.0);
+  s.starter.ignition_s = rd.num(st, "starter", "ignition_s", 0.0, 0.0);
+  s.starter.rise_s = rd.num(st, "starter", "rise_s", 0.05, 1e-6);
+  s.starter.burn_s = rd.req(st, "starter", "burn_s", 0.0);
+  s.starter.tailoff_s = rd.num(st, "starter", "tailoff_s", 0.2, 1e-6);
+  s.starter.T_K = rd.req(st, "starter", "T_K", 100.0, 5000.0);
+  s.starter.gamma = rd.req(st, "starter", "gamma", 1.01, 1.7);
+  s.starter.R_J_kgK = rd.req(st, "starter", "R_J_kgK", 50.0, 5000.0);
+  s.starter.pressure_Pa = rd.req(st, "starter", "pressure_Pa", 1.0);
+  s.starter.throat_area_m2 = rd.num(st, "starter", "throat_area_m2", -1.0);
+
+  const toml::table& tp2 = rd.table(root, "", "turbopump", true);
+  rd.only(tp2, "turbopump", {"inertia_kg_m2", "design_speed_rad_s", "initial_speed_rad_s", "min_speed_in_torque_rad_s"});
+  s.shaft.inertia_kg_m2 = rd.req(tp2, "turbopump", "inertia_kg_m2", 1e-6);
+  s.shaft.design_speed_rad_s = rd.req(tp2, "turbopump", "design_speed_rad_s", 1.0);
+  s.shaft.initial_speed_rad_s = rd.num(tp2, "turbopump", "initial_speed_rad_s", 1.0, 1e-6);
+  s.shaft.min_speed_in_torque_rad_s = rd.num(tp2, "turbopump", "min_speed_in_torque_rad_s", 10.0, 1e-6);
+
+  const toml::table& de = rd.table(root, "", "design", true);
+  rd.only(de, "design", {"node_pressure_Pa", "chamber_pressure_Pa", "injector_flow_kg_s"});
+  s.design_node_pressure = rd.number_map(de, "design", "node_pressure_Pa", 0.0);
+  s.design_chamber_pressure = rd.number_map(de, "design", "chamber_pressure_Pa", 1.0);
+  s.design_injector_flow = rd.number_map(de, "design", "injector_flow_kg_s", 0.0);
+
+  const toml::table& so = rd.table(root, "", "solver", false);
+  for (auto& [k, v] : so) {
+    std::string p = "solver." + std::string(k.str());
+    if (!v.is_table()) rd.fail(&v, p, "expected a table of options");
+    for (auto& [ok, ov] : *v.as_table()) {
+      std::string val;
+      if (auto sv = ov.value<std::string>(); sv && ov.is_string()) val = *sv;
+      else if (ov.is_boolean()) val = *ov.value<bool>() ? "true" : "false";
+      else if (ov.is_integer()) val = std::to_string(*ov.value<int64_t>());
+      else if (ov.is_floating_point()) { std::ostringstream o; o.precision(17); o << *ov.value<double>(); val = o.str(); }
+      else rd.fail(&ov, p + "." + std::string(ok.str()), "expected a string, number or boolean");
+      s.solver_options[std::string(k.str())][std::string(ok.str())] = val;
+    }
+  }
+
+  // Cross-references: every design key and every metering reference must name something.
+  std::set<std::string> elem_names;
+  for (auto& e : s.elements) elem_names.insert(e.name);
+  for (auto& e : s.elements)
+    if (e.type == ElementType::Stabilizer && !elem_names.count(e.stabilizer.metering))
+      throw InputError(path + ":" + std::to_string(e.line) + ": key 'element '" + e.name +
+                       "'.metering': no element named '" + e.stabilizer.metering + "'");
+  bool gg_found = false;
+  for (auto& c : s.chambers) gg_found = gg_found || (c.name == s.turbine.gas_generator && c.kind == ChamberKind::GasGenerator);
+  if (!gg_found) rd.fail(tu.get("gas_generator"), "turbine.gas_generator", "no gas_generator chamber named '" + s.turbine.gas_generator + "'");
+  return s;
+}
+
+namespace {
+toml::array schedule_array(const Schedule& s) {
+  toml::array a;
+  for (auto& [t, v] : s.points) a.push_back(toml::array{t, v});
+  return a;
+}
+}  // namespace
+
+std::string echo_engine(const EngineSpec& s) {
+  toml::table root;
+  root.insert("engine", toml::table{{"name", s.name}, {"combustion_table", s.table_path},
+                                    {"ambient_pressure_Pa", s.p_amb_Pa}, {"gravity_m_s2", s.g_m_s2},
+                                    {"laminar_transition_fraction", s.laminar_fraction}});
+  root.insert("simulation", toml::table{{"dt_s", s.simulation.dt_s}, {"t_end_s", s.simulation.t_end_s},
+                                        {"output_interval_s", s.simulation.output_interval_s}});
+  toml::table props;
+  for (auto& [k, v] : s.density) props.insert(k, toml::table{{"density_kg_m3", v}});
+  root.insert("propellants", props);
+  toml::array tanks;
+  for (auto& t : s.tanks) tanks.push_back(toml::table{{"name", t.name}, {"propellant", t.propellant}, {"pressure_Pa", t.pressure_Pa}});
+  root.insert("tank", tanks);
+  toml::array els;
+  for (auto& e : s.elements) {
+    toml::table t{{"name", e.name}, {"from", e.from}, {"to", e.to}, {"volume_m3", e.volume_m3}};
+    switch (e.type) {
+      case ElementType::Orifice: t.insert("type", "orifice"); t.insert("a_m2", e.a_m2); break;
+      case ElementType::Valve:
+        t.insert("type", "valve"); t.insert("a_m2", e.a_m2); t.insert("opening", schedule_array(e.opening)); break;
+      case ElementType::Pump:
+        t.insert("type", "pump");
+        t.insert("efficiency", e.pump.efficiency); t.insert("efficiency_curvature", e.pump.efficiency_curvature);
+        t.insert("q_p", e.pump.q_p); t.insert("blade_factor_Kz", e.pump.Kz);
+        t.insert("hydraulic_efficiency_zp", e.pump.eta_zp); t.insert("H_p_J_kg", e.pump.H_p);
+        t.insert("Q_p_m3_s", e.pump.Q_p);
+        break;
+      case ElementType::Stabilizer: {
+        auto& st = e.stabilizer;
+        t.insert("type", "stabilizer"); t.insert("a_m2", e.a_m2); t.insert("metering", st.metering);
+        t.insert("design_opening", st.design_opening); t.insert("diaphragm_area_m2", st.diaphragm_area_m2);
+        t.insert("stroke_m", st.stroke_m); t.insert("droop", st.droop);
+        t.insert("natural_frequency_Hz", st.natural_frequency_Hz); t.insert("damping_ratio", st.damping_ratio);
+        break;
+      }
+    }
+    els.push_back(t);
+  }
+  root.insert("element", els);
+  toml::array chs;
+  for (auto& c : s.chambers) {
+    toml::table t{{"name", c.name}, {"kind", c.kind == ChamberKind::ThrustChamber ? "thrust_chamber" : "gas_generator"},
+                  {"Lstar_m", c.Lstar_m}, {"delay_s", c.delay_s}, {"throat_area_m2", c.throat_area_m2},
+                  {"correction_T", c.corr_T}, {"correction_cstar", c.corr_cstar},
+                  {"correction_gamma", c.corr_gamma}, {"correction_R", c.corr_R}};
+    if (c.kind == ChamberKind::ThrustChamber) t.insert("area_ratio", c.area_ratio);
+    chs.push_back(t);
+  }
+  root.insert("chamber", chs);
+  root.insert("turbine", toml::table{{"mean_diameter_m", s.turbine.mean_diameter_m},
+                                     {"exit_pressure_Pa", s.turbine.exit_pressure_Pa},
+                                     {"efficiency_coefficients", toml::array{s.turbine.eta_c[0], s.turbine.eta_c[1], s.turbine.eta_c[2]}},
+                                     {"gas_generator", s.turbine.gas_generator}});
+  auto& st = s.starter;
+  root.insert("starter", toml::table{{"flow_kg_s", st.flow_kg_s}, {"ignition_s", st.ignition_s}, {"rise_s", st.rise_s},
+                                     {"burn_s", st.burn_s}, {"tailoff_s", st.tailoff_s}, {"T_K", st.T_K},
+                                     {"gamma", st.gamma}, {"R_J_kgK", st.R_J_kgK}, {"pressure_Pa", st.pressure_Pa},
+                                     {"throat_area_m2", st.throat_area_m2}});
+  root.insert("turbopump", toml::table{{"inertia_kg_m2", s.shaft.inertia_kg_m2},
+                                       {"design_speed_rad_s", s.shaft.design_speed_rad_s},
+                                       {"initial_speed_rad_s", s.shaft.initial_speed_rad_s},
+                                       {"min_speed_in_torque_rad_s", s.shaft.min_speed_in_torque_rad_s}});
+  auto num_table = [](const std::map<std::string, double>& m) {
+    toml::table t;
+    for (auto& [k, v] : m) t.insert(k, v);
+    return t;
+  };
+  root.insert("design", toml::table{{"node_pressure_Pa", num_table(s.design_node_pressure)},
+                                    {"chamber_pressure_Pa", num_table(s.design_chamber_pressure)},
+                                    {"injector_flow_kg_s", num_table(s.design_injector_flow)}});
+  if (!s.solver_options.empty()) {
+    toml::table so;
+    for (auto& [name, kv] : s.solver_options) {
+      toml::table t;
+      for (auto& [k, v] : kv) t.insert(k, v);
+      so.insert(name, t);
+    }
+    root.insert("solver", so);
+  }
+  std::ostringstream out;
+  out << "# Echo of " << s.source_path << " as read by lpesim, with defaults and derived (sized)\n"
+      << "# coefficients filled in. It reads back to the same engine.\n\n"
+      << toml::toml_formatter(root) << "\n";
+  return out.str();
+}
+
+}  // namespace lpesim::model

@@ -1,0 +1,650 @@
+#include "model/engine_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <stdexcept>
+
+#include "model/engine_input.hpp"
+
+namespace lpesim::model {
+namespace {
+
+struct PlainX {
+  const double* x;
+  const double* yv;
+  double u(int i) const { return x[i]; }
+  double y(int k) const { return yv[k]; }
+};
+
+}  // namespace
+
+EngineModel::EngineModel(EngineSpec sized_spec, CombustionTable table)
+    : spec_(std::move(sized_spec)), table_(std::move(table)) {
+  build();
+}
+
+int EngineModel::add_var(const std::string& name, const std::string& unit, double scale, double lo, double hi) {
+  vars_.push_back({name, unit, scale, lo, hi});
+  return static_cast<int>(vars_.size()) - 1;
+}
+
+int EngineModel::add_state(const std::string& name, const std::string& unit, double scale, double lo, double hi,
+                           double rate_time_s) {
+  states_.push_back({name, unit, scale, lo, hi});
+  rate_var_.push_back(add_var(name + "_rate", unit + "/s", scale / rate_time_s));
+  return static_cast<int>(states_.size()) - 1;
+}
+
+int EngineModel::add_eq(EqKind k, int comp, std::initializer_list<int> vars, std::initializer_list<int> sts,
+                        double scale, const std::string& name, int aux) {
+  Eq q;
+  q.kind = k;
+  q.comp = comp;
+  q.aux = aux;
+  for (int v : vars) {
+    if (v < 0) continue;
+    if (q.nv == kMaxEqVars) throw std::logic_error("equation " + name + " has too many unknowns");
+    q.v[q.nv++] = v;
+  }
+  for (int s : sts) {
+    if (s < 0) continue;
+    if (q.ns == kMaxEqStates) throw std::logic_error("equation " + name + " has too many states");
+    q.s[q.ns++] = s;
+  }
+  q.scale = scale;
+  eqs_.push_back(q);
+  eq_names_.push_back(name);
+  return static_cast<int>(eqs_.size()) - 1;
+}
+
+void EngineModel::build() {
+  const EngineSpec& s = spec_;
+  const double p_amb = s.p_amb_Pa;
+  std::map<std::string, int> node_index;
+  auto node = [&](const std::string& name) {
+    auto it = node_index.find(name);
+    if (it != node_index.end()) return it->second;
+    Node n;
+    n.name = name;
+    for (size_t i = 0; i < s.tanks.size(); ++i) if (s.tanks[i].name == name) n.tank = static_cast<int>(i);
+    for (size_t i = 0; i < s.chambers.size(); ++i) if (s.chambers[i].name == name) n.chamber = static_cast<int>(i);
+    nd_.push_back(n);
+    return node_index[name] = static_cast<int>(nd_.size()) - 1;
+  };
+  for (auto& t : s.tanks) node(t.name);
+  el_.resize(s.elements.size());
+  for (size_t i = 0; i < s.elements.size(); ++i) {
+    Elem& e = el_[i];
+    e.spec = &s.elements[i];
+    e.node_from = node(e.spec->from);
+    e.node_to = node(e.spec->to);
+    if (nd_[e.node_to].tank >= 0) throw InputError(s.source_path + ":" + std::to_string(e.spec->line) + ": element '" + e.spec->name + "' flows into a tank");
+    if (nd_[e.node_to].in_elem >= 0 && nd_[e.node_to].chamber < 0)
+      throw InputError(s.source_path + ":" + std::to_string(e.spec->line) + ": node '" + e.spec->to + "' has two inflows; liquid networks must be trees");
+    if (nd_[e.node_to].chamber < 0) nd_[e.node_to].in_elem = static_cast<int>(i);
+    nd_[e.node_from].out_elems.push_back(static_cast<int>(i));
+    e.rho = s.density.at(e.spec->propellant);
+    e.m_s = std::max(e.spec->design_flow_kg_s, 0.1);
+    e.m_t = s.laminar_fraction * e.spec->design_flow_kg_s;
+    e.dp_s = std::max(std::abs(e.spec->design_dp_Pa), 1e4);
+  }
+  for (auto& n : nd_)
+    if (n.tank < 0 && n.chamber < 0 && n.out_elems.empty())
+      throw InputError(s.source_path + ": node '" + n.name + "' is a dead end (no element leaves it, and it is no chamber)");
+  // Liquid order: breadth-first from the tanks ("following the liquid").
+  for (size_t t = 0; t < nd_.size(); ++t) {
+    if (nd_[t].tank < 0) continue;
+    std::vector<int> q = nd_[t].out_elems;
+    for (size_t h = 0; h < q.size(); ++h) {
+      order_.push_back(q[h]);
+      for (int o : nd_[el_[q[h]].node_to].out_elems) q.push_back(o);
+    }
+  }
+  if (order_.size() != el_.size()) throw InputError(s.source_path + ": some elements are not reachable from a tank");
+  // Dry-node pressure: the chambers downstream.
+
+  // ---- states ----
+  const double w_d = s.shaft.design_speed_rad_s;
+  w_state_ = add_state("turbopump.omega_rad_s", "rad/s", w_d, 0.0, 5.0 * w_d, 1.0);
+  w_rate_ = rate_var_.back();
+  ch_.resize(s.chambers.size());
+  for (size_t i = 0; i < s.chambers.size(); ++i) {
+    Chamber& c = ch_[i];
+    c.spec = &s.chambers[i];
+    c.p_state = add_state(c.spec->name + ".p_Pa", "Pa", c.spec->design_pressure_Pa, p_amb, 3.0 * c.spec->design_pressure_Pa, 0.01);
+    c.prate = rate_var_.back();
+    c.Vc = c.spec->Lstar_m * c.spec->throat_area_m2;
+  }
+  for (auto& n : nd_) if (n.chamber >= 0) n.p_s = ch_[n.chamber].spec->design_pressure_Pa;
+  std::function<void(int, std::vector<int>&)> downstream = [&](int ni, std::vector<int>& out) {
+    if (nd_[ni].chamber >= 0) {
+      int st = ch_[nd_[ni].chamber].p_state;
+      if (std::find(out.begin(), out.end(), st) == out.end()) out.push_back(st);
+      return;
+    }
+    for (int o : nd_[ni].out_elems) downstream(el_[o].node_to, out);
+  };
+  for (size_t ni = 0; ni < nd_.size(); ++ni) downstream(static_cast<int>(ni), nd_[ni].term_states);
+
+  // ---- liquid network: per element, then per node ----
+  for (int i : order_) {
+    Elem& e = el_[i];
+    const ElementSpec& es = *e.spec;
+    const std::string& nm = es.name;
+    const double m_s = e.m_s, lim = 20.0 * m_s;
+    e.m_in = add_var(nm + ".mdot_in_kg_s", "kg/s", m_s, -lim, lim);
+    if (es.volume_m3 > 0) {
+      e.m_out = add_var(nm + ".mdot_out_kg_s", "kg/s", m_s, -lim, lim);
+      e.fill_state = add_state(nm + ".fill", "1", 1.0, 0.0, 1.0, es.volume_m3 * e.rho / m_s);
+      e.fill_rate = rate_var_.back();
+    } else {
+      e.m_out = e.m_in;
+    }
+    e.dp = add_var(nm + (es.type == ElementType::Pump ? ".dp_rise_Pa" : ".dp_Pa"), "Pa", e.dp_s, -50.0 * e.dp_s, 50.0 * e.dp_s);
+    if (es.type == ElementType::Valve || es.type == ElementType::Stabilizer) {
+      e.opening = add_var(nm + ".opening", "1", 1.0, 0.0, 1.0);
+      e.area = add_var(nm + ".area_eff_m2", "m^2", es.a_m2, 0.0, 1.0);
+    }
+    if (es.type == ElementType::Stabilizer) {
+      const auto& st = es.stabilizer;
+      double wn = 2 * M_PI * st.natural_frequency_Hz, F = st.spring_N_m * st.stroke_m / st.droop;
+      e.x_state = add_state(nm + ".x_m", "m", st.stroke_m, 0.0, st.stroke_m, 1.0 / wn);
+      e.xrate = rate_var_.back();
+      e.v_state = add_state(nm + ".v_m_s", "m/s", st.stroke_m * wn, -1e3, 1e3, 1.0 / wn);
+      e.vrate = rate_var_.back();
+      e.Fp = add_var(nm + ".force_pressure_N", "N", F);
+      e.Fs = add_var(nm + ".force_spring_N", "N", F);
+      e.Fd = add_var(nm + ".force_damping_N", "N", F);
+    }
+    if (es.type == ElementType::Pump) {
+      const auto& p = es.pump;
+      e.Q = add_var(nm + ".Q_m3_s", "m^3/s", p.Q_p, -20 * p.Q_p, 20 * p.Q_p);
+      e.H = add_var(nm + ".head_J_kg", "J/kg", p.H_p);
+      e.acoef = add_var(nm + ".a_coef_J_kg", "J/kg", p.H_p);
+      e.bcoef = add_var(nm + ".b_coef_J_s_kg_m3", "J s/(kg m^3)", std::abs(p.B) * p.w_p + 1e-12);
+      e.eta = add_var(nm + ".eta", "1", p.efficiency, 0.0, 1.0);
+      double P = m_s * p.H_p / p.efficiency;
+      e.phyd = add_var(nm + ".power_hydraulic_W", "W", P * p.efficiency);
+      e.power = add_var(nm + ".power_W", "W", P);
+      e.torque = add_var(nm + ".torque_N_m", "N m", P / p.w_p);
+    }
+  }
+  for (size_t ni = 0; ni < nd_.size(); ++ni) {
+    Node& n = nd_[ni];
+    if (n.tank >= 0 || n.chamber >= 0) continue;
+    n.p_s = std::max(s.design_node_pressure.count(n.name) ? s.design_node_pressure.at(n.name) : p_amb, p_amb);
+    n.p_var = add_var(n.name + ".p_Pa", "Pa", n.p_s, -10.0 * n.p_s, 20.0 * n.p_s);
+  }
+  auto pref = [&](int ni) {
+    PRef r;
+    const Node& n = nd_[ni];
+    if (n.tank >= 0) r.value = s.tanks[n.tank].pressure_Pa;
+    else if (n.chamber >= 0) r.state = ch_[n.chamber].p_state;
+    else r.var = n.p_var;
+    return r;
+  };
+  for (auto& e : el_) { e.p_in = pref(e.node_from); e.p_out = pref(e.node_to); }
+  // Equations of the network, with each element's march order recorded for the graph view.
+  net_.elements.resize(el_.size());
+  network_eq_.clear();
+  for (int i : order_) {
+    Elem& e = el_[i];
+    const ElementSpec& es = *e.spec;
+    const std::string& nm = es.name;
+    NetworkElement& ne = net_.elements[i];
+    ne.name = nm;
+    ne.from = e.node_from;
+    ne.to = e.node_to;
+    ne.m_in = e.m_in;
+    ne.m_out = e.m_out;
+    ne.dp = e.dp;
+    if (es.type == ElementType::Valve || es.type == ElementType::Stabilizer) {
+      add_eq(EqKind::ValveOpening, i, {e.opening}, {e.x_state}, 1.0, nm + ": opening (schedule or diaphragm)");
+      add_eq(EqKind::ValveArea, i, {e.area, e.opening}, {}, es.a_m2, nm + ": effective area Cd*A");
+    }
+    if (es.type == ElementType::Pump) {
+      const auto& p = es.pump;
+      add_eq(EqKind::PumpA, i, {e.acoef}, {w_state_}, p.H_p, nm + ": Eq. 2 a = A w^2");
+      add_eq(EqKind::PumpB, i, {e.bcoef}, {w_state_}, std::abs(p.B) * p.w_p + 1e-12, nm + ": Eq. 5 b = B w");
+      int qe = add_eq(EqKind::PumpQ, i, {e.Q, e.m_in}, {}, p.Q_p, nm + ": Q = mdot/rho");
+      int he = add_eq(EqKind::PumpHead, i, {e.H, e.acoef, e.bcoef, e.Q}, {}, p.H_p, nm + ": Eq. 1 head");
+      ne.internal = {{qe, e.Q}, {he, e.H}};
+      ne.flow_eq = add_eq(EqKind::PumpRise, i, {e.m_in, e.dp, e.H}, {}, e.dp_s, nm + ": pressure rise = rho H");
+    } else {
+      ne.flow_eq = add_eq(EqKind::Orifice, i, {e.m_in, e.dp, e.area}, {}, e.m_s * (e.m_s + e.m_t), nm + ": Eq. 26 orifice law");
+    }
+    ne.dp_eq = add_eq(EqKind::DpDef, i, {e.dp, e.p_in.var, e.p_out.var}, {e.p_in.state, e.p_out.state}, e.dp_s, nm + ": pressure drop definition");
+    if (e.fill_state >= 0) {
+      ne.outflow_eq = add_eq(EqKind::Outflow, i, {e.m_out, e.m_in}, {}, e.m_s, nm + ": outflow (assumption 18)");
+      add_eq(EqKind::FillRate, i, {e.fill_rate, e.m_in}, {}, e.m_s / (e.rho * es.volume_m3), nm + ": Eq. 27 fill rate");
+    }
+    if (es.type == ElementType::Pump) {
+      const auto& p = es.pump;
+      add_eq(EqKind::PumpEta, i, {e.eta, e.Q}, {w_state_}, 1.0, nm + ": efficiency(Q/w)");
+      add_eq(EqKind::PumpPhyd, i, {e.phyd, e.m_in, e.H}, {}, vars_[e.phyd].scale, nm + ": hydraulic power");
+      add_eq(EqKind::PumpPower, i, {e.power, e.phyd, e.eta}, {}, vars_[e.power].scale, nm + ": shaft power");
+      add_eq(EqKind::PumpTorque, i, {e.torque, e.power}, {w_state_}, vars_[e.torque].scale, nm + ": Eq. 13 torque");
+      (void)p;
+    }
+  }
+  net_.nodes.resize(nd_.size());
+  for (size_t ni = 0; ni < nd_.size(); ++ni) {
+    Node& n = nd_[ni];
+    NetworkNode& nn = net_.nodes[ni];
+    nn.name = n.name;
+    nn.boundary = n.tank >= 0 || n.chamber >= 0;
+    nn.source = n.tank >= 0;
+    nn.in_elem = n.in_elem;
+    nn.out_elems = n.out_elems;
+    nn.p_var = n.p_var;
+    if (nn.boundary) continue;
+    if (n.out_elems.size() + 2 > kMaxEqVars) throw InputError(s.source_path + ": node '" + n.name + "' divides into too many branches");
+    Eq q;
+    q.kind = EqKind::NodeBalance;
+    q.comp = static_cast<int>(ni);
+    q.v[q.nv++] = n.p_var;
+    q.v[q.nv++] = el_[n.in_elem].m_out;
+    for (int o : n.out_elems) q.v[q.nv++] = el_[o].m_in;
+    for (int st : n.term_states) if (q.ns < kMaxEqStates) q.s[q.ns++] = st;
+    q.scale = el_[n.in_elem].m_s;
+    eqs_.push_back(q);
+    eq_names_.push_back(n.name + ": mass balance (dry: downstream pressure)");
+    n.eq = nn.eq = static_cast<int>(eqs_.size()) - 1;
+  }
+  // Stabilizer diaphragm, once the metering element's drop exists.
+  for (size_t i = 0; i < el_.size(); ++i) {
+    Elem& e = el_[i];
+    if (e.spec->type != ElementType::Stabilizer) continue;
+    for (auto& m : el_) if (m.spec->name == e.spec->stabilizer.metering) e.meter_dp = m.dp;
+    const auto& st = e.spec->stabilizer;
+    double F = vars_[e.Fp].scale, wn = 2 * M_PI * st.natural_frequency_Hz;
+    int ii = static_cast<int>(i);
+    add_eq(EqKind::StabFp, ii, {e.Fp, e.meter_dp}, {}, F, e.spec->name + ": diaphragm pressure force");
+    add_eq(EqKind::StabFs, ii, {e.Fs}, {e.x_state}, F, e.spec->name + ": spring force");
+    add_eq(EqKind::StabFd, ii, {e.Fd}, {e.v_state}, F, e.spec->name + ": damping force");
+    add_eq(EqKind::StabXRate, ii, {e.xrate}, {e.v_state}, st.stroke_m * wn, e.spec->name + ": dx/dt = v");
+    add_eq(EqKind::StabVRate, ii, {e.vrate, e.Fs, e.Fp, e.Fd}, {}, F / st.mass_kg, e.spec->name + ": diaphragm motion");
+  }
+
+  // ---- chambers ----
+  for (size_t ci = 0; ci < ch_.size(); ++ci) {
+    Chamber& c = ch_[ci];
+    const ChamberSpec& cs = *c.spec;
+    const std::string& nm = cs.name;
+    for (size_t i = 0; i < el_.size(); ++i) {
+      if (el_[i].spec->to != nm) continue;
+      int& slot = el_[i].spec->propellant == "ox" ? c.ox_inj : c.fu_inj;
+      if (slot >= 0) throw InputError(s.source_path + ": chamber '" + nm + "' has two injectors of one propellant; merge them");
+      slot = static_cast<int>(i);
+    }
+    if (c.ox_inj < 0 || c.fu_inj < 0) throw InputError(s.source_path + ": chamber '" + nm + "' needs an ox and a fuel injector");
+    GasProperties g = table_.at(cs.design_pressure_Pa, cs.design_of);
+    double md = cs.design_flow_kg_s, mo = el_[c.ox_inj].m_s, mf = el_[c.fu_inj].m_s;
+    c.m_ox_del = add_var(nm + ".mdot_ox_delayed_kg_s", "kg/s", mo);
+    c.m_fu_del = add_var(nm + ".mdot_fu_delayed_kg_s", "kg/s", mf);
+    c.m_in = add_var(nm + ".mdot_in_kg_s", "kg/s", md);
+    c.of = add_var(nm + ".of", "1", cs.design_of, 0.0, 100.0);
+    c.T = add_var(nm + ".T_K", "K", g.T_K * cs.corr_T);
+    c.cstar = add_var(nm + ".cstar_m_s", "m/s", g.cstar_m_s * cs.corr_cstar);
+    c.k = add_var(nm + ".gamma", "1", g.gamma);
+    c.R = add_var(nm + ".R_J_kgK", "J/(kg K)", g.R_J_kgK);
+    c.Gam = add_var(nm + ".Gamma", "1", 0.65);
+    c.m_out = add_var(nm + ".mdot_out_kg_s", "kg/s", md);
+    c.m_gas = add_var(nm + ".gas_mass_kg", "kg", cs.design_pressure_Pa * c.Vc / (g.R_J_kgK * g.T_K));
+    c.mrate = add_var(nm + ".gas_mass_rate_kg_s", "kg/s", md);
+    int ii = static_cast<int>(ci);
+    if (cs.delay_s > 0) {
+      delays_.push_back({el_[c.ox_inj].m_in, cs.delay_s});
+      delays_.push_back({el_[c.fu_inj].m_in, cs.delay_s});
+    }
+    add_eq(EqKind::Delayed, ii, {c.m_ox_del, el_[c.ox_inj].m_in}, {}, mo, nm + ": delayed ox inflow (Eq. 23, tau)", 0);
+    add_eq(EqKind::Delayed, ii, {c.m_fu_del, el_[c.fu_inj].m_in}, {}, mf, nm + ": delayed fuel inflow (Eq. 23, tau)", 1);
+    add_eq(EqKind::ChIn, ii, {c.m_in, c.m_ox_del, c.m_fu_del}, {}, md, nm + ": Eq. 15 inflow");
+    add_eq(EqKind::ChOF, ii, {c.of, c.m_ox_del, c.m_fu_del}, {}, cs.design_of, nm + ": mixture ratio");
+    const char* pn[4] = {"T", "c*", "k", "R"};
+    const int out[4] = {c.T, c.cstar, c.k, c.R};
+    for (int a = 0; a < 4; ++a)
+      add_eq(EqKind::ChProp, ii, {out[a], c.of}, {c.p_state}, vars_[out[a]].scale, nm + ": table " + pn[a] + "(p, O/F)", a);
+    add_eq(EqKind::ChGammaFn, ii, {c.Gam, c.k}, {}, 1.0, nm + ": Eq. 21 Gamma(k)");
+    add_eq(EqKind::ChOut, ii, {c.m_out, c.cstar, c.m_in}, {c.p_state}, md, nm + ": Eq. 16 throat flow");
+    add_eq(EqKind::ChGasMass, ii, {c.m_gas, c.R, c.T}, {c.p_state}, vars_[c.m_gas].scale, nm + ": Eq. 17 gas mass");
+    add_eq(EqKind::ChMassRate, ii, {c.mrate, c.m_in, c.m_out}, {}, md, nm + ": Eq. 15 mass accumulation");
+    add_eq(EqKind::ChPRate, ii, {c.prate, c.Gam, c.cstar, c.mrate}, {}, vars_[c.prate].scale, nm + ": Eq. 22 pressure rate");
+    if (cs.kind == ChamberKind::ThrustChamber) {
+      double Me = gas::supersonic_mach(cs.area_ratio, g.gamma);
+      c.Me = add_var(nm + ".exit_mach", "1", Me, 1.0, 20.0);
+      c.pe = add_var(nm + ".exit_pressure_Pa", "Pa", cs.design_pressure_Pa * gas::exit_pressure_ratio(Me, g.gamma));
+      c.Cf = add_var(nm + ".thrust_coefficient", "1", 1.6);
+      c.F = add_var(nm + ".thrust_N", "N", std::max(cs.design_thrust_N, 1e3));
+      c.Isp = add_var(nm + ".isp_m_s", "m/s", 2500.0);
+      add_eq(EqKind::ChMach, ii, {c.Me, c.k}, {}, cs.area_ratio, nm + ": nozzle area-Mach relation");
+      add_eq(EqKind::ChPe, ii, {c.pe, c.Me, c.k}, {c.p_state}, vars_[c.pe].scale, nm + ": nozzle exit pressure");
+      add_eq(EqKind::ChCf, ii, {c.Cf, c.k, c.pe}, {c.p_state}, 1.0, nm + ": thrust coefficient");
+      add_eq(EqKind::ChThrust, ii, {c.F, c.Cf}, {c.p_state}, vars_[c.F].scale, nm + ": thrust F = Cf p A_t");
+      add_eq(EqKind::ChIsp, ii, {c.Isp, c.F, c.m_out}, {}, 2500.0, nm + ": specific impulse");
+    }
+  }
+
+  // ---- turbine, starter, shaft ----
+  const double u_d = 0.5 * s.turbine.mean_diameter_m * w_d;
+  u_ = add_var("turbine.u_m_s", "m/s", u_d);
+  add_eq(EqKind::TurbU, -1, {u_}, {w_state_}, u_d, "turbine: u = (D4/2) w");
+  m3_ = add_var("starter.mdot_kg_s", "kg/s", std::max(s.starter.flow_kg_s, 0.1));
+  p3_ = add_var("starter.p_Pa", "Pa", s.starter.pressure_Pa);
+  cstar3_ = std::sqrt(s.starter.R_J_kgK * s.starter.T_K) / gas::Gamma(s.starter.gamma);
+  add_eq(EqKind::StarterFlow, -1, {m3_}, {}, vars_[m3_].scale, "starter: flow profile");
+  add_eq(EqKind::StarterP, -1, {p3_, m3_}, {}, s.starter.pressure_Pa, "starter: chamber pressure");
+  double P_d = 0;
+  for (auto& e : el_) if (e.power >= 0) P_d += vars_[e.power].scale;
+  int gg = -1;
+  for (size_t ci = 0; ci < ch_.size(); ++ci) if (ch_[ci].spec->name == s.turbine.gas_generator) gg = static_cast<int>(ci);
+  for (int src : {gg, -1}) {
+    Stage st;
+    st.chamber = src;
+    std::string nm = src >= 0 ? "turbine.gg" : "turbine.starter";
+    int si = static_cast<int>(st_.size());
+    st.W = add_var(nm + ".work_J_kg", "J/kg", 1e6);
+    st.C = add_var(nm + ".spouting_velocity_m_s", "m/s", 1400.0);
+    st.ratio = add_var(nm + ".velocity_ratio", "1", 0.25);
+    st.eta = add_var(nm + ".eta", "1", 0.5);
+    st.power = add_var(nm + ".power_W", "W", P_d);
+    st.torque = add_var(nm + ".torque_N_m", "N m", P_d / w_d);
+    st_.push_back(st);
+    if (src >= 0) {
+      const Chamber& c = ch_[src];
+      add_eq(EqKind::StWork, si, {st.W, c.k, c.R, c.T}, {c.p_state}, 1e6, nm + ": Eq. 11 adiabatic work");
+      add_eq(EqKind::StPower, si, {st.power, c.m_out, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
+    } else {
+      add_eq(EqKind::StWork, si, {st.W, p3_}, {}, 1e6, nm + ": Eq. 11 adiabatic work");
+      add_eq(EqKind::StPower, si, {st.power, m3_, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
+    }
+    add_eq(EqKind::StSpout, si, {st.C, st.W}, {}, 1400.0, nm + ": C = sqrt(2 W)");
+    add_eq(EqKind::StRatio, si, {st.ratio, u_, st.C}, {}, 0.25, nm + ": u/C");
+    add_eq(EqKind::StEta, si, {st.eta, st.ratio}, {}, 0.5, nm + ": Eq. 12 efficiency");
+    add_eq(EqKind::StTorque, si, {st.torque, st.power}, {w_state_}, P_d / w_d, nm + ": Eq. 10 torque");
+  }
+  P_turb_ = add_var("turbine.power_W", "W", P_d);
+  add_eq(EqKind::TurbPower, -1, {P_turb_, st_[0].power, st_[1].power}, {}, P_d, "turbine: total power");
+  TQ_net_ = add_var("shaft.torque_net_N_m", "N m", P_d / w_d);
+  {
+    Eq q;
+    q.kind = EqKind::ShaftNet;
+    q.v[q.nv++] = TQ_net_;
+    for (auto& st : st_) q.v[q.nv++] = st.torque;
+    for (auto& e : el_) if (e.torque >= 0) q.v[q.nv++] = e.torque;
+    q.scale = P_d / w_d;
+    eqs_.push_back(q);
+    eq_names_.push_back("shaft: net torque TQ2 + TQ3 - TQ5 - TQ6");
+  }
+  add_eq(EqKind::ShaftRate, -1, {w_rate_, TQ_net_}, {}, vars_[w_rate_].scale, "shaft: Eq. 9");
+
+  // ---- engine-level performance ----
+  double mo = 0, mf = 0;
+  for (auto& e : el_) {
+    if (nd_[e.node_from].tank < 0) continue;
+    int idx = static_cast<int>(&e - el_.data());
+    (e.spec->propellant == "ox" ? tank_elems_ox_ : tank_elems_fu_).push_back(idx);
+    (e.spec->propellant == "ox" ? mo : mf) += e.m_s;
+  }
+  of_e_ = add_var("engine.of", "1", mf > 0 ? mo / mf : 1.0);
+  isp_e_ = add_var("engine.isp_m_s", "m/s", 2500.0);
+  {
+    Eq q;
+    q.kind = EqKind::EngOF;
+    q.v[q.nv++] = of_e_;
+    for (int i : tank_elems_ox_) q.v[q.nv++] = el_[i].m_in;
+    for (int i : tank_elems_fu_) q.v[q.nv++] = el_[i].m_in;
+    q.scale = vars_[of_e_].scale;
+    eqs_.push_back(q);
+    eq_names_.push_back("engine: overall mixture ratio");
+    Eq r = q;
+    r.kind = EqKind::EngIsp;
+    r.v[0] = isp_e_;
+    for (auto& c : ch_) if (c.F >= 0 && r.nv < kMaxEqVars) r.v[r.nv++] = c.F;
+    r.scale = 2500.0;
+    eqs_.push_back(r);
+    eq_names_.push_back("engine: specific impulse incl. the gas generator flow");
+  }
+
+  if (eqs_.size() != vars_.size())
+    throw std::logic_error("model is not square: " + std::to_string(eqs_.size()) + " equations, " +
+                           std::to_string(vars_.size()) + " unknowns");
+  network_eq_.assign(eqs_.size(), 0);
+  for (auto& ne : net_.elements) {
+    for (int q : {ne.flow_eq, ne.dp_eq, ne.outflow_eq}) if (q >= 0) network_eq_[q] = 1;
+    for (auto& [q, v] : ne.internal) network_eq_[q] = 1;
+  }
+  for (auto& nn : net_.nodes) if (nn.eq >= 0) network_eq_[nn.eq] = 1;
+}
+
+std::vector<std::pair<int, int>> EngineModel::definitions() const {
+  std::vector<std::pair<int, int>> d;
+  for (size_t i = 0; i < eqs_.size(); ++i)
+    if (!network_eq_[i]) d.push_back({static_cast<int>(i), eqs_[i].v[0]});
+  return d;
+}
+
+int EngineModel::find_unknown(const std::string& name) const {
+  for (size_t i = 0; i < vars_.size(); ++i) if (vars_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+int EngineModel::find_state(const std::string& name) const {
+  for (size_t i = 0; i < states_.size(); ++i) if (states_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+Mode EngineModel::mode_from_states(const double* y) const {
+  Mode m;
+  m.active.assign(el_.size(), 0);
+  m.filled.assign(el_.size(), 0);
+  m.wet.assign(nd_.size(), 0);
+  m.lit.assign(ch_.size(), 0);
+  for (size_t n = 0; n < nd_.size(); ++n) m.wet[n] = nd_[n].tank >= 0;
+  for (int i : order_) {  // liquid order: an element's inlet is settled before it
+    const Elem& e = el_[i];
+    m.active[i] = m.wet[e.node_from];
+    m.filled[i] = m.active[i] && (e.fill_state < 0 || y[e.fill_state] >= 1.0);
+    if (nd_[e.node_to].chamber < 0) m.wet[e.node_to] = m.filled[i];
+  }
+  for (size_t c = 0; c < ch_.size(); ++c) m.lit[c] = m.active[ch_[c].ox_inj] && m.active[ch_[c].fu_inj];
+  return m;
+}
+
+void EngineModel::apply_limits(double* y) const {
+  for (size_t k = 0; k < states_.size(); ++k) y[k] = std::clamp(y[k], states_[k].lower, states_[k].upper);
+  // A diaphragm at its stop does not keep moving into it.
+  for (auto& e : el_) {
+    if (e.x_state < 0) continue;
+    double x = y[e.x_state], v = y[e.v_state], stroke = e.spec->stabilizer.stroke_m;
+    if ((x <= 0.0 && v < 0.0) || (x >= stroke && v > 0.0)) y[e.v_state] = 0.0;
+  }
+}
+
+std::vector<double> EngineModel::initial_states() const {
+  std::vector<double> y(states_.size(), 0.0);
+  y[w_state_] = spec_.shaft.initial_speed_rad_s;
+  for (auto& c : ch_) y[c.p_state] = spec_.p_amb_Pa;
+  for (auto& e : el_)
+    if (e.x_state >= 0) y[e.x_state] = e.spec->stabilizer.stroke_m;  // spring holds it open at rest
+  return y;
+}
+
+double EngineModel::design_time() const {
+  double t = 0;
+  for (double k : breakpoints()) t = std::max(t, k);
+  return t + 1.0;
+}
+
+std::vector<double> EngineModel::breakpoints() const {
+  std::vector<double> b = spec_.starter.kinks();
+  for (auto& e : spec_.elements)
+    if (e.type == ElementType::Valve)
+      for (double k : e.opening.kinks()) b.push_back(k);
+  std::sort(b.begin(), b.end());
+  b.erase(std::unique(b.begin(), b.end()), b.end());
+  return b;
+}
+
+namespace {
+// Explicit definitions evaluated in sweeps until they settle (they form a DAG); the nozzle's
+// implicit Mach relation is left at its guess, which is its design value.
+void sweep(const EngineModel& m, double* x, const double* y, const Context& c) {
+  auto defs = m.definitions();
+  for (auto& ne : m.network().elements) defs.insert(defs.begin(), ne.internal.begin(), ne.internal.end());
+  for (int pass = 0; pass < 12; ++pass)
+    for (auto& [eq, var] : defs) m.solve_for(eq, var, x, y, c);
+}
+}  // namespace
+
+std::vector<double> EngineModel::initial_unknowns() const {
+  std::vector<double> x(vars_.size(), 0.0), y = initial_states();
+  for (size_t i = 0; i < vars_.size(); ++i)
+    if (vars_[i].lower > 0) x[i] = vars_[i].lower;
+  for (auto& n : nd_) if (n.p_var >= 0) x[n.p_var] = spec_.p_amb_Pa;
+  for (auto& c : ch_) if (c.Me >= 0) x[c.Me] = vars_[c.Me].scale;
+  Mode md = mode_from_states(y.data());
+  Context c{&md, 0.0, nullptr};
+  std::vector<double> zeros(delays_.size() + 2 * ch_.size(), 0.0);
+  c.delayed = zeros.data();
+  sweep(*this, x.data(), y.data(), c);
+  return x;
+}
+
+std::vector<double> EngineModel::design_states() const {
+  std::vector<double> y(states_.size(), 1.0);
+  y[w_state_] = spec_.shaft.design_speed_rad_s;
+  for (auto& c : ch_) y[c.p_state] = c.spec->design_pressure_Pa;
+  for (auto& e : el_) {
+    if (e.x_state < 0) continue;
+    y[e.x_state] = e.spec->stabilizer.design_opening * e.spec->stabilizer.stroke_m;
+    y[e.v_state] = 0.0;
+  }
+  return y;
+}
+
+std::vector<double> EngineModel::design_unknowns() const {
+  std::vector<double> x(vars_.size(), 0.0), y = design_states();
+  for (auto& e : el_) {
+    x[e.m_in] = x[e.m_out] = e.spec->design_flow_kg_s;
+    x[e.dp] = std::abs(e.spec->design_dp_Pa);
+  }
+  for (auto& n : nd_) if (n.p_var >= 0) x[n.p_var] = spec_.design_node_pressure.at(n.name);
+  for (auto& c : ch_) if (c.Me >= 0) x[c.Me] = gas::supersonic_mach(c.spec->area_ratio, table_.at(c.spec->design_pressure_Pa, c.spec->design_of).gamma * c.spec->corr_gamma);
+  Mode md = mode_from_states(y.data());
+  std::vector<double> delayed(2 * ch_.size(), 0.0);
+  for (size_t ci = 0; ci < ch_.size(); ++ci) {
+    delayed[2 * ci] = el_[ch_[ci].ox_inj].spec->design_flow_kg_s;
+    delayed[2 * ci + 1] = el_[ch_[ci].fu_inj].spec->design_flow_kg_s;
+  }
+  Context c{&md, design_time(), delayed.data()};
+  sweep(*this, x.data(), y.data(), c);
+  return x;
+}
+
+double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
+  return residual<double>(eqs_[i], PlainX{x, y}, c);
+}
+
+void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
+  PlainX X{x, y};
+  const int n = static_cast<int>(eqs_.size());
+  for (int i = 0; i < n; ++i) r[i] = residual<double>(eqs_[i], X, c);
+}
+
+bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Context& c) const {
+  const Eq& q = eqs_[i];
+  PlainX X{x, y};
+  const Mode& md = *c.mode;
+  auto linear = [&](double coef) {  // r = (... + coef * x_var) / scale
+    x[var] -= residual<double>(q, X, c) * q.scale / coef;
+    return true;
+  };
+  switch (q.kind) {
+    case EqKind::DpDef: {
+      const Elem& e = el_[q.comp];
+      double sgn = e.spec->type == ElementType::Pump ? -1.0 : 1.0;
+      if (var == e.dp) return linear(-1.0);
+      if (var == e.p_in.var) return linear(sgn);
+      if (var == e.p_out.var) return linear(-sgn);
+      return false;
+    }
+    case EqKind::Orifice: {
+      const Elem& e = el_[q.comp];
+      if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
+      double a = e.area >= 0 ? x[e.area] : e.spec->a_m2;
+      if (var == e.dp) {
+        if (a <= 0) return false;
+        x[var] = orifice::dp_from_flow(x[e.m_in], a, e.rho, e.m_t);
+        return true;
+      }
+      if (var == e.m_in) { x[var] = orifice::flow_from_dp(x[e.dp], a, e.rho, e.m_t); return true; }
+      return false;
+    }
+    case EqKind::PumpRise: {
+      const Elem& e = el_[q.comp];
+      if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
+      if (var == e.dp) { x[var] = e.rho * x[e.H]; return true; }
+      if (var == e.H) { x[var] = x[e.dp] / e.rho; return true; }
+      return false;
+    }
+    case EqKind::Outflow: {
+      const Elem& e = el_[q.comp];
+      if (var == e.m_out) return linear(1.0);
+      if (var == e.m_in && md.filled[q.comp]) return linear(-1.0);
+      return false;
+    }
+    case EqKind::NodeBalance: {
+      const Node& n = nd_[q.comp];
+      if (!md.wet[q.comp]) return var == n.p_var ? linear(el_[n.in_elem].m_s / n.p_s) : false;
+      if (var == el_[n.in_elem].m_out) return linear(1.0);
+      for (int o : n.out_elems) if (var == el_[o].m_in) return linear(-1.0);
+      return false;
+    }
+    case EqKind::PumpQ: {
+      const Elem& e = el_[q.comp];
+      if (var == e.Q) return linear(1.0);
+      if (var == e.m_in) return linear(-1.0 / e.rho);
+      return false;
+    }
+    case EqKind::ChMach: return false;
+    default:
+      if (var != q.v[0]) return false;
+      return linear(1.0);
+  }
+}
+
+std::vector<EngineModel::HistoryColumn> EngineModel::history_columns() const {
+  std::vector<HistoryColumn> h;
+  h.push_back({"omega_rad_s", -1, w_state_});
+  for (auto& c : ch_) {
+    std::string tag = c.spec->kind == ChamberKind::ThrustChamber ? "cc" : "gg";
+    h.push_back({"p_" + tag + "_Pa", -1, c.p_state});
+  }
+  for (auto& c : ch_) {
+    std::string tag = c.spec->kind == ChamberKind::ThrustChamber ? "cc" : "gg";
+    h.push_back({"mdot_ox_" + tag + "_kg_s", el_[c.ox_inj].m_in, -1});
+    h.push_back({"mdot_fu_" + tag + "_kg_s", el_[c.fu_inj].m_in, -1});
+  }
+  for (auto& e : el_) if (e.Q >= 0) h.push_back({std::string("mdot_") + (e.spec->propellant == "ox" ? "ox" : "fu") + "_pump_kg_s", e.m_in, -1});
+  for (auto& e : el_) if (e.Q >= 0) h.push_back({std::string("p_") + (e.spec->propellant == "ox" ? "ox" : "fu") + "_pump_out_Pa", e.p_out.var, -1});
+  h.push_back({"power_turbine_W", P_turb_, -1});
+  for (auto& e : el_) if (e.Q >= 0) h.push_back({std::string("power_") + (e.spec->propellant == "ox" ? "ox" : "fu") + "_pump_W", e.power, -1});
+  for (auto& c : ch_) if (c.F >= 0) h.push_back({"thrust_N", c.F, -1});
+  h.push_back({"starter_mdot_kg_s", m3_, -1});
+  for (auto& c : ch_) {
+    std::string tag = c.spec->kind == ChamberKind::ThrustChamber ? "cc" : "gg";
+    h.push_back({"T_" + tag + "_K", c.T, -1});
+    h.push_back({"of_" + tag, c.of, -1});
+  }
+  for (size_t k = 0; k < states_.size(); ++k) {
+    if (static_cast<int>(k) == w_state_) continue;
+    bool chamber = false;
+    for (auto& c : ch_) chamber = chamber || c.p_state == static_cast<int>(k);
+    if (!chamber) h.push_back({states_[k].name, -1, static_cast<int>(k)});
+  }
+  return h;
+}
+
+}  // namespace lpesim::model

@@ -15,8 +15,6 @@ template <class T>
 T abs_of(const T& x) { return value_of(x) < 0.0 ? T(-x) : x; }
 
 template <class T>
-T max_of(const T& a, const T& b) { return value_of(a) >= value_of(b) ? a : b; }
-template <class T>
 T max_of(const T& a, double b) { return value_of(a) >= b ? a : T(b); }
 template <class T>
 T min_of(const T& a, double b) { return value_of(a) <= b ? a : T(b); }

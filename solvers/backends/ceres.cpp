@@ -1,5 +1,260 @@
-// Placeholder until the adapter lands (issue 3).
+// ceres-lm and ceres-dogleg: Ceres Solver's trust-region least-squares minimisers applied to
+// min 0.5 |r(z)|^2, with the exact sparse Jacobian of the model.
+//
+// One residual block per equation, one size-1 parameter block per unknown, each residual block
+// tied to the unknowns of its row of the sparsity pattern: that is what makes Ceres see (and
+// SPARSE_NORMAL_CHOLESKY exploit) the model's sparsity. One dense block would hide it. The
+// model evaluates all residuals at once, so an EvaluationCallback evaluates the whole system
+// once per point and the cost functions only hand out their row.
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <memory>
+#include <string>
+#include <vector>
+
 #include "solvers/backends/backends.hpp"
+#include "solvers/backends/scaled_problem.hpp"
+
 namespace lpesim::solvers {
-std::vector<BackendInfo> ceres_backends() { return {}; }
+namespace {
+
+struct CeresConfig {
+  std::string name;
+  double tolerance = 1e-8;
+  ceres::Solver::Options options;
+  std::string fallback_note;  // non-empty if the requested linear solver was unavailable
+};
+
+class CeresSolver final : public AlgebraicSolver {
+ public:
+  explicit CeresSolver(CeresConfig cfg) : cfg_(std::move(cfg)), context_(ceres::Context::Create()) {
+    cfg_.options.callbacks.push_back(&stop_);
+  }
+  ~CeresSolver() override {
+    problem_.reset();  // before the cost functions, context and callback it points to
+    delete context_;
+  }
+  CeresSolver(const CeresSolver&) = delete;
+  CeresSolver& operator=(const CeresSolver&) = delete;
+
+  std::string name() const override { return cfg_.name; }
+
+  SolveReport solve(AlgebraicSystem& system, double* x) override {
+    SolveReport rep;
+    bool rebuilt = false;
+    const double* z0 = nullptr;
+    if (lsq::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return note(rep);
+    if (rebuilt || !problem_) build();
+
+    std::copy(z0, z0 + P_.n(), z_.begin());
+    eval_ok_ = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(cfg_.options, problem_.get(), &summary);
+
+    double norm = P_.finish(z_.data(), x, rep);
+    rep.iterations = std::max(0, summary.num_successful_steps) + std::max(0, summary.num_unsuccessful_steps);
+    rep.linear_solves = std::max(0, summary.num_linear_solves);
+    std::string lib = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " + summary.message;
+    if (rep.converged) {
+      // Ceres' own words are noise when we cut it short: we abort its evaluations once solved.
+      rep.reason = P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib);
+    } else if (summary.termination_type == ceres::NO_CONVERGENCE) {
+      rep.reason = P_.describe_failure(norm, false, "max_iterations (" +
+                                                        std::to_string(cfg_.options.max_num_iterations) +
+                                                        ") reached; " + lib);
+    } else {
+      rep.reason = P_.describe_failure(norm, summary.termination_type == ceres::CONVERGENCE, lib);
+    }
+    return note(rep);
+  }
+
+ private:
+  // The shared evaluation: Ceres has copied the point into z_ (our parameter blocks) before
+  // calling this. Once a solution is captured every further evaluation fails on purpose: that
+  // makes Ceres stop at once instead of computing a Jacobian we would throw away.
+  struct Prepare final : ceres::EvaluationCallback {
+    CeresSolver* s = nullptr;
+    void PrepareForEvaluation(bool jacobians, bool /*new_point*/) override {
+      s->r_ = s->j_ = nullptr;
+      s->eval_ok_ = false;
+      if (s->P_.solved()) return;
+      s->r_ = s->P_.residual(s->z_.data());
+      if (!s->r_) return;
+      if (jacobians) {
+        if (s->P_.solved()) return;
+        s->j_ = s->P_.jacobian(s->z_.data());
+        if (!s->j_) return;
+      }
+      s->eval_ok_ = true;
+    }
+  };
+
+  // The case an evaluation cannot catch: a solution captured at a step Ceres then rejects.
+  struct StopWhenSolved final : ceres::IterationCallback {
+    const lsq::ScaledProblem* P = nullptr;
+    ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+      return P->solved() ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
+    }
+  };
+
+  // Residual row `row`. block_of[k - first] is the parameter block (among this row's) that
+  // pattern entry k belongs to; duplicate columns in the pattern are summed, because Ceres
+  // refuses a residual block that names a parameter block twice.
+  class EquationCost final : public ceres::CostFunction {
+   public:
+    EquationCost(const CeresSolver* s, int row, int first, std::vector<int> block_of, int nblocks)
+        : s_(s), row_(row), first_(first), block_of_(std::move(block_of)) {
+      set_num_residuals(1);
+      mutable_parameter_block_sizes()->assign(nblocks, 1);
+    }
+    bool Evaluate(double const* const* /*parameters*/, double* residuals, double** jacobians) const override {
+      if (!s_->eval_ok_) return false;
+      residuals[0] = s_->r_[row_];
+      if (jacobians) {
+        if (!s_->j_) return false;
+        const int nb = static_cast<int>(parameter_block_sizes().size());
+        for (int b = 0; b < nb; ++b)
+          if (jacobians[b]) jacobians[b][0] = 0.0;
+        for (size_t e = 0; e < block_of_.size(); ++e) {
+          double* jb = jacobians[block_of_[e]];
+          if (jb) jb[0] += s_->j_[first_ + static_cast<int>(e)];
+        }
+      }
+      return true;
+    }
+
+   private:
+    const CeresSolver* s_;
+    int row_, first_;
+    std::vector<int> block_of_;
+  };
+
+  void build() {
+    problem_.reset();
+    costs_.clear();
+    const int n = P_.n();
+    const SparsityPattern& p = P_.pattern();
+    z_.assign(n, 0.0);  // never resized again: Ceres keeps pointers into it
+    prepare_.s = this;
+    stop_.P = &P_;
+
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.evaluation_callback = &prepare_;
+    po.context = context_;
+    problem_ = std::make_unique<ceres::Problem>(po);
+
+    std::vector<double*> blocks;
+    for (int i = 0; i < n; ++i) {
+      blocks.clear();
+      std::vector<int> block_of;
+      for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) {
+        double* b = &z_[p.col[k]];
+        auto it = std::find(blocks.begin(), blocks.end(), b);
+        block_of.push_back(static_cast<int>(it - blocks.begin()));
+        if (it == blocks.end()) blocks.push_back(b);
+      }
+      // An equation that depends on nothing still needs a parameter block in Ceres.
+      if (blocks.empty()) blocks.push_back(&z_[std::min(i, n - 1)]);
+      costs_.push_back(std::make_unique<EquationCost>(this, i, p.row_ptr[i], std::move(block_of),
+                                                      static_cast<int>(blocks.size())));
+      problem_->AddResidualBlock(costs_.back().get(), nullptr, blocks.data(), static_cast<int>(blocks.size()));
+    }
+    const std::vector<double>& lz = P_.lower_z();
+    const std::vector<double>& uz = P_.upper_z();
+    for (int j = 0; j < n; ++j) {
+      if (!problem_->HasParameterBlock(&z_[j])) continue;
+      if (std::isfinite(lz[j])) problem_->SetParameterLowerBound(&z_[j], 0, lz[j]);
+      if (std::isfinite(uz[j])) problem_->SetParameterUpperBound(&z_[j], 0, uz[j]);
+    }
+  }
+
+  SolveReport& note(SolveReport& rep) const {
+    if (!cfg_.fallback_note.empty()) rep.reason += " [" + cfg_.fallback_note + "]";
+    return rep;
+  }
+
+  CeresConfig cfg_;
+  ceres::Context* context_;  // owned; reused so that Ceres does not create one per Solve
+  lsq::ScaledProblem P_;
+  Prepare prepare_;
+  StopWhenSolved stop_;
+  std::vector<double> z_;
+  std::vector<std::unique_ptr<EquationCost>> costs_;
+  std::unique_ptr<ceres::Problem> problem_;
+  const double* r_ = nullptr;
+  const double* j_ = nullptr;
+  bool eval_ok_ = false;
+};
+
+std::vector<OptionDoc> ceres_docs(bool dogleg) {
+  std::vector<OptionDoc> d = {
+      lsq::tolerance_doc(),
+      {"max_iterations", "50", "cap on trust-region iterations (Ceres max_num_iterations)"},
+      {"linear_solver", "sparse_normal_cholesky",
+       "Ceres linear solver (any Ceres name, e.g. dense_qr, dense_normal_cholesky); falls back to dense_qr, "
+       "noted in the reason, if the build lacks it"},
+      {"function_tolerance", "1e-14", "Ceres relative cost-change stop; tight so that `tolerance` decides"},
+      {"gradient_tolerance", "1e-14", "Ceres projected-gradient max-norm stop; tight so that `tolerance` decides"},
+      {"parameter_tolerance", "1e-14", "Ceres relative step stop; tight so that `tolerance` decides"},
+      {"initial_trust_region_radius", "1e4", "initial trust-region radius, in scaled unknowns"},
+  };
+  if (dogleg) d.push_back({"dogleg_type", "traditional_dogleg", "traditional_dogleg or subspace_dogleg"});
+  return d;
+}
+
+BackendInfo ceres_info(bool dogleg) {
+  BackendInfo b;
+  b.name = dogleg ? "ceres-dogleg" : "ceres-lm";
+  b.kind = BackendKind::Algebraic;
+  b.summary = dogleg ? "Ceres Solver trust-region dogleg on 0.5|r|^2, exact sparse Jacobian, bounds respected"
+                     : "Ceres Solver Levenberg-Marquardt on 0.5|r|^2, exact sparse Jacobian, bounds respected";
+  b.options = ceres_docs(dogleg);
+  const std::string name = b.name;
+  const std::vector<OptionDoc> docs = b.options;
+  b.make = [name, docs, dogleg](const OptionMap& opts) -> std::unique_ptr<AlgebraicSolver> {
+    opts.check_known(name, docs);
+    CeresConfig c;
+    c.name = name;
+    c.tolerance = lsq::checked_positive(opts, "tolerance", 1e-8);
+    ceres::Solver::Options& o = c.options;
+    o.minimizer_type = ceres::TRUST_REGION;
+    o.trust_region_strategy_type = dogleg ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
+    if (dogleg) {
+      std::string t = opts.get_string("dogleg_type", "traditional_dogleg");
+      if (!ceres::StringToDoglegType(t, &o.dogleg_type))
+        throw OptionError("option 'dogleg_type': '" + t + "' is not traditional_dogleg or subspace_dogleg");
+    }
+    o.max_num_iterations = lsq::checked_count(opts, "max_iterations", 50, 1);
+    o.function_tolerance = lsq::checked_nonnegative(opts, "function_tolerance", 1e-14);
+    o.gradient_tolerance = lsq::checked_nonnegative(opts, "gradient_tolerance", 1e-14);
+    o.parameter_tolerance = lsq::checked_nonnegative(opts, "parameter_tolerance", 1e-14);
+    o.initial_trust_region_radius = lsq::checked_positive(opts, "initial_trust_region_radius", 1e4);
+    o.logging_type = ceres::SILENT;
+    o.minimizer_progress_to_stdout = false;
+    o.num_threads = 1;
+    std::string ls = opts.get_string("linear_solver", "sparse_normal_cholesky");
+    if (!ceres::StringToLinearSolverType(ls, &o.linear_solver_type))
+      throw OptionError("option 'linear_solver': '" + ls + "' is not a Ceres linear solver type");
+    if (o.initial_trust_region_radius > o.max_trust_region_radius)
+      throw OptionError("option 'initial_trust_region_radius': above Ceres' maximum radius");
+    std::string why;
+    if (!o.IsValid(&why)) {
+      if (opts.values().count("linear_solver")) throw OptionError("option 'linear_solver': " + why);
+      ceres::LinearSolverType wanted = o.linear_solver_type;
+      o.linear_solver_type = ceres::DENSE_QR;
+      std::string why2;
+      if (!o.IsValid(&why2)) throw OptionError(name + ": invalid Ceres options: " + why2);
+      c.fallback_note = std::string("DENSE_QR: ") + ceres::LinearSolverTypeToString(wanted) + " unavailable: " + why;
+    }
+    return std::make_unique<CeresSolver>(std::move(c));
+  };
+  return b;
+}
+
+}  // namespace
+
+std::vector<BackendInfo> ceres_backends() { return {ceres_info(false), ceres_info(true)}; }
+
 }  // namespace lpesim::solvers

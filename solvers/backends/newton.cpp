@@ -1,5 +1,522 @@
-// Placeholder until the adapter lands (issue 3).
+// The `newton` and `broyden` back ends: Newton-type iterations written here, on Eigen::SparseLU.
+//
+// Both work in scaled unknowns z = x / variable_scales() and globalise with the same
+// backtracking line search on f(z) = 0.5 |r(z)|_2^2: a trial step z + lambda d is accepted when
+// f(z + lambda d) <= (1 - 2 armijo lambda) f(z), the Armijo condition with the slope -2 f(z) that
+// the linear model B d = -r predicts (exact for Newton, where B = J; for Broyden it is the
+// model's slope, so a direction that is not a descent direction of the true f fails the search
+// and triggers a Jacobian refresh). Backtracking takes the minimiser of the quadratic through
+// f(z), that slope and f(z + lambda d), kept within [0.1, 0.5] lambda; a non-finite residual at a
+// trial point counts as no decrease (lambda / 10). The search gives up below min_step.
+//
+// broyden is "good" Broyden on the inverse, in product form (Kelley, Iterative Methods for Linear
+// and Nonlinear Equations, ch. 7): H_k = (I + w_{k-1} s_{k-1}^T) ... (I + w_0 s_0^T) J0^{-1},
+// w = (s - H y) / (s^T H y), with J0^{-1} applied through the sparse LU of an exact Jacobian. No
+// dense matrix is formed: one application costs one sparse triangular solve plus 4 m n flops for
+// m stored updates, and each iteration needs only one application (H_k y = H_k r_new + d_k).
+#include <Eigen/SparseCore>
+#include <Eigen/SparseLU>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "solvers/backends/backends.hpp"
+#include "solvers/backends/scaled_unknowns.hpp"
+
 namespace lpesim::solvers {
-std::vector<BackendInfo> newton_backends() { return {}; }
+namespace {
+
+using nwt::sci;
+using nwt::ScaledUnknowns;
+using Clock = std::chrono::steady_clock;
+
+// The pattern's CSR values scattered into a fixed column-major matrix, so that SparseLU's
+// symbolic analysis is done once per pattern and only the numeric factorisation per Jacobian.
+class SparseJacobianLU {
+ public:
+  void build(const SparsityPattern& p) {
+    const int n = p.rows;
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(p.nnz());
+    for (int i = 0; i < n; ++i)
+      for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) t.emplace_back(i, p.col[k], 0.0);
+    A_.resize(n, n);
+    A_.setFromTriplets(t.begin(), t.end());  // merges duplicated entries of the pattern
+    A_.makeCompressed();
+    pos_.assign(p.nnz(), 0);
+    for (int i = 0; i < n; ++i)
+      for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) {
+        const int c = p.col[k];
+        const int* rows = A_.innerIndexPtr();
+        const int* b = rows + A_.outerIndexPtr()[c];
+        const int* e = rows + A_.outerIndexPtr()[c + 1];
+        pos_[k] = static_cast<int>(std::lower_bound(b, e, i) - rows);
+      }
+    lu_.analyzePattern(A_);
+    analyzed_ = lu_.info() == Eigen::Success;
+    b_.resize(n);
+    x_.resize(n);
+  }
+
+  bool factorize(const double* csr_values, std::string& why) {
+    if (!analyzed_) {
+      why = "Eigen::SparseLU could not analyse the pattern: " + lu_.lastErrorMessage();
+      return false;
+    }
+    double* v = A_.valuePtr();
+    std::fill(v, v + A_.nonZeros(), 0.0);
+    for (size_t k = 0; k < pos_.size(); ++k) v[pos_[k]] += csr_values[k];
+    lu_.factorize(A_);
+    if (lu_.info() != Eigen::Success) {
+      why = "Eigen::SparseLU: " + lu_.lastErrorMessage();
+      return false;
+    }
+    return true;
+  }
+
+  void solve(const double* b, double* x) {
+    const int n = static_cast<int>(b_.size());
+    for (int i = 0; i < n; ++i) b_[i] = b[i];
+    x_ = lu_.solve(b_);
+    for (int i = 0; i < n; ++i) x[i] = x_[i];
+  }
+
+ private:
+  Eigen::SparseMatrix<double> A_;
+  std::vector<int> pos_;
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu_;
+  bool analyzed_ = false;
+  Eigen::VectorXd b_, x_;
+};
+
+double half_sq(const std::vector<double>& r) {
+  double s = 0.0;
+  for (double v : r) s += v * v;
+  return 0.5 * s;
+}
+
+double dot(const double* a, const double* b, int n) {
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) s += a[i] * b[i];
+  return s;
+}
+
+struct LineSearchOptions {
+  bool enabled = true;
+  double armijo = 1e-4;
+  double min_step = 1e-10;
+};
+
+struct LineSearchOutcome {
+  bool ok = false;
+  double lambda = 1.0;
+  int backtracks = 0;
+  std::string why;  // on failure
+};
+
+// From (z, r) along d; on success (zt, rt) hold the accepted point.
+LineSearchOutcome line_search(ScaledUnknowns& P, const LineSearchOptions& o, const std::vector<double>& z,
+                              const std::vector<double>& r, const std::vector<double>& d, std::vector<double>& zt,
+                              std::vector<double>& rt) {
+  const int n = P.n();
+  const double f0 = half_sq(r);
+  LineSearchOutcome out;
+  double lambda = 1.0;
+  for (;;) {
+    for (int i = 0; i < n; ++i) zt[i] = z[i] + lambda * d[i];
+    const bool finite = P.residual(zt.data(), rt.data());
+    if (!o.enabled) {
+      out.ok = finite;
+      out.lambda = 1.0;
+      if (!finite) out.why = "residual not finite after the full step";
+      return out;
+    }
+    double ft = finite ? half_sq(rt) : std::numeric_limits<double>::infinity();
+    if (finite && ft <= (1.0 - 2.0 * o.armijo * lambda) * f0) {
+      out.ok = true;
+      out.lambda = lambda;
+      return out;
+    }
+    double next;
+    if (!std::isfinite(ft)) {
+      next = 0.1 * lambda;
+    } else {
+      // Quadratic through phi(0) = f0, phi'(0) = -2 f0, phi(lambda) = ft.
+      const double c = (ft - f0 + 2.0 * f0 * lambda) / (lambda * lambda);
+      next = c > 0.0 ? f0 / c : 0.5 * lambda;
+      next = std::clamp(next, 0.1 * lambda, 0.5 * lambda);
+    }
+    ++out.backtracks;
+    if (next < o.min_step) {
+      out.ok = false;
+      out.lambda = lambda;
+      out.why = "line search failed: no sufficient decrease of 0.5|r|^2 (armijo " + sci(o.armijo) +
+                ") after " + std::to_string(out.backtracks) + " backtracks, next step fraction " + sci(next) +
+                " < min_step " + sci(o.min_step);
+      return out;
+    }
+    lambda = next;
+  }
+}
+
+SolveReport invalid_system(const std::string& why) {
+  SolveReport rep;
+  rep.converged = false;
+  rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
+  rep.reason = "invalid system: " + why;
+  return rep;
+}
+
+void finish(ScaledUnknowns& P, const std::vector<double>& z, const std::vector<double>& r, double* x,
+            double tolerance, Clock::time_point t0, SolveReport& rep) {
+  const int n = P.n();
+  rep.residual_norm = max_norm(r.data(), n);
+  rep.converged = rep.residual_norm <= tolerance;  // false for NaN
+  P.to_x(z.data(), x);
+  rep.residual_evaluations = P.nres;
+  rep.jacobian_evaluations = P.njac;
+  rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string converged_words(double norm, double tol, int it) {
+  return "|r|max " + sci(norm) + " <= tolerance " + sci(tol) + " after " + std::to_string(it) + " iterations";
+}
+
+// ---------------------------------------------------------------------------------------------
+struct NewtonConfig {
+  double tolerance = 1e-8;
+  int max_iterations = 50;
+  LineSearchOptions ls;
+};
+
+class NewtonSolver final : public AlgebraicSolver {
+ public:
+  explicit NewtonSolver(NewtonConfig c) : c_(c) {}
+  std::string name() const override { return "newton"; }
+
+  SolveReport solve(AlgebraicSystem& system, double* x) override {
+    const auto t0 = Clock::now();
+    auto bound = P_.bind(system);
+    if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
+    const int n = P_.n();
+    if (bound == ScaledUnknowns::Bind::Rebuilt) {
+      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &negr_}) v->assign(n, 0.0);
+      jv_.assign(P_.nnz(), 0.0);
+      lu_.build(P_.pattern());
+    }
+    P_.reset_counters();
+    P_.to_z(x, z_.data());
+
+    SolveReport rep;
+    int it = 0, nsolve = 0;
+    std::string why;
+    if (!P_.residual(z_.data(), r_.data())) {
+      why = "residual not finite at the initial guess";
+    } else {
+      for (;;) {
+        const double rn = max_norm(r_.data(), n);
+        if (rn <= c_.tolerance) {
+          why = converged_words(rn, c_.tolerance, it);
+          break;
+        }
+        if (it >= c_.max_iterations) {
+          why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn);
+          break;
+        }
+        const std::string at = " at iteration " + std::to_string(it + 1);
+        if (!P_.jacobian(z_.data(), jv_.data())) {
+          why = "Jacobian not finite" + at;
+          break;
+        }
+        std::string lu_why;
+        if (!lu_.factorize(jv_.data(), lu_why)) {
+          why = "Jacobian factorisation failed" + at + " (" + lu_why + ")";
+          break;
+        }
+        for (int i = 0; i < n; ++i) negr_[i] = -r_[i];
+        lu_.solve(negr_.data(), d_.data());
+        ++nsolve;
+        if (!nwt::all_finite(d_.data(), n)) {
+          why = "Newton step not finite" + at + " (Jacobian numerically singular)";
+          break;
+        }
+        ++it;
+        LineSearchOutcome ls = line_search(P_, c_.ls, z_, r_, d_, zt_, rt_);
+        if (!ls.ok) {
+          why = ls.why + at + "; |r|max " + sci(rn);
+          break;
+        }
+        std::swap(z_, zt_);
+        std::swap(r_, rt_);
+      }
+    }
+    finish(P_, z_, r_, x, c_.tolerance, t0, rep);
+    rep.iterations = it;
+    rep.linear_solves = nsolve;
+    rep.reason = why;
+    return rep;
+  }
+
+ private:
+  NewtonConfig c_;
+  ScaledUnknowns P_;
+  SparseJacobianLU lu_;
+  std::vector<double> z_, r_, d_, zt_, rt_, negr_, jv_;
+};
+
+// ---------------------------------------------------------------------------------------------
+struct BroydenConfig {
+  double tolerance = 1e-8;
+  int max_iterations = 50;
+  LineSearchOptions ls;
+  bool jacobian_on_failure = true;
+  bool reuse_jacobian_across_solves = false;
+  int max_updates = 30;
+};
+
+class BroydenSolver final : public AlgebraicSolver {
+ public:
+  explicit BroydenSolver(BroydenConfig c) : c_(c) {}
+  std::string name() const override { return "broyden"; }
+
+  SolveReport solve(AlgebraicSystem& system, double* x) override {
+    const auto t0 = Clock::now();
+    auto bound = P_.bind(system);
+    if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
+    const int n = P_.n();
+    if (bound == ScaledUnknowns::Bind::Rebuilt) {
+      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &q_, &hy_, &s_, &tmp_}) v->assign(n, 0.0);
+      jv_.assign(P_.nnz(), 0.0);
+      W_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
+      S_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
+      lu_.build(P_.pattern());
+      have_lu_ = false;
+      m_ = 0;
+    }
+    if (!c_.reuse_jacobian_across_solves) have_lu_ = false;
+    P_.reset_counters();
+    nsolve_ = 0;
+    P_.to_z(x, z_.data());
+
+    SolveReport rep;
+    int it = 0, restarts = 0;
+    bool fresh = false;      // H is J^{-1} at the current point, with no update on top
+    bool have_dir = false;   // d_ = -H r_ for the current H and point
+    std::string why;
+    if (!P_.residual(z_.data(), r_.data())) {
+      why = "residual not finite at the initial guess";
+    } else {
+      for (;;) {
+        const double rn = max_norm(r_.data(), n);
+        if (rn <= c_.tolerance) {
+          why = converged_words(rn, c_.tolerance, it) + restart_words(restarts);
+          break;
+        }
+        if (it >= c_.max_iterations) {
+          why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn) +
+                restart_words(restarts);
+          break;
+        }
+        const std::string at = " at iteration " + std::to_string(it + 1);
+        if (!have_lu_) {
+          if (!refresh(why)) {
+            why += at;
+            break;
+          }
+          fresh = true;
+          have_dir = false;
+        }
+        if (!have_dir) {
+          apply_h(r_.data(), d_.data());
+          for (int i = 0; i < n; ++i) d_[i] = -d_[i];
+          have_dir = true;
+        }
+        if (!nwt::all_finite(d_.data(), n)) {
+          if (c_.jacobian_on_failure && !fresh) {
+            have_lu_ = false;
+            ++restarts;
+            continue;
+          }
+          why = "step not finite" + at + " (Jacobian numerically singular)";
+          break;
+        }
+        LineSearchOutcome ls = line_search(P_, c_.ls, z_, r_, d_, zt_, rt_);
+        if (!ls.ok) {
+          if (c_.jacobian_on_failure && !fresh) {
+            have_lu_ = false;  // restart from an exact Jacobian at the current point
+            ++restarts;
+            continue;
+          }
+          why = ls.why + at + (fresh ? " with a Jacobian just computed" : " (jacobian_on_failure is off)") +
+                "; |r|max " + sci(rn) + restart_words(restarts);
+          break;
+        }
+        ++it;
+        fresh = false;
+        for (int i = 0; i < n; ++i) s_[i] = ls.lambda * d_[i];
+        std::swap(z_, zt_);
+        std::swap(r_, rt_);
+        if (m_ == c_.max_updates) {
+          have_lu_ = false;  // storage full: restart at the new point
+          ++restarts;
+          continue;
+        }
+        // q = H_k r_new; H_k y = q - H_k r_old = q + d.
+        apply_h(r_.data(), q_.data());
+        for (int i = 0; i < n; ++i) hy_[i] = q_[i] + d_[i];
+        const double den = dot(s_.data(), hy_.data(), n);
+        const double scale = std::sqrt(dot(s_.data(), s_.data(), n) * dot(hy_.data(), hy_.data(), n));
+        if (std::isfinite(den) && std::abs(den) > 1e-12 * scale) {
+          double* w = &W_[static_cast<size_t>(m_) * n];
+          double* s = &S_[static_cast<size_t>(m_) * n];
+          for (int i = 0; i < n; ++i) {
+            w[i] = (s_[i] - hy_[i]) / den;
+            s[i] = s_[i];
+          }
+          ++m_;
+          const double sq = dot(s, q_.data(), n);
+          for (int i = 0; i < n; ++i) d_[i] = -(q_[i] + w[i] * sq);
+        } else {
+          // s nearly orthogonal to H y: the update would blow up, keep H_k.
+          for (int i = 0; i < n; ++i) d_[i] = -q_[i];
+        }
+        have_dir = true;
+      }
+    }
+    finish(P_, z_, r_, x, c_.tolerance, t0, rep);
+    rep.iterations = it;
+    rep.linear_solves = nsolve_;
+    rep.reason = why;
+    return rep;
+  }
+
+ private:
+  static std::string restart_words(int restarts) {
+    return restarts ? " (" + std::to_string(restarts) + " Jacobian restarts)" : "";
+  }
+
+  bool refresh(std::string& why) {
+    m_ = 0;
+    have_lu_ = false;
+    if (!P_.jacobian(z_.data(), jv_.data())) {
+      why = "Jacobian not finite";
+      return false;
+    }
+    std::string lu_why;
+    if (!lu_.factorize(jv_.data(), lu_why)) {
+      why = "Jacobian factorisation failed (" + lu_why + ")";
+      return false;
+    }
+    have_lu_ = true;
+    return true;
+  }
+
+  // out = H v, applying J0^{-1} first and then the updates oldest first.
+  void apply_h(const double* v, double* out) {
+    const int n = P_.n();
+    lu_.solve(v, out);
+    ++nsolve_;
+    for (int k = 0; k < m_; ++k) {
+      const double* w = &W_[static_cast<size_t>(k) * n];
+      const double* s = &S_[static_cast<size_t>(k) * n];
+      const double a = dot(s, out, n);
+      for (int i = 0; i < n; ++i) out[i] += a * w[i];
+    }
+  }
+
+  BroydenConfig c_;
+  ScaledUnknowns P_;
+  SparseJacobianLU lu_;
+  bool have_lu_ = false;
+  int m_ = 0, nsolve_ = 0;
+  std::vector<double> W_, S_;
+  std::vector<double> z_, r_, d_, zt_, rt_, q_, hy_, s_, tmp_, jv_;
+};
+
+// ---------------------------------------------------------------------------------------------
+std::vector<OptionDoc> line_search_docs() {
+  return {
+      {"line_search", "true", "backtracking line search on 0.5|r|^2 (false: full steps)"},
+      {"armijo", "1e-4", "sufficient-decrease constant of the Armijo test, in (0, 1)"},
+      {"min_step", "1e-10", "smallest step fraction lambda tried before the line search fails"},
+  };
+}
+
+LineSearchOptions read_line_search(const OptionMap& o) {
+  LineSearchOptions ls;
+  ls.enabled = o.get_bool("line_search", true);
+  ls.armijo = nwt::fraction_option(o, "armijo", 1e-4);
+  ls.min_step = nwt::fraction_option(o, "min_step", 1e-10);
+  return ls;
+}
+
+std::vector<OptionDoc> newton_docs() {
+  std::vector<OptionDoc> d = {nwt::tolerance_doc(), nwt::max_iterations_doc()};
+  for (auto& o : line_search_docs()) d.push_back(o);
+  return d;
+}
+
+std::vector<OptionDoc> broyden_docs() {
+  std::vector<OptionDoc> d = newton_docs();
+  d.push_back({"jacobian_on_failure", "true",
+               "when the line search fails (or the step is not finite) with an updated matrix, recompute the "
+               "exact Jacobian at the current point and retry"});
+  d.push_back({"reuse_jacobian_across_solves", "false",
+               "true: start a solve from the factorised Jacobian and the rank-one updates left by the previous "
+               "solve; false: exact Jacobian at the start of every solve"});
+  d.push_back({"max_updates", "30",
+               "rank-one updates stored (2 vectors each) before the Jacobian is recomputed at the current point"});
+  return d;
+}
+
+}  // namespace
+
+std::vector<BackendInfo> newton_backends() {
+  std::vector<BackendInfo> v;
+  {
+    BackendInfo b;
+    b.name = "newton";
+    b.kind = BackendKind::Algebraic;
+    b.summary = "Newton, exact Jacobian every iteration, Eigen SparseLU, Armijo backtracking on 0.5|r|^2";
+    b.options = newton_docs();
+    b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
+      o.check_known("newton", docs);
+      NewtonConfig c;
+      c.tolerance = nwt::positive_option(o, "tolerance", 1e-8);
+      c.max_iterations = nwt::count_option(o, "max_iterations", 50, 1);
+      c.ls = read_line_search(o);
+      return std::make_unique<NewtonSolver>(c);
+    };
+    v.push_back(std::move(b));
+  }
+  {
+    BackendInfo b;
+    b.name = "broyden";
+    b.kind = BackendKind::Algebraic;
+    b.summary =
+        "good Broyden on the inverse (product form over a sparse LU of an exact Jacobian), line search, "
+        "Jacobian restarts";
+    b.options = broyden_docs();
+    b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
+      o.check_known("broyden", docs);
+      BroydenConfig c;
+      c.tolerance = nwt::positive_option(o, "tolerance", 1e-8);
+      c.max_iterations = nwt::count_option(o, "max_iterations", 50, 1);
+      c.ls = read_line_search(o);
+      c.jacobian_on_failure = o.get_bool("jacobian_on_failure", true);
+      c.reuse_jacobian_across_solves = o.get_bool("reuse_jacobian_across_solves", false);
+      c.max_updates = nwt::count_option(o, "max_updates", 30, 1);
+      return std::make_unique<BroydenSolver>(c);
+    };
+    v.push_back(std::move(b));
+  }
+  return v;
+}
+
 }  // namespace lpesim::solvers

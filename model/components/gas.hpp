@@ -1,0 +1,64 @@
+#pragma once
+// Gas relations of the chambers, turbine and nozzle.
+#include <cmath>
+
+#include "model/scalar.hpp"
+
+namespace lpesim::model::gas {
+
+// Eq. 21: Gamma(k) = sqrt(k) (2/(k+1))^((k+1)/(2(k-1))).
+template <class T>
+T Gamma(const T& k) {
+  using std::pow; using std::sqrt;
+  return sqrt(k) * pow(2.0 / (k + 1.0), (k + 1.0) / (2.0 * (k - 1.0)));
+}
+
+// Eq. 11: adiabatic work of the expansion p -> p_exit; zero when there is no pressure ratio.
+template <class T>
+T adiabatic_work(const T& k, const T& R, const T& Tgas, const T& p, double p_exit) {
+  using std::pow;
+  if (value_of(p) <= p_exit) return T(0.0);
+  return k / (k - 1.0) * R * Tgas * (1.0 - pow(p_exit / p, (k - 1.0) / k));
+}
+
+// Eq. 12 generalised: eta = c0 + c1 (u/C) + c2 (u/C)^2, not below zero.
+template <class T>
+T turbine_efficiency(const T& ratio, const double c[3]) {
+  return max_of(c[0] + c[1] * ratio + c[2] * ratio * ratio, 0.0);
+}
+
+// Isentropic area ratio A/A* at Mach M.
+template <class T>
+T area_ratio(const T& M, const T& k) {
+  using std::pow;
+  return pow(2.0 / (k + 1.0) * (1.0 + 0.5 * (k - 1.0) * M * M), (k + 1.0) / (2.0 * (k - 1.0))) / M;
+}
+
+template <class T>
+T exit_pressure_ratio(const T& M, const T& k) {
+  using std::pow;
+  return pow(1.0 + 0.5 * (k - 1.0) * M * M, -k / (k - 1.0));
+}
+
+// Thrust coefficient with the pressure term: Cf = Gamma sqrt(2k/(k-1) (1 - pe_pc^((k-1)/k))) + (pe_pc - pa_pc) eps.
+template <class T>
+T thrust_coefficient(const T& k, const T& pe_pc, double eps, const T& pa_pc) {
+  using std::pow; using std::sqrt;
+  return Gamma(k) * sqrt(2.0 * k / (k - 1.0) * (1.0 - pow(pe_pc, (k - 1.0) / k))) + (pe_pc - pa_pc) * eps;
+}
+
+// Supersonic exit Mach number of a nozzle of area ratio eps (plain Newton, for sizing and guesses).
+inline double supersonic_mach(double eps, double k) {
+  double M = 2.0 + std::log(eps);
+  for (int i = 0; i < 60; ++i) {
+    double f = area_ratio(M, k) - eps, h = 1e-7 * M;
+    double d = (area_ratio(M + h, k) - area_ratio(M - h, k)) / (2 * h);
+    double step = f / d;
+    M -= step;
+    if (M < 1.0001) M = 1.0001;
+    if (std::abs(step) < 1e-14 * M) break;
+  }
+  return M;
+}
+
+}  // namespace lpesim::model::gas

@@ -1,0 +1,37 @@
+#pragma once
+// Centrifugal pump, Eqs. (1)-(8) and (13). H is the specific energy g*H_m (J/kg), which makes
+// Eqs. (3), (6), (8) dimensionally consistent; then H(Q_p, w_p) = (0.97 + 0.325 - 0.296) H_p
+// = 0.999 H_p.
+#include "model/scalar.hpp"
+
+namespace lpesim::model::pump {
+
+struct Coefficients {
+  double A, B, C;  // Eqs. 3, 6, 8: a = A w^2, b = B w, c = C
+};
+
+inline Coefficients coefficients(double H_p, double Q_p, double w_p, double q_p) {
+  double h = H_p / (w_p * w_p), qw = Q_p / w_p;
+  return {(0.97 + 0.8 * q_p) * h, (0.325 - 0.8 * q_p) * h / qw, 0.296 * h / (qw * qw)};
+}
+
+// Eq. 4 solved for the impeller exit geometry b2 tan(beta2) that gives q_p.
+inline double b2_tan_beta2(double q_p, double H_p, double Q_p, double w_p, double Kz, double eta_zp) {
+  const double pi = 3.14159265358979323846;
+  return (1.0 / q_p - 1.0) * Q_p * w_p * Kz * eta_zp / (2.0 * pi * H_p);
+}
+
+// Eq. 1 (times g): H = a + b Q - c Q^2.
+template <class T>
+T head(const T& a, const T& b, double C, const T& Q) { return a + b * Q - C * Q * Q; }
+
+// Efficiency, a parabola in the flow coefficient phi = Q/w peaking at the design point,
+// floored so that the torque of Eq. 13 stays finite at shut-off.
+template <class T>
+T efficiency(const T& Q, const T& w_eff, double eta_d, double phi_d, double kappa) {
+  T x = Q / (w_eff * phi_d) - 1.0;
+  T eta = eta_d * (1.0 - kappa * x * x);
+  return max_of(eta, 0.1 * eta_d);
+}
+
+}  // namespace lpesim::model::pump

@@ -1,0 +1,205 @@
+#pragma once
+// The engine in residual form: every algebraic unknown is a named quantity with a unit, a
+// typical scale and limits; every equation is a residual r_i(x, y, t) = 0 (scaled by its own
+// typical size), and each state y_k has its rate as an unknown (y_k' = x[rate_k]), so the model
+// is a semi-explicit DAE that any integrator can drive. Written once, templated on the scalar
+// (double for values, ceres::Jet for exact Jacobians through the accessor type X).
+//
+// Discrete modes (which elements hold liquid, which chambers burn) come from the states
+// (fill fractions, Eq. 27) and change the form of some equations; the sparsity is the union
+// over modes, so a back end sees one fixed pattern.
+#include <array>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "model/combustion_table.hpp"
+#include "model/components/gas.hpp"
+#include "model/components/orifice.hpp"
+#include "model/components/pump.hpp"
+#include "model/engine_spec.hpp"
+
+namespace lpesim::model {
+
+struct Variable {
+  std::string name, unit;
+  double scale = 1, lower = -1e300, upper = 1e300;
+};
+
+enum class EqKind : uint8_t {
+  DpDef, Orifice, PumpRise, Outflow, FillRate, NodeBalance, ValveOpening, ValveArea,
+  PumpQ, PumpA, PumpB, PumpHead, PumpEta, PumpPhyd, PumpPower, PumpTorque,
+  StabFp, StabFs, StabFd, StabXRate, StabVRate,
+  Delayed, ChIn, ChOF, ChProp, ChGammaFn, ChOut, ChGasMass, ChMassRate, ChPRate,
+  ChMach, ChPe, ChCf, ChThrust, ChIsp,
+  TurbU, StWork, StSpout, StRatio, StEta, StPower, StTorque, StarterFlow, StarterP,
+  TurbPower, ShaftNet, ShaftRate, EngOF, EngIsp,
+};
+
+constexpr int kMaxEqVars = 10, kMaxEqStates = 4;
+
+struct Eq {
+  EqKind kind;
+  int comp = -1, aux = 0;           // component index; sub-index (table column, delay slot...)
+  int nv = 0, ns = 0;
+  std::array<int, kMaxEqVars> v{};  // v[0] is the unknown the equation defines, if it defines one
+  std::array<int, kMaxEqStates> s{};
+  double scale = 1;
+};
+
+// A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
+struct PRef {
+  int var = -1, state = -1;
+  double value = 0;
+};
+
+struct Mode {
+  std::vector<uint8_t> active, filled;  // per element: liquid at its inlet; liquid through it
+  std::vector<uint8_t> wet;             // per node: liquid present (tank, or inflow element filled)
+  std::vector<uint8_t> lit;             // per chamber
+  bool operator==(const Mode&) const = default;
+};
+
+struct Context {
+  const Mode* mode = nullptr;
+  double t = 0;
+  const double* delayed = nullptr;  // value at t - tau of each delayed quantity (delay slots)
+};
+
+// The liquid network as a graph, for solvers that follow the liquid (no physics in it).
+struct NetworkElement {
+  std::string name;
+  int from = -1, to = -1;                         // node indices
+  int m_in = -1, m_out = -1, dp = -1;             // unknowns; m_out == m_in if it cannot fill
+  int flow_eq = -1, dp_eq = -1, outflow_eq = -1;  // momentum law; dp definition; outflow rule
+  std::vector<std::pair<int, int>> internal;      // (eq, var) computed from m_in before flow_eq
+};
+struct NetworkNode {
+  std::string name;
+  bool boundary = false, source = false;          // tank/chamber; tank
+  int p_var = -1, eq = -1;                        // internal nodes: pressure and its equation
+  int in_elem = -1;
+  std::vector<int> out_elems;
+};
+struct Network {
+  std::vector<NetworkElement> elements;
+  std::vector<NetworkNode> nodes;
+};
+
+struct DelaySource {
+  int var;      // unknown whose history is kept
+  double tau;   // delay (s)
+};
+
+class EngineModel {
+ public:
+  EngineModel(EngineSpec sized_spec, CombustionTable table);
+
+  const EngineSpec& spec() const { return spec_; }
+  int n_unknowns() const { return static_cast<int>(vars_.size()); }
+  int n_states() const { return static_cast<int>(states_.size()); }
+  const std::vector<Variable>& unknowns() const { return vars_; }
+  const std::vector<Variable>& states() const { return states_; }
+  const std::vector<Eq>& equations() const { return eqs_; }
+  const std::vector<std::string>& equation_names() const { return eq_names_; }
+  const std::vector<int>& state_rate_var() const { return rate_var_; }
+  const Network& network() const { return net_; }
+  const std::vector<DelaySource>& delay_sources() const { return delays_; }
+  // (eq, var) of every equation outside the liquid network: each defines its v[0].
+  std::vector<std::pair<int, int>> definitions() const;
+  int find_unknown(const std::string& name) const;  // -1 if absent
+  int find_state(const std::string& name) const;
+
+  Mode mode_from_states(const double* y) const;
+  // The paper's variable limits, imposed on the states before each step.
+  void apply_limits(double* y) const;
+  std::vector<double> initial_states() const;
+  std::vector<double> initial_unknowns() const;  // a rest guess: flows 0, pressures ambient
+  // Time kinks of the inputs (valve schedules, starter profile).
+  std::vector<double> breakpoints() const;
+
+  // The design point (from the sizing data, not from a solver): states and unknowns.
+  std::vector<double> design_states() const;
+  std::vector<double> design_unknowns() const;
+  double design_time() const;  // a time after every start transient of the inputs
+
+  template <class T, class X>
+  T residual(const Eq& q, const X& x, const Context& c) const;
+
+  double residual(int i, const double* x, const double* y, const Context& c) const;
+  void residuals(const double* x, const double* y, const Context& c, double* r) const;
+  // Solves equation i for unknown var in closed form where the model has one; false otherwise.
+  bool solve_for(int i, int var, double* x, const double* y, const Context& c) const;
+
+  struct HistoryColumn {
+    std::string name;
+    int var = -1, state = -1;
+  };
+  // The standard history columns (t_s excluded), then every state.
+  std::vector<HistoryColumn> history_columns() const;
+
+ private:
+  struct Elem;
+  struct Node;
+  struct Chamber;
+  struct Stage;
+  void build();
+  int add_var(const std::string& name, const std::string& unit, double scale, double lo = -1e300, double hi = 1e300);
+  int add_state(const std::string& name, const std::string& unit, double scale, double lo, double hi, double rate_time_s);
+  int add_eq(EqKind k, int comp, std::initializer_list<int> vars, std::initializer_list<int> states, double scale,
+             const std::string& name, int aux = 0);
+  template <class T, class X>
+  T pressure(const PRef& p, const X& x) const;
+
+  EngineSpec spec_;
+  CombustionTable table_;
+  std::vector<Variable> vars_, states_;
+  std::vector<Eq> eqs_;
+  std::vector<std::string> eq_names_;
+  std::vector<int> rate_var_;
+  std::vector<uint8_t> network_eq_;
+  Network net_;
+  std::vector<DelaySource> delays_;
+
+  struct Elem {
+    const ElementSpec* spec;
+    double rho = 0, m_t = 0, m_s = 1, dp_s = 1;
+    int node_from = -1, node_to = -1;
+    PRef p_in, p_out;
+    int m_in = -1, m_out = -1, dp = -1, opening = -1, area = -1;
+    int Q = -1, H = -1, acoef = -1, bcoef = -1, eta = -1, phyd = -1, power = -1, torque = -1;
+    int Fp = -1, Fs = -1, Fd = -1, x_state = -1, v_state = -1, xrate = -1, vrate = -1, meter_dp = -1;
+    int fill_state = -1, fill_rate = -1;
+  };
+  struct Node {
+    std::string name;
+    int tank = -1, chamber = -1;
+    int p_var = -1, eq = -1, in_elem = -1;
+    std::vector<int> out_elems;
+    std::vector<int> term_states;  // chamber pressure states downstream (dry-node pressure)
+    double p_s = 1;
+  };
+  struct Chamber {
+    const ChamberSpec* spec;
+    int p_state = -1, ox_inj = -1, fu_inj = -1;
+    int m_ox_del, m_fu_del, m_in, of, T, cstar, k, R, Gam, m_out, m_gas, mrate, prate;
+    int Me = -1, pe = -1, Cf = -1, F = -1, Isp = -1;
+    double Vc = 0;
+  };
+  struct Stage {
+    int chamber = -1;  // gas generator index, or -1 for the starter
+    int W, C, ratio, eta, power, torque;
+  };
+  std::vector<Elem> el_;
+  std::vector<Node> nd_;
+  std::vector<Chamber> ch_;
+  std::vector<Stage> st_;
+  std::vector<int> order_;  // elements in liquid order (from the tanks)
+  int w_state_ = -1, u_ = -1, m3_ = -1, p3_ = -1, P_turb_ = -1, TQ_net_ = -1, w_rate_ = -1, of_e_ = -1, isp_e_ = -1;
+  double cstar3_ = 0;
+  std::vector<int> tank_elems_ox_, tank_elems_fu_;
+};
+
+}  // namespace lpesim::model
+
+#include "model/engine_residual.hpp"

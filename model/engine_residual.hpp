@@ -1,0 +1,254 @@
+#pragma once
+// The templated residual of every equation kind (included by engine_model.hpp).
+// X provides u(i) (unknown i) and y(k) (state k) as scalars of type T.
+// Each residual is written as (defined unknown) - f(...) where it defines one, then divided
+// by the equation's scale. Equation numbers refer to the seed paper.
+
+namespace lpesim::model {
+
+template <class T, class X>
+T EngineModel::pressure(const PRef& p, const X& x) const {
+  if (p.var >= 0) return x.u(p.var);
+  if (p.state >= 0) return x.y(p.state);
+  return T(p.value);
+}
+
+template <class T, class X>
+T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
+  using std::pow; using std::sqrt;
+  const Mode& md = *c.mode;
+  auto U = [&](int i) -> T { return x.u(i); };
+  auto w_eff = [&]() -> T { return max_of(x.y(w_state_), spec_.shaft.min_speed_in_torque_rad_s); };
+  T r;
+  switch (q.kind) {
+    // ---------------- liquid network ----------------
+    case EqKind::DpDef: {
+      const Elem& e = el_[q.comp];
+      T pin = pressure<T>(e.p_in, x), pout = pressure<T>(e.p_out, x);
+      r = (e.spec->type == ElementType::Pump ? pout - pin : pin - pout) - U(e.dp);
+      break;
+    }
+    case EqKind::Orifice: {  // Eqs. 24-26 with the laminar floor (components/orifice.hpp)
+      const Elem& e = el_[q.comp];
+      if (!md.active[q.comp]) { r = U(e.m_in) * (e.m_s + e.m_t); break; }
+      T a = e.area >= 0 ? U(e.area) : T(e.spec->a_m2);
+      r = 2.0 * e.rho * a * a * U(e.dp) - orifice::flow_term(U(e.m_in), e.m_t);
+      break;
+    }
+    case EqKind::PumpRise: {
+      const Elem& e = el_[q.comp];
+      if (!md.active[q.comp]) { r = U(e.m_in) * (e.dp_s / e.m_s); break; }
+      r = U(e.dp) - e.rho * U(e.H);
+      break;
+    }
+    case EqKind::Outflow: {  // assumption 18: nothing leaves an element while it fills
+      const Elem& e = el_[q.comp];
+      r = md.filled[q.comp] ? U(e.m_out) - U(e.m_in) : U(e.m_out);
+      break;
+    }
+    case EqKind::FillRate: {  // Eq. 27
+      const Elem& e = el_[q.comp];
+      bool filling = md.active[q.comp] && !md.filled[q.comp];
+      r = filling ? U(e.fill_rate) - U(e.m_in) / (e.rho * e.spec->volume_m3) : U(e.fill_rate);
+      break;
+    }
+    case EqKind::NodeBalance: {
+      const Node& n = nd_[q.comp];
+      if (md.wet[q.comp]) {
+        r = U(el_[n.in_elem].m_out);
+        for (int o : n.out_elems) r = r - U(el_[o].m_in);
+      } else {
+        // Dry node: it sits at the pressure of what lies downstream (1 atm before ignition).
+        T pt = x.y(n.term_states[0]);
+        for (size_t k = 1; k < n.term_states.size(); ++k) {
+          T o = x.y(n.term_states[k]);
+          if (value_of(o) < value_of(pt)) pt = o;
+        }
+        r = (U(n.p_var) - pt) * (el_[n.in_elem].m_s / n.p_s);
+      }
+      break;
+    }
+    case EqKind::ValveOpening: {
+      const Elem& e = el_[q.comp];
+      if (e.spec->type == ElementType::Stabilizer) {
+        T open = x.y(e.x_state) / e.spec->stabilizer.stroke_m;
+        r = U(e.opening) - min_of(max_of(open, 0.0), 1.0);
+      } else {
+        r = U(e.opening) - e.spec->opening.at(c.t);
+      }
+      break;
+    }
+    case EqKind::ValveArea: {
+      const Elem& e = el_[q.comp];
+      r = U(e.area) - e.spec->a_m2 * U(e.opening);
+      break;
+    }
+    // ---------------- pumps: Eqs. 1-8, 13 ----------------
+    case EqKind::PumpQ: { const Elem& e = el_[q.comp]; r = U(e.Q) - U(e.m_in) / e.rho; break; }
+    case EqKind::PumpA: {
+      const Elem& e = el_[q.comp]; T w = x.y(w_state_);
+      r = U(e.acoef) - e.spec->pump.A * w * w;
+      break;
+    }
+    case EqKind::PumpB: { const Elem& e = el_[q.comp]; r = U(e.bcoef) - e.spec->pump.B * x.y(w_state_); break; }
+    case EqKind::PumpHead: {
+      const Elem& e = el_[q.comp];
+      r = U(e.H) - pump::head(U(e.acoef), U(e.bcoef), e.spec->pump.C, U(e.Q));
+      break;
+    }
+    case EqKind::PumpEta: {
+      const Elem& e = el_[q.comp]; const PumpSpec& p = e.spec->pump;
+      r = U(e.eta) - pump::efficiency(U(e.Q), w_eff(), p.efficiency, p.Q_p / p.w_p, p.efficiency_curvature);
+      break;
+    }
+    case EqKind::PumpPhyd: { const Elem& e = el_[q.comp]; r = U(e.phyd) - U(e.m_in) * U(e.H); break; }
+    case EqKind::PumpPower: {  // shaft power; a pump driven backwards by the liquid returns eta of it
+      const Elem& e = el_[q.comp]; T ph = U(e.phyd);
+      r = U(e.power) - (value_of(ph) >= 0 ? T(ph / U(e.eta)) : T(ph * U(e.eta)));
+      break;
+    }
+    case EqKind::PumpTorque: { const Elem& e = el_[q.comp]; r = U(e.torque) - U(e.power) / w_eff(); break; }
+    // ---------------- stabilizer SV8: sensing diaphragm ----------------
+    case EqKind::StabFp: { const Elem& e = el_[q.comp]; r = U(e.Fp) - e.spec->stabilizer.diaphragm_area_m2 * U(e.meter_dp); break; }
+    case EqKind::StabFs: {
+      const Elem& e = el_[q.comp]; const StabilizerSpec& s = e.spec->stabilizer;
+      r = U(e.Fs) - s.spring_N_m * (s.free_position_m - x.y(e.x_state));
+      break;
+    }
+    case EqKind::StabFd: { const Elem& e = el_[q.comp]; r = U(e.Fd) - e.spec->stabilizer.damping_N_s_m * x.y(e.v_state); break; }
+    case EqKind::StabXRate: { const Elem& e = el_[q.comp]; r = U(e.xrate) - x.y(e.v_state); break; }
+    case EqKind::StabVRate: {
+      const Elem& e = el_[q.comp];
+      r = U(e.vrate) - (U(e.Fs) - U(e.Fp) - U(e.Fd)) / e.spec->stabilizer.mass_kg;
+      break;
+    }
+    // ---------------- chambers: Eqs. 14-23 ----------------
+    case EqKind::Delayed: {  // the paper's table of delayed values; tau = 0 reads the present
+      const Chamber& ch = ch_[q.comp];
+      int dvar = q.aux == 0 ? ch.m_ox_del : ch.m_fu_del;
+      int src = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in;
+      r = ch.spec->delay_s > 0 ? U(dvar) - c.delayed[2 * q.comp + q.aux] : U(dvar) - U(src);
+      break;
+    }
+    case EqKind::ChIn: { const Chamber& ch = ch_[q.comp]; r = U(ch.m_in) - (U(ch.m_ox_del) + U(ch.m_fu_del)); break; }
+    case EqKind::ChOF: {
+      const Chamber& ch = ch_[q.comp];
+      T mf = max_of(U(ch.m_fu_del), 1e-6 * ch.spec->design_flow_kg_s);
+      r = U(ch.of) - min_of(T(U(ch.m_ox_del) / mf), 100.0);
+      break;
+    }
+    case EqKind::ChProp: {  // table lookup at (p, O/F) times the input's correction factors
+      const Chamber& ch = ch_[q.comp]; const ChamberSpec& s = *ch.spec;
+      static constexpr int which[4] = {0, 1, 2, 3};
+      const double corr[4] = {s.corr_T, s.corr_cstar, s.corr_gamma, s.corr_R};
+      const int out[4] = {ch.T, ch.cstar, ch.k, ch.R};
+      r = U(out[q.aux]) - corr[q.aux] * table_.lookup(which[q.aux], x.y(ch.p_state), U(ch.of));
+      break;
+    }
+    case EqKind::ChGammaFn: { const Chamber& ch = ch_[q.comp]; r = U(ch.Gam) - gas::Gamma(U(ch.k)); break; }
+    case EqKind::ChOut: {  // Eq. 16; an unlit chamber passes what enters it
+      const Chamber& ch = ch_[q.comp];
+      r = md.lit[q.comp] ? U(ch.m_out) - x.y(ch.p_state) * ch.spec->throat_area_m2 / U(ch.cstar)
+                         : U(ch.m_out) - U(ch.m_in);
+      break;
+    }
+    case EqKind::ChGasMass: {  // Eq. 17 with V = L* A_t (Eq. 19)
+      const Chamber& ch = ch_[q.comp];
+      r = U(ch.m_gas) - x.y(ch.p_state) * ch.Vc / (U(ch.R) * U(ch.T));
+      break;
+    }
+    case EqKind::ChMassRate: {  // Eq. 15
+      const Chamber& ch = ch_[q.comp];
+      r = md.lit[q.comp] ? U(ch.mrate) - (U(ch.m_in) - U(ch.m_out)) : U(ch.mrate);
+      break;
+    }
+    case EqKind::ChPRate: {  // Eq. 22 solved for dP/dt (with Eq. 15 this is Eq. 23)
+      const Chamber& ch = ch_[q.comp];
+      T g = U(ch.Gam) * U(ch.cstar);
+      r = U(ch.prate) - g * g / (ch.spec->Lstar_m * ch.spec->throat_area_m2) * U(ch.mrate);
+      break;
+    }
+    case EqKind::ChMach: {  // isentropic area-Mach relation, supersonic root
+      const Chamber& ch = ch_[q.comp];
+      r = gas::area_ratio(U(ch.Me), U(ch.k)) - ch.spec->area_ratio;
+      break;
+    }
+    case EqKind::ChPe: {
+      const Chamber& ch = ch_[q.comp];
+      r = U(ch.pe) - x.y(ch.p_state) * gas::exit_pressure_ratio(U(ch.Me), U(ch.k));
+      break;
+    }
+    case EqKind::ChCf: {
+      const Chamber& ch = ch_[q.comp];
+      T p = x.y(ch.p_state);
+      r = U(ch.Cf) - gas::thrust_coefficient(U(ch.k), T(U(ch.pe) / p), ch.spec->area_ratio, T(spec_.p_amb_Pa / p));
+      break;
+    }
+    case EqKind::ChThrust: {  // F = Cf p1 A_t; no separated-flow model, so no negative thrust
+      const Chamber& ch = ch_[q.comp];
+      r = md.lit[q.comp] ? U(ch.F) - max_of(T(U(ch.Cf) * x.y(ch.p_state) * ch.spec->throat_area_m2), 0.0) : U(ch.F);
+      break;
+    }
+    case EqKind::ChIsp: {
+      const Chamber& ch = ch_[q.comp];
+      r = U(ch.Isp) - U(ch.F) / max_of(U(ch.m_out), 1e-6 * ch.spec->design_flow_kg_s);
+      break;
+    }
+    // ---------------- turbine: Eqs. 10-12; shaft: Eq. 9 ----------------
+    case EqKind::TurbU: r = U(u_) - 0.5 * spec_.turbine.mean_diameter_m * x.y(w_state_); break;
+    case EqKind::StWork: {
+      const Stage& s = st_[q.comp];
+      const double p4 = spec_.turbine.exit_pressure_Pa;
+      if (s.chamber >= 0) {
+        const Chamber& ch = ch_[s.chamber];
+        r = U(s.W) - gas::adiabatic_work(U(ch.k), U(ch.R), U(ch.T), x.y(ch.p_state), p4);
+      } else {
+        const StarterSpec& st = spec_.starter;
+        r = U(s.W) - gas::adiabatic_work(T(st.gamma), T(st.R_J_kgK), T(st.T_K), U(p3_), p4);
+      }
+      break;
+    }
+    case EqKind::StSpout: { const Stage& s = st_[q.comp]; r = U(s.C) - sqrt(2.0 * max_of(U(s.W), 1.0)); break; }
+    case EqKind::StRatio: { const Stage& s = st_[q.comp]; r = U(s.ratio) - U(u_) / U(s.C); break; }
+    case EqKind::StEta: { const Stage& s = st_[q.comp]; r = U(s.eta) - gas::turbine_efficiency(U(s.ratio), spec_.turbine.eta_c); break; }
+    case EqKind::StPower: {
+      const Stage& s = st_[q.comp];
+      T m = s.chamber >= 0 ? U(ch_[s.chamber].m_out) : U(m3_);
+      r = U(s.power) - m * U(s.W) * U(s.eta);
+      break;
+    }
+    case EqKind::StTorque: { const Stage& s = st_[q.comp]; r = U(s.torque) - U(s.power) / w_eff(); break; }
+    case EqKind::StarterFlow: r = U(m3_) - spec_.starter.flow_at(c.t); break;
+    case EqKind::StarterP: r = U(p3_) - max_of(T(U(m3_) * cstar3_ / spec_.starter.throat_area_m2), spec_.p_amb_Pa); break;
+    case EqKind::TurbPower: {
+      r = U(P_turb_);
+      for (auto& s : st_) r = r - U(s.power);
+      break;
+    }
+    case EqKind::ShaftNet: {
+      r = U(TQ_net_);
+      for (auto& s : st_) r = r - U(s.torque);
+      for (auto& e : el_) if (e.torque >= 0) r = r + U(e.torque);
+      break;
+    }
+    case EqKind::ShaftRate: r = U(w_rate_) - U(TQ_net_) / spec_.shaft.inertia_kg_m2; break;
+    case EqKind::EngOF: {
+      T mo(0.0), mf(0.0);
+      for (int i : tank_elems_ox_) mo = mo + U(el_[i].m_in);
+      for (int i : tank_elems_fu_) mf = mf + U(el_[i].m_in);
+      r = U(of_e_) - mo / max_of(mf, 1e-3);
+      break;
+    }
+    case EqKind::EngIsp: {
+      T m(0.0), F(0.0);
+      for (int i : tank_elems_ox_) m = m + U(el_[i].m_in);
+      for (int i : tank_elems_fu_) m = m + U(el_[i].m_in);
+      for (auto& ch : ch_) if (ch.F >= 0) F = F + U(ch.F);
+      r = U(isp_e_) - F / max_of(m, 1e-3);
+      break;
+    }
+  }
+  return r / q.scale;
+}
+
+}  // namespace lpesim::model

@@ -1,0 +1,108 @@
+#pragma once
+// The engine as described by its input file (after defaults and sizing): plain data, no physics.
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace lpesim::model {
+
+// Piecewise-linear function of time, held constant outside its points.
+struct Schedule {
+  std::vector<std::pair<double, double>> points;  // (t_s, value)
+  double at(double t) const;
+  std::vector<double> kinks() const;
+};
+
+enum class ElementType { Orifice, Valve, Pump, Stabilizer };
+
+struct PumpSpec {
+  double efficiency = 0.0;           // eta at the design flow coefficient
+  double efficiency_curvature = 0.5; // eta = eta_d (1 - kappa (phi/phi_d - 1)^2), floored at 0.1 eta_d
+  double q_p = 0.35;                 // Eq. 4
+  double Kz = 0.8, eta_zp = 0.9;     // Eq. 4
+  // Derived (sizing): nominal specific energy H_p (J/kg), flow Q_p, speed w_p; Eqs. 3, 6, 8.
+  double H_p = 0, Q_p = 0, w_p = 0, A = 0, B = 0, C = 0, b2_tan_beta2_m = 0;
+};
+
+struct StabilizerSpec {
+  std::string metering;              // element whose drop the diaphragm senses
+  double design_opening = 0.6, diaphragm_area_m2 = 2e-3, stroke_m = 0.01, droop = 0.1;
+  double natural_frequency_Hz = 25, damping_ratio = 0.8;
+  // Derived: spring rate, free position (preload), moving mass, damping coefficient.
+  double spring_N_m = 0, free_position_m = 0, mass_kg = 0, damping_N_s_m = 0;
+};
+
+struct ElementSpec {
+  std::string name;
+  ElementType type = ElementType::Orifice;
+  std::string from, to, propellant;
+  double volume_m3 = 0.0;
+  double a_m2 = -1.0;                // Cd*A at full opening; < 0: sized
+  Schedule opening;                  // valves
+  PumpSpec pump;
+  StabilizerSpec stabilizer;
+  double design_flow_kg_s = 0, design_dp_Pa = 0;  // derived from [design]
+  int line = 0;                      // where it was declared, for messages
+};
+
+struct TankSpec {
+  std::string name, propellant;
+  double pressure_Pa = 0;
+};
+
+enum class ChamberKind { ThrustChamber, GasGenerator };
+
+struct ChamberSpec {
+  std::string name;
+  ChamberKind kind = ChamberKind::ThrustChamber;
+  double Lstar_m = 1.0, delay_s = 0.0;
+  double throat_area_m2 = -1;        // < 0: sized from the design flow and pressure (Eq. 16)
+  double area_ratio = -1;            // thrust chambers; < 0: sized from design_thrust_N
+  double design_thrust_N = 0;
+  // Correction factors on the table values (the paper's GG corrections); default 1.
+  double corr_T = 1, corr_cstar = 1, corr_gamma = 1, corr_R = 1;
+  bool size_temperature_correction = false;
+  double design_pressure_Pa = 0, design_of = 0, design_flow_kg_s = 0;
+};
+
+struct TurbineSpec {
+  double mean_diameter_m = 0.48, exit_pressure_Pa = 0.12e6;
+  double eta_c[3] = {0.004, 2.676, -2.928};  // Eq. 12
+  std::string gas_generator;
+};
+
+struct StarterSpec {
+  double flow_kg_s = 3, ignition_s = 0, rise_s = 0.05, burn_s = 1.2, tailoff_s = 0.2;
+  double T_K = 1400, gamma = 1.25, R_J_kgK = 320, pressure_Pa = 5e6;
+  double throat_area_m2 = -1;        // sized from pressure_Pa at full flow
+  double flow_at(double t) const;
+  std::vector<double> kinks() const;
+};
+
+struct ShaftSpec {
+  double inertia_kg_m2 = 0.5, design_speed_rad_s = 1500, initial_speed_rad_s = 1.0;
+  double min_speed_in_torque_rad_s = 10.0;
+};
+
+struct SimulationSpec {
+  double dt_s = 1e-4, t_end_s = 5.0, output_interval_s = 1e-3;
+};
+
+struct EngineSpec {
+  std::string name, source_path, table_path;
+  double p_amb_Pa = 101325.0, g_m_s2 = 9.81, laminar_fraction = 0.01;
+  std::map<std::string, double> density;  // propellant -> kg/m^3
+  std::vector<TankSpec> tanks;
+  std::vector<ElementSpec> elements;
+  std::vector<ChamberSpec> chambers;
+  TurbineSpec turbine;
+  StarterSpec starter;
+  ShaftSpec shaft;
+  SimulationSpec simulation;
+  std::map<std::string, double> design_node_pressure, design_chamber_pressure, design_injector_flow;
+  // Solver options from [solver.NAME] tables, as strings.
+  std::map<std::string, std::map<std::string, std::string>> solver_options;
+};
+
+}  // namespace lpesim::model
