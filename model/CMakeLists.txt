@@ -5,6 +5,7 @@ add_library(lpesim_model
   engine_input.cpp
   sizing.cpp
   engine_model.cpp
+  engine_loader.cpp
 )
 target_include_directories(lpesim_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lpesim_model PUBLIC tomlplusplus::tomlplusplus)

@@ -227,7 +227,8 @@ EngineSpec read_engine_file(const std::string& path) {
         break;
       case ElementType::Stabilizer:
         rd.only(*t, p, {"name", "type", "from", "to", "volume_m3", "a_m2", "metering", "design_opening",
-                        "diaphragm_area_m2", "stroke_m", "droop", "natural_frequency_Hz", "damping_ratio"});
+                        "diaphragm_area_m2", "stroke_m", "droop", "natural_frequency_Hz", "damping_ratio",
+                        "min_opening"});
         break;
     }
     e.name = unique_name(*t, p);
@@ -257,6 +258,7 @@ EngineSpec read_engine_file(const std::string& path) {
       st.droop = rd.num(*t, p, "droop", 0.1, 1e-3, 1.0);
       st.natural_frequency_Hz = rd.num(*t, p, "natural_frequency_Hz", 25.0, 0.1, 1e4);
       st.damping_ratio = rd.num(*t, p, "damping_ratio", 0.8, 0.01, 10.0);
+      st.min_opening = rd.num(*t, p, "min_opening", 0.02, 0.0, 0.5);
     }
     s.elements.push_back(e);
   }
@@ -401,6 +403,7 @@ std::string echo_engine(const EngineSpec& s) {
         t.insert("design_opening", st.design_opening); t.insert("diaphragm_area_m2", st.diaphragm_area_m2);
         t.insert("stroke_m", st.stroke_m); t.insert("droop", st.droop);
         t.insert("natural_frequency_Hz", st.natural_frequency_Hz); t.insert("damping_ratio", st.damping_ratio);
+        t.insert("min_opening", st.min_opening);
         break;
       }
     }

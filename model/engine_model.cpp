@@ -295,10 +295,8 @@ void EngineModel::build() {
     c.m_gas = add_var(nm + ".gas_mass_kg", "kg", cs.design_pressure_Pa * c.Vc / (g.R_J_kgK * g.T_K));
     c.mrate = add_var(nm + ".gas_mass_rate_kg_s", "kg/s", md);
     int ii = static_cast<int>(ci);
-    if (cs.delay_s > 0) {
-      delays_.push_back({el_[c.ox_inj].m_in, cs.delay_s});
-      delays_.push_back({el_[c.fu_inj].m_in, cs.delay_s});
-    }
+    delays_.push_back({el_[c.ox_inj].m_in, cs.delay_s});  // slots 2c, 2c+1 (tau may be 0)
+    delays_.push_back({el_[c.fu_inj].m_in, cs.delay_s});
     add_eq(EqKind::Delayed, ii, {c.m_ox_del, el_[c.ox_inj].m_in}, {}, mo, nm + ": delayed ox inflow (Eq. 23, tau)", 0);
     add_eq(EqKind::Delayed, ii, {c.m_fu_del, el_[c.fu_inj].m_in}, {}, mf, nm + ": delayed fuel inflow (Eq. 23, tau)", 1);
     add_eq(EqKind::ChIn, ii, {c.m_in, c.m_ox_del, c.m_fu_del}, {}, md, nm + ": Eq. 15 inflow");
@@ -437,6 +435,11 @@ int EngineModel::find_state(const std::string& name) const {
 
 Mode EngineModel::mode_from_states(const double* y) const {
   Mode m;
+  update_mode(y, m);
+  return m;
+}
+
+void EngineModel::update_mode(const double* y, Mode& m) const {
   m.active.assign(el_.size(), 0);
   m.filled.assign(el_.size(), 0);
   m.wet.assign(nd_.size(), 0);
@@ -449,7 +452,6 @@ Mode EngineModel::mode_from_states(const double* y) const {
     if (nd_[e.node_to].chamber < 0) m.wet[e.node_to] = m.filled[i];
   }
   for (size_t c = 0; c < ch_.size(); ++c) m.lit[c] = m.active[ch_[c].ox_inj] && m.active[ch_[c].fu_inj];
-  return m;
 }
 
 void EngineModel::apply_limits(double* y) const {

@@ -111,6 +111,7 @@ class EngineModel {
   int find_state(const std::string& name) const;
 
   Mode mode_from_states(const double* y) const;
+  void update_mode(const double* y, Mode& m) const;  // same, reusing m's storage
   // The paper's variable limits, imposed on the states before each step.
   void apply_limits(double* y) const;
   std::vector<double> initial_states() const;

@@ -72,7 +72,7 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       const Elem& e = el_[q.comp];
       if (e.spec->type == ElementType::Stabilizer) {
         T open = x.y(e.x_state) / e.spec->stabilizer.stroke_m;
-        r = U(e.opening) - min_of(max_of(open, 0.0), 1.0);
+        r = U(e.opening) - min_of(max_of(open, e.spec->stabilizer.min_opening), 1.0);
       } else {
         r = U(e.opening) - e.spec->opening.at(c.t);
       }

@@ -29,6 +29,7 @@ struct StabilizerSpec {
   std::string metering;              // element whose drop the diaphragm senses
   double design_opening = 0.6, diaphragm_area_m2 = 2e-3, stroke_m = 0.01, droop = 0.1;
   double natural_frequency_Hz = 25, damping_ratio = 0.8;
+  double min_opening = 0.02;         // mechanical stop: the throttle never shuts completely
   // Derived: spring rate, free position (preload), moving mass, damping coefficient.
   double spring_N_m = 0, free_position_m = 0, mass_kg = 0, damping_N_s_m = 0;
 };

@@ -5,7 +5,6 @@ add_library(lpesim_solvers
   options.cpp
   algebraic_solver.cpp
   registry.cpp
-  scalar_newton.cpp
   nested/plan.cpp
   nested/nested_solver.cpp
   ${LPESIM_BACKEND_SOURCES}

@@ -9,6 +9,7 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -53,7 +54,8 @@ class CeresSolver final : public AlgebraicSolver {
     ceres::Solve(cfg_.options, problem_.get(), &summary);
 
     double norm = P_.finish(z_.data(), x, rep);
-    rep.iterations = std::max(0, summary.num_successful_steps) + std::max(0, summary.num_unsuccessful_steps);
+    // Ceres counts iteration 0 (the start point) as a successful step.
+    rep.iterations = std::max(0, summary.num_successful_steps + summary.num_unsuccessful_steps - 1);
     rep.linear_solves = std::max(0, summary.num_linear_solves);
     std::string lib = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " + summary.message;
     if (rep.converged) {
@@ -71,20 +73,26 @@ class CeresSolver final : public AlgebraicSolver {
 
  private:
   // The shared evaluation: Ceres has copied the point into z_ (our parameter blocks) before
-  // calling this. Once a solution is captured every further evaluation fails on purpose: that
-  // makes Ceres stop at once instead of computing a Jacobian we would throw away.
+  // calling this. Once a solution is captured, Ceres asks for the Jacobian there (it accepted the
+  // step): it gets zeros, which stop it at once on its gradient test, instead of a model
+  // Jacobian we would discard. Failing that evaluation would stop it too, but Ceres then logs an
+  // error line on every solve. Any other point after the solution fails, which Ceres treats as
+  // an invalid step (silently), and StopWhenSolved ends the iteration.
   struct Prepare final : ceres::EvaluationCallback {
     CeresSolver* s = nullptr;
     void PrepareForEvaluation(bool jacobians, bool /*new_point*/) override {
       s->r_ = s->j_ = nullptr;
-      s->eval_ok_ = false;
-      if (s->P_.solved()) return;
+      s->eval_ok_ = s->zero_j_ = false;
+      if (s->P_.solved() && !s->P_.is_solution(s->z_.data())) return;
       s->r_ = s->P_.residual(s->z_.data());
       if (!s->r_) return;
       if (jacobians) {
-        if (s->P_.solved()) return;
-        s->j_ = s->P_.jacobian(s->z_.data());
-        if (!s->j_) return;
+        if (s->P_.solved()) {
+          s->zero_j_ = true;
+        } else {
+          s->j_ = s->P_.jacobian(s->z_.data());
+          if (!s->j_) return;
+        }
       }
       s->eval_ok_ = true;
     }
@@ -112,10 +120,11 @@ class CeresSolver final : public AlgebraicSolver {
       if (!s_->eval_ok_) return false;
       residuals[0] = s_->r_[row_];
       if (jacobians) {
-        if (!s_->j_) return false;
         const int nb = static_cast<int>(parameter_block_sizes().size());
         for (int b = 0; b < nb; ++b)
           if (jacobians[b]) jacobians[b][0] = 0.0;
+        if (s_->zero_j_) return true;
+        if (!s_->j_) return false;
         for (size_t e = 0; e < block_of_.size(); ++e) {
           double* jb = jacobians[block_of_[e]];
           if (jb) jb[0] += s_->j_[first_ + static_cast<int>(e)];
@@ -185,7 +194,7 @@ class CeresSolver final : public AlgebraicSolver {
   std::unique_ptr<ceres::Problem> problem_;
   const double* r_ = nullptr;
   const double* j_ = nullptr;
-  bool eval_ok_ = false;
+  bool eval_ok_ = false, zero_j_ = false;
 };
 
 std::vector<OptionDoc> ceres_docs(bool dogleg) {

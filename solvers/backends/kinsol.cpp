@@ -1,5 +1,456 @@
-// Placeholder until the adapter lands (issue 3).
+// The `kinsol`, `kinsol-picard` and `kinsol-anderson` back ends: SUNDIALS KINSOL (6.x).
+//
+// All three run KINSOL in scaled unknowns z = x / variable_scales() with u_scale = f_scale = 1,
+// so KINSOL's scaled norms are plain norms of z and of the (already scaled) residual.
+//
+//  kinsol           KIN_LINESEARCH, Jacobian from system.jacobian, modified Newton with the
+//                   Jacobian reused for up to max_setup_calls iterations (KINSOL's default 10;
+//                   1 gives exact Newton). KINSOL's own stopping test (max-norm of f_scale*F <=
+//                   fnormtol) is ours, so fnormtol = tolerance.
+//  kinsol-picard    KIN_PICARD with L = J(z0), the Jacobian at the initial guess of each solve,
+//                   kept for the whole solve: the chord iteration z+ = z - J(z0)^{-1} r(z).
+//  kinsol-anderson  KIN_FP with Anderson acceleration on G(z) = z - J0^{-1} r(z), J0 = J(z0) factorised
+//                   once per solve by the same SUNLinSol. The identity-preconditioned G = z - r
+//                   would be a strawman: the residuals are scaled per equation, not per unknown, so
+//                   z - r does not even have consistent units of z. KIN_FP's own test is on the
+//                   step |G(z) - z|, not on the residual, so the adapter tests the residual inside
+//                   G and stops KINSOL there (by returning an unrecoverable error, the only way to
+//                   end a KINSOL iteration from the user function).
+//
+// Library memory (SUNContext, KINSOL memory, vectors, matrix, linear solver) is created once per
+// solver instance and rebuilt only when the system changes. The linear solver is wrapped in a
+// small SUNLinearSolver decorator that counts setups and solves (KINSOL 6.4 does not report them
+// for direct solvers) and that makes KINSOL's per-KINSol `linit` a no-op after the first: for KLU
+// that call discards the symbolic analysis, which is valid for as long as the pattern is fixed.
+#include <kinsol/kinsol.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sundials/sundials_linearsolver.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunlinsol/sunlinsol_klu.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
 #include "solvers/backends/backends.hpp"
+#include "solvers/backends/scaled_unknowns.hpp"
+
 namespace lpesim::solvers {
-std::vector<BackendInfo> kinsol_backends() { return {}; }
+namespace {
+
+using nwt::sci;
+using nwt::ScaledUnknowns;
+using Clock = std::chrono::steady_clock;
+
+enum class Strategy { LineSearch, Picard, FixedPoint };
+
+struct KinsolConfig {
+  std::string name;
+  Strategy strategy = Strategy::LineSearch;
+  double tolerance = 1e-8;
+  int max_iterations = 50;
+  bool klu = true;
+  long max_setup_calls = 10;
+  int anderson_depth = 5;
+  double damping = 1.0;
+};
+
+std::string flag_name(long flag) {
+  char* s = KINGetReturnFlagName(flag);
+  std::string out = s ? s : ("KINSOL flag " + std::to_string(flag));
+  std::free(s);
+  return out;
+}
+
+// ---- counting decorator around a direct SUNLinearSolver ------------------------------------
+struct CountedContent {
+  SUNLinearSolver inner = nullptr;
+  long setups = 0, solves = 0;
+  bool initialized = false, setup_failed = false;
+};
+
+CountedContent* counted(SUNLinearSolver S) { return static_cast<CountedContent*>(S->content); }
+
+SUNLinearSolver_Type counted_gettype(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
+SUNLinearSolver_ID counted_getid(SUNLinearSolver S) { return SUNLinSolGetID(counted(S)->inner); }
+int counted_initialize(SUNLinearSolver S) {
+  CountedContent* c = counted(S);
+  if (c->initialized) return SUNLS_SUCCESS;
+  c->initialized = true;
+  return SUNLinSolInitialize(c->inner);
+}
+int counted_setup(SUNLinearSolver S, SUNMatrix A) {
+  CountedContent* c = counted(S);
+  ++c->setups;
+  // A failed KLU factorisation leaves no usable numeric factors to refactor from.
+  if (c->setup_failed) SUNLinSolInitialize(c->inner);
+  int flag = SUNLinSolSetup(c->inner, A);
+  c->setup_failed = flag != SUNLS_SUCCESS;
+  return flag;
+}
+int counted_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, realtype tol) {
+  CountedContent* c = counted(S);
+  ++c->solves;
+  return SUNLinSolSolve(c->inner, A, x, b, tol);
+}
+sunindextype counted_lastflag(SUNLinearSolver S) { return SUNLinSolLastFlag(counted(S)->inner); }
+int counted_space(SUNLinearSolver S, long* lrw, long* liw) { return SUNLinSolSpace(counted(S)->inner, lrw, liw); }
+int counted_free(SUNLinearSolver S) {
+  S->content = nullptr;  // owned by the adapter, like the inner solver
+  SUNLinSolFreeEmpty(S);
+  return SUNLS_SUCCESS;
+}
+
+SUNLinearSolver make_counted(SUNLinearSolver inner, CountedContent* content, SUNContext ctx) {
+  SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
+  if (!S) return nullptr;
+  content->inner = inner;
+  S->content = content;
+  S->ops->gettype = counted_gettype;
+  S->ops->getid = counted_getid;
+  S->ops->initialize = counted_initialize;
+  S->ops->setup = counted_setup;
+  S->ops->solve = counted_solve;
+  S->ops->lastflag = counted_lastflag;
+  S->ops->space = counted_space;
+  S->ops->free = counted_free;
+  return S;
+}
+
+// ---------------------------------------------------------------------------------------------
+class KinsolSolver final : public AlgebraicSolver {
+ public:
+  explicit KinsolSolver(KinsolConfig c) : c_(std::move(c)) {
+    if (SUNContext_Create(nullptr, &ctx_) != 0) ctx_ = nullptr;
+  }
+  ~KinsolSolver() override {
+    release();
+    if (ctx_) SUNContext_Free(&ctx_);
+  }
+  KinsolSolver(const KinsolSolver&) = delete;
+  KinsolSolver& operator=(const KinsolSolver&) = delete;
+
+  std::string name() const override { return c_.name; }
+
+  SolveReport solve(AlgebraicSystem& system, double* x) override {
+    const auto t0 = Clock::now();
+    SolveReport rep;
+    rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
+    if (!ctx_) {
+      rep.reason = "SUNContext_Create failed";
+      return rep;
+    }
+    auto bound = P_.bind(system);
+    if (bound == ScaledUnknowns::Bind::Invalid) {
+      rep.reason = "invalid system: " + P_.error();
+      return rep;
+    }
+    if (bound == ScaledUnknowns::Bind::Rebuilt || !kmem_) {
+      std::string why;
+      if (!rebuild(why)) {
+        release();
+        rep.reason = "KINSOL set-up failed: " + why;
+        return rep;
+      }
+    }
+    const int n = P_.n();
+    P_.reset_counters();
+    lsc_.setups = lsc_.solves = 0;
+    fp_solves_ = 0;
+    double* z = N_VGetArrayPointer(u_);
+    P_.to_z(x, z);
+
+    std::string why;
+    long nni = 0;
+    // The start point is checked here, not by KINSOL: KINSOL accepts it only below 0.01 fnormtol
+    // and would otherwise evaluate a Jacobian for a point that already meets the tolerance.
+    // KINSOL's own evaluation of it is then served from the cache.
+    if (!P_.residual(z, r_.data())) {
+      why = "residual not finite at the initial guess";
+    } else if (max_norm(r_.data(), n) <= c_.tolerance) {
+      why = "initial guess within tolerance: |r|max " + sci(max_norm(r_.data(), n));
+    } else if (c_.strategy == Strategy::FixedPoint && !factorize_j0(z, why)) {
+      why += " at the initial guess";
+    } else {
+      last_error_.clear();
+      fp_stop_ = FpStop::None;
+      const int strategy = c_.strategy == Strategy::LineSearch ? KIN_LINESEARCH
+                           : c_.strategy == Strategy::Picard   ? KIN_PICARD
+                                                               : KIN_FP;
+      const int flag = KINSol(kmem_, u_, strategy, ones_, ones_);
+      KINGetNumNonlinSolvIters(kmem_, &nni);
+      if (fp_stop_ == FpStop::Converged) std::memcpy(z, zstop_.data(), sizeof(double) * n);
+      const double norm = P_.norm_at(z);
+      const std::string its = " after " + std::to_string(nni) + " iterations";
+      if (fp_stop_ == FpStop::Converged) {
+        why = "|r|max " + sci(norm) + " <= tolerance " + sci(c_.tolerance) + its +
+              " (residual tested by the adapter inside G; KIN_FP tests only the step)";
+      } else if (fp_stop_ == FpStop::NotFinite) {
+        why = "residual not finite at fixed-point iterate " + std::to_string(nni);
+      } else if (fp_stop_ == FpStop::SolveFailed) {
+        why = "linear solve with J0 failed at fixed-point iterate " + std::to_string(nni);
+      } else {
+        why = flag_name(flag);
+        if (flag < 0 && !last_error_.empty()) why += " (" + last_error_ + ")";
+        why += norm <= c_.tolerance ? ": |r|max " + sci(norm) + " <= tolerance " + sci(c_.tolerance) + its
+                                    : ": |r|max " + sci(norm) + " > tolerance " + sci(c_.tolerance) + its;
+      }
+    }
+    nwt::finish_report(P_, z, x, c_.tolerance, t0, rep);
+    rep.iterations = static_cast<int>(nni);
+    rep.linear_solves = static_cast<int>(c_.strategy == Strategy::FixedPoint ? fp_solves_ : lsc_.solves);
+    rep.reason = why;
+    return rep;
+  }
+
+ private:
+  enum class FpStop { None, Converged, NotFinite, SolveFailed };
+
+  static int sys_fn(N_Vector u, N_Vector f, void* self) {
+    return static_cast<KinsolSolver*>(self)->eval(N_VGetArrayPointer(u), N_VGetArrayPointer(f));
+  }
+  static int jac_fn(N_Vector u, N_Vector, SUNMatrix J, void* self, N_Vector, N_Vector) {
+    auto* s = static_cast<KinsolSolver*>(self);
+    if (!s->P_.jacobian(N_VGetArrayPointer(u), s->jv_.data())) return 1;  // KINSOL reports KIN_LSETUP_FAIL
+    s->load(J);
+    return 0;
+  }
+  static void on_error(int code, const char* module, const char* function, char* msg, void* self) {
+    auto* s = static_cast<KinsolSolver*>(self);
+    s->last_error_ = std::string(module ? module : "") + "::" + (function ? function : "") + ": " + (msg ? msg : "");
+    (void)code;
+  }
+
+  int eval(const double* z, double* out) {
+    if (c_.strategy != Strategy::FixedPoint) {
+      if (P_.residual_cached(z, out)) return 0;
+      // KIN_LINESEARCH halves the step on a recoverable failure; KIN_PICARD ignores positive
+      // values and would iterate on NaN, so there it must be unrecoverable.
+      return c_.strategy == Strategy::LineSearch ? 1 : -1;
+    }
+    double* r = N_VGetArrayPointer(rvec_);
+    if (!P_.residual_cached(z, r)) {
+      fp_stop_ = FpStop::NotFinite;
+      return -1;
+    }
+    if (std::getenv("KDBG")) std::fprintf(stderr, "G eval |r|=%g\n", max_norm(r, P_.n()));
+    if (max_norm(r, P_.n()) <= c_.tolerance) {
+      fp_stop_ = FpStop::Converged;
+      std::memcpy(zstop_.data(), z, sizeof(double) * P_.n());
+      return -1;
+    }
+    ++fp_solves_;
+    if (SUNLinSolSolve(inner_, J_, dvec_, rvec_, 0.0) != SUNLS_SUCCESS) {
+      fp_stop_ = FpStop::SolveFailed;
+      return -1;
+    }
+    const double* d = N_VGetArrayPointer(dvec_);
+    for (int i = 0; i < P_.n(); ++i) out[i] = z[i] - d[i];
+    return 0;
+  }
+
+  // J into the SUNMatrix. KINSOL zeroes J (values and, for sparse, the index arrays) before
+  // each Jacobian call, so the pattern is written every time.
+  void load(SUNMatrix J) {
+    const SparsityPattern& p = P_.pattern();
+    const int n = P_.n();
+    if (c_.klu) {
+      sunindextype* ip = SUNSparseMatrix_IndexPointers(J);
+      sunindextype* iv = SUNSparseMatrix_IndexValues(J);
+      double* v = SUNSparseMatrix_Data(J);
+      for (int i = 0; i <= n; ++i) ip[i] = p.row_ptr[i];
+      for (int k = 0; k < p.nnz(); ++k) {
+        iv[k] = p.col[k];
+        v[k] = jv_[k];
+      }
+    } else {
+      for (int i = 0; i < n; ++i)
+        for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) SUNDenseMatrix_Column(J, p.col[k])[i] = jv_[k];
+    }
+  }
+
+  bool factorize_j0(const double* z, std::string& why) {
+    if (!P_.jacobian(z, jv_.data())) {
+      why = "Jacobian not finite";
+      return false;
+    }
+    SUNMatZero(J_);
+    load(J_);
+    if (fp_setup_failed_) SUNLinSolInitialize(inner_);
+    ++lsc_.setups;
+    const int flag = SUNLinSolSetup(inner_, J_);
+    fp_setup_failed_ = flag != SUNLS_SUCCESS;
+    if (fp_setup_failed_) {
+      why = "factorisation of J0 failed (SUNLinSolSetup flag " + std::to_string(flag) +
+            (flag == SUNLS_LUFACT_FAIL || flag > 0 ? ", singular matrix" : "") + ")";
+      return false;
+    }
+    return true;
+  }
+
+  bool rebuild(std::string& why) {
+    release();
+    const int n = P_.n();
+    const int nnz = std::max(P_.nnz(), 1);
+    const bool fp = c_.strategy == Strategy::FixedPoint;
+    u_ = N_VNew_Serial(n, ctx_);
+    ones_ = N_VNew_Serial(n, ctx_);
+    if (fp) {
+      rvec_ = N_VNew_Serial(n, ctx_);
+      dvec_ = N_VNew_Serial(n, ctx_);
+    }
+    if (!u_ || !ones_ || (fp && (!rvec_ || !dvec_))) return (why = "N_VNew_Serial failed"), false;
+    N_VConst(1.0, ones_);
+    J_ = c_.klu ? SUNSparseMatrix(n, n, nnz, CSR_MAT, ctx_) : SUNDenseMatrix(n, n, ctx_);
+    if (!J_) return (why = "matrix allocation failed"), false;
+    inner_ = c_.klu ? SUNLinSol_KLU(u_, J_, ctx_) : SUNLinSol_Dense(u_, J_, ctx_);
+    if (!inner_) return (why = c_.klu ? "SUNLinSol_KLU failed" : "SUNLinSol_Dense failed"), false;
+    lsc_ = CountedContent{};
+    fp_setup_failed_ = false;
+    if (fp) {
+      if (SUNLinSolInitialize(inner_) != SUNLS_SUCCESS) return (why = "SUNLinSolInitialize failed"), false;
+    } else {
+      counted_ls_ = make_counted(inner_, &lsc_, ctx_);
+      if (!counted_ls_) return (why = "SUNLinSolNewEmpty failed"), false;
+    }
+    kmem_ = KINCreate(ctx_);
+    if (!kmem_) return (why = "KINCreate failed"), false;
+    auto ok = [&](int flag, const char* what) {
+      if (flag == KIN_SUCCESS) return true;
+      why = std::string(what) + " returned " + std::to_string(flag) + (last_error_.empty() ? "" : ": " + last_error_);
+      return false;
+    };
+    if (!ok(KINSetErrHandlerFn(kmem_, on_error, this), "KINSetErrHandlerFn")) return false;
+    if (!ok(KINSetUserData(kmem_, this), "KINSetUserData")) return false;
+    if (!ok(KINSetNumMaxIters(kmem_, c_.max_iterations), "KINSetNumMaxIters")) return false;
+    if (fp) {
+      // Anderson's least-squares problem is rank-deficient with more stored differences than
+      // unknowns, and KINSOL does not guard against that.
+      const long m = std::min<long>(c_.anderson_depth, n);
+      if (!ok(KINSetMAA(kmem_, m), "KINSetMAA")) return false;
+      if (!ok(KINSetDamping(kmem_, c_.damping), "KINSetDamping")) return false;
+      if (!ok(KINSetDampingAA(kmem_, c_.damping), "KINSetDampingAA")) return false;
+    }
+    if (!ok(KINInit(kmem_, sys_fn, u_), "KINInit")) return false;
+    if (!fp) {
+      if (!ok(KINSetLinearSolver(kmem_, counted_ls_, J_), "KINSetLinearSolver")) return false;
+      if (!ok(KINSetJacFn(kmem_, jac_fn), "KINSetJacFn")) return false;
+      // Picard keeps L = J(z0) for the whole solve (each KINSol forces one setup at its start).
+      const long msbset = c_.strategy == Strategy::Picard ? c_.max_iterations + 1L : c_.max_setup_calls;
+      if (!ok(KINSetMaxSetupCalls(kmem_, msbset), "KINSetMaxSetupCalls")) return false;
+      if (!ok(KINSetFuncNormTol(kmem_, c_.tolerance), "KINSetFuncNormTol")) return false;
+      // Gives up only on steps far below what the tolerance implies for an O(1) Jacobian.
+      if (!ok(KINSetScaledStepTol(kmem_, 1e-3 * c_.tolerance), "KINSetScaledStepTol")) return false;
+    } else {
+      // KIN_FP's step test is only a stagnation guard here; the residual test is in G.
+      if (!ok(KINSetFuncNormTol(kmem_, 1e-4 * c_.tolerance), "KINSetFuncNormTol")) return false;
+    }
+    r_.assign(n, 0.0);
+    jv_.assign(P_.nnz(), 0.0);
+    zstop_.assign(n, 0.0);
+    return true;
+  }
+
+  void release() {
+    if (kmem_) KINFree(&kmem_);
+    kmem_ = nullptr;
+    if (counted_ls_) SUNLinSolFree(counted_ls_);
+    counted_ls_ = nullptr;
+    if (inner_) SUNLinSolFree(inner_);
+    inner_ = nullptr;
+    if (J_) SUNMatDestroy(J_);
+    J_ = nullptr;
+    for (N_Vector* v : {&u_, &ones_, &rvec_, &dvec_}) {
+      if (*v) N_VDestroy(*v);
+      *v = nullptr;
+    }
+  }
+
+  KinsolConfig c_;
+  SUNContext ctx_ = nullptr;
+  void* kmem_ = nullptr;
+  N_Vector u_ = nullptr, ones_ = nullptr, rvec_ = nullptr, dvec_ = nullptr;
+  SUNMatrix J_ = nullptr;
+  SUNLinearSolver inner_ = nullptr, counted_ls_ = nullptr;
+  CountedContent lsc_;
+  ScaledUnknowns P_;
+  std::vector<double> r_, jv_, zstop_;
+  std::string last_error_;
+  FpStop fp_stop_ = FpStop::None;
+  bool fp_setup_failed_ = false;
+  long fp_solves_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+OptionDoc linear_solver_doc() {
+  return {"linear_solver", "klu", "klu (SUNSparseMatrix CSR + SUNLinSol_KLU) or dense (SUNDenseMatrix + SUNLinSol_Dense)"};
+}
+
+void read_common(const OptionMap& o, KinsolConfig& c) {
+  c.tolerance = nwt::positive_option(o, "tolerance", 1e-8);
+  c.max_iterations = nwt::count_option(o, "max_iterations", 50, 1);
+  const std::string ls = o.get_string("linear_solver", "klu");
+  if (ls != "klu" && ls != "dense") throw OptionError("option 'linear_solver': must be klu or dense, not '" + ls + "'");
+  c.klu = ls == "klu";
+}
+
+BackendInfo info(const std::string& name, const std::string& summary, std::vector<OptionDoc> docs,
+                 void (*read_specific)(const OptionMap&, KinsolConfig&), Strategy strategy) {
+  BackendInfo b;
+  b.name = name;
+  b.kind = BackendKind::Algebraic;
+  b.summary = summary;
+  b.options = std::move(docs);
+  b.make = [name, docs = b.options, read_specific, strategy](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
+    o.check_known(name, docs);
+    KinsolConfig c;
+    c.name = name;
+    c.strategy = strategy;
+    read_common(o, c);
+    if (read_specific) read_specific(o, c);
+    return std::make_unique<KinsolSolver>(c);
+  };
+  return b;
+}
+
+}  // namespace
+
+std::vector<BackendInfo> kinsol_backends() {
+  std::vector<BackendInfo> v;
+  v.push_back(info("kinsol", "SUNDIALS KINSOL, KIN_LINESEARCH, user Jacobian, modified Newton (Jacobian reuse)",
+                   {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc(),
+                    {"max_setup_calls", "10",
+                     "KINSetMaxSetupCalls: iterations between Jacobian evaluations (10 is KINSOL's modified Newton; "
+                     "1 is exact Newton)"}},
+                   [](const OptionMap& o, KinsolConfig& c) {
+                     c.max_setup_calls = nwt::count_option(o, "max_setup_calls", 10, 1);
+                   },
+                   Strategy::LineSearch));
+  v.push_back(info("kinsol-picard",
+                   "SUNDIALS KINSOL, KIN_PICARD with L = Jacobian at the initial guess (chord iteration)",
+                   {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc()}, nullptr, Strategy::Picard));
+  v.push_back(info("kinsol-anderson",
+                   "SUNDIALS KINSOL, KIN_FP with Anderson acceleration on G(z) = z - J0^{-1} r(z), J0 at the initial guess",
+                   {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc(),
+                    {"anderson_depth", "5", "KINSetMAA: stored iterate differences (capped at the system size; 0 = plain fixed point)"},
+                    {"damping", "1.0", "KINSetDamping and KINSetDampingAA: beta in (0, 1], 1 = undamped"}},
+                   [](const OptionMap& o, KinsolConfig& c) {
+                     c.anderson_depth = nwt::count_option(o, "anderson_depth", 5, 0);
+                     c.damping = nwt::positive_option(o, "damping", 1.0);
+                     if (c.damping > 1.0) throw OptionError("option 'damping': must be in (0, 1]");
+                   },
+                   Strategy::FixedPoint));
+  return v;
+}
+
 }  // namespace lpesim::solvers

@@ -58,15 +58,15 @@ class SparseJacobianLU {
         const int* e = rows + A_.outerIndexPtr()[c + 1];
         pos_[k] = static_cast<int>(std::lower_bound(b, e, i) - rows);
       }
-    lu_.analyzePattern(A_);
-    analyzed_ = lu_.info() == Eigen::Success;
+    lu_.analyzePattern(A_);  // sets no status (info() is only meaningful after factorize)
+    analyzed_ = true;
     b_.resize(n);
     x_.resize(n);
   }
 
   bool factorize(const double* csr_values, std::string& why) {
     if (!analyzed_) {
-      why = "Eigen::SparseLU could not analyse the pattern: " + lu_.lastErrorMessage();
+      why = "no pattern analysed";
       return false;
     }
     double* v = A_.valuePtr();
@@ -291,7 +291,7 @@ class BroydenSolver final : public AlgebraicSolver {
     if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
     const int n = P_.n();
     if (bound == ScaledUnknowns::Bind::Rebuilt) {
-      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &q_, &hy_, &s_, &tmp_}) v->assign(n, 0.0);
+      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &q_, &hy_, &s_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       W_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
       S_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
@@ -436,7 +436,7 @@ class BroydenSolver final : public AlgebraicSolver {
   bool have_lu_ = false;
   int m_ = 0, nsolve_ = 0;
   std::vector<double> W_, S_;
-  std::vector<double> z_, r_, d_, zt_, rt_, q_, hy_, s_, tmp_, jv_;
+  std::vector<double> z_, r_, d_, zt_, rt_, q_, hy_, s_, jv_;
 };
 
 // ---------------------------------------------------------------------------------------------

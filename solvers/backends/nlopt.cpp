@@ -56,11 +56,15 @@ class NloptSolver final : public AlgebraicSolver {
     }
 
     std::copy(z0, z0 + P_.n(), z_.begin());
+    std::copy(z0, z0 + P_.n(), best_z_.begin());
+    best_f_ = HUGE_VAL;
     evaluations_ = 0;
+    capped_ = false;
     double f = 0.0;
     nlopt_result res = nlopt_optimize(opt_, z_.data(), &f);
 
-    double norm = P_.finish(z_.data(), x, rep);
+    // The best point evaluated, not z_: after a forced stop NLopt's x may be a trial point.
+    double norm = P_.finish(best_z_.data(), x, rep);
     // NLopt exposes no iteration count; every evaluation is one residual (and gradient).
     rep.iterations = evaluations_;
     rep.linear_solves = 0;
@@ -71,7 +75,7 @@ class NloptSolver final : public AlgebraicSolver {
     }
     if (rep.converged) {
       rep.reason = P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib);
-    } else if (res == NLOPT_MAXEVAL_REACHED) {
+    } else if (capped_ || res == NLOPT_MAXEVAL_REACHED) {
       rep.reason = P_.describe_failure(
           norm, false, "max_iterations (" + std::to_string(cfg_.max_evaluations) + " evaluations) reached; " + lib);
     } else {
@@ -86,6 +90,13 @@ class NloptSolver final : public AlgebraicSolver {
  private:
   static double objective(unsigned n, const double* z, double* grad, void* data) {
     auto* s = static_cast<NloptSolver*>(data);
+    // NLopt's own maxeval test can let one more evaluation through; the cap is ours, exactly.
+    if (s->evaluations_ >= s->cfg_.max_evaluations) {
+      s->capped_ = true;
+      nlopt_force_stop(s->opt_);
+      if (grad) std::fill(grad, grad + n, 0.0);
+      return HUGE_VAL;
+    }
     ++s->evaluations_;
     const double* r = s->P_.residual(z);
     if (!r) {
@@ -95,6 +106,10 @@ class NloptSolver final : public AlgebraicSolver {
     }
     double f = 0.0;
     for (unsigned i = 0; i < n; ++i) f += 0.5 * r[i] * r[i];
+    if (f < s->best_f_) {
+      s->best_f_ = f;
+      std::copy(z, z + n, s->best_z_.begin());
+    }
     if (s->P_.solved()) {
       // Solved: stop now, and do not spend a Jacobian on a gradient nobody will use.
       if (grad) std::fill(grad, grad + n, 0.0);
@@ -118,6 +133,7 @@ class NloptSolver final : public AlgebraicSolver {
     opt_ = nlopt_create(cfg_.algorithm, n);
     if (!opt_) return "nlopt_create failed";
     z_.assign(n, 0.0);
+    best_z_.assign(n, 0.0);
     auto ok = [&](nlopt_result r, const char* what) -> std::string {
       return r > 0 ? std::string() : std::string(what) + ": " + nlopt_result_to_string(r);
     };
@@ -143,8 +159,10 @@ class NloptSolver final : public AlgebraicSolver {
   NloptConfig cfg_;
   nlopt_opt opt_ = nullptr;  // one per bound system: its dimension is fixed at creation
   lsq::ScaledProblem P_;
-  std::vector<double> z_;
+  std::vector<double> z_, best_z_;
+  double best_f_ = HUGE_VAL;
   int evaluations_ = 0;
+  bool capped_ = false;
 };
 
 struct Variant {

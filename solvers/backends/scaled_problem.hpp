@@ -162,6 +162,7 @@ class ScaledProblem {
   }
 
   bool solved() const { return solved_; }
+  bool is_solution(const double* z) const { return solved_ && same(z, sol_); }
 
   // Writes the returned point to x (the captured solution if there is one, else the library's
   // point z) and fills converged, residual_norm, the counters and the wall time. The reason is

@@ -1,5 +1,133 @@
 #include "solvers/nested/nested_solver.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
 namespace lpesim::solvers::nested {
-BackendInfo NestedSolver::info() { return {"nested", BackendKind::Nested, "nested single-variable Newton loops following the liquid (the paper's method)", {}, {}}; }
+
+std::vector<OptionDoc> NestedOptions::docs() {
+  return {{"tolerance", "1e-8", "converged iff the max-norm of the full scaled residual is at most this"},
+          {"loop_tolerance", "1e-10", "each loop iterates until |closing residual| is at most this"},
+          {"max_iterations", "60", "iteration limit of each loop and of each single-equation solve"},
+          {"secant", "false", "derivative of each loop: forward difference (false, Newton-Raphson) or secant"},
+          {"fd_relative_step", "1e-7", "relative step of the forward-difference derivative"},
+          {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (refreshed by a forward difference as soon as a step fails to halve the residual)"}};
+}
+
+NestedOptions NestedOptions::from(const OptionMap& m) {
+  m.check_known("nested", docs());
+  NestedOptions o;
+  o.tolerance = m.get_double("tolerance", o.tolerance);
+  o.loop_tolerance = m.get_double("loop_tolerance", o.loop_tolerance);
+  o.max_iterations = m.get_int("max_iterations", o.max_iterations);
+  o.secant = m.get_bool("secant", o.secant);
+  o.fd_relative_step = m.get_double("fd_relative_step", o.fd_relative_step);
+  o.reuse_derivative = m.get_bool("reuse_derivative", o.reuse_derivative);
+  if (o.tolerance <= 0 || o.loop_tolerance <= 0 || o.max_iterations < 1 || o.fd_relative_step <= 0)
+    throw OptionError("nested: tolerances, max_iterations and fd_relative_step must be positive");
+  return o;
+}
+
+BackendInfo NestedSolver::info() {
+  return {"nested", BackendKind::Nested,
+          "the paper's method: nested single-variable Newton-Raphson loops built by following the liquid",
+          NestedOptions::docs(), {}};
+}
+
+void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
+  plan_ = build_plan(g, sys);
+  have_plan_ = true;
+  slopes_.assign(plan_.loops.size(), SlopeMemory{});
+}
+
+bool NestedSolver::assign(const Step& s, AlgebraicSystem& sys, double* x) {
+  ++equation_evals_;
+  if (sys.solve_one(s.eq, s.var, x)) return true;
+  // No closed form: a single-variable Newton on this one equation with its exact derivative.
+  const auto& lo = sys.lower_bounds();
+  const auto& hi = sys.upper_bounds();
+  for (int k = 0; k < opt_.max_iterations; ++k) {
+    double r = sys.residual_one(s.eq, x);
+    ++equation_evals_;
+    if (std::abs(r) <= opt_.loop_tolerance) return true;
+    double d = sys.derivative_one(s.eq, s.var, x);
+    ++equation_evals_;
+    if (d == 0.0 || !std::isfinite(d) || !std::isfinite(r)) break;
+    x[s.var] = std::clamp(x[s.var] - r / d, lo[s.var], hi[s.var]);
+  }
+  if (failure_.empty()) failure_ = "no solution of '" + sys.equation_name(s.eq) + "' for " + sys.variable_name(s.var);
+  return false;
+}
+
+bool NestedSolver::run(const std::vector<Step>& steps, AlgebraicSystem& sys, double* x, int depth) {
+  bool ok = true;
+  for (const Step& s : steps) {
+    if (s.kind == Step::Assign) {
+      ok = assign(s, sys, x) && ok;
+      continue;
+    }
+    const Loop& L = plan_.loops[s.loop];
+    ScalarNewtonOptions so;
+    so.tol = opt_.loop_tolerance;
+    so.max_iterations = opt_.max_iterations;
+    so.secant = opt_.secant;
+    so.fd_relative_step = opt_.fd_relative_step;
+    bool inner_ok = true;
+    auto f = [&](double theta) {
+      x[L.var] = theta;
+      inner_ok = run(L.body, sys, x, depth + 1);
+      ++equation_evals_;
+      return sys.residual_one(L.closing_eq, x);
+    };
+    ScalarResult r = solve_scalar(f, x[L.var], sys.lower_bounds()[L.var], sys.upper_bounds()[L.var],
+                                  sys.variable_scales()[L.var], so, opt_.reuse_derivative ? &slopes_[s.loop] : nullptr);
+    iterations_ += r.iterations;
+    if (!r.converged) {
+      if (failure_.empty()) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, ": %s after %d iterations, closing residual %.3e at %s = %.6g", r.reason,
+                      r.iterations, r.f, sys.variable_name(L.var).c_str(), r.x);
+        failure_ = L.description + buf;
+      }
+      ok = false;
+    }
+    ok = ok && inner_ok;
+  }
+  return ok;
+}
+
+SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
+  auto t0 = std::chrono::steady_clock::now();
+  SolveReport rep;
+  if (!have_plan_) {
+    rep.reason = "nested: no plan (set_graph was not called)";
+    return rep;
+  }
+  equation_evals_ = 0;
+  iterations_ = 0;
+  failure_.clear();
+  bool ok = run(plan_.steps, sys, x, 0);
+  const int n = sys.size();
+  r_.resize(n);
+  sys.residual(x, r_.data());
+  rep.residual_norm = max_norm(r_.data(), n);
+  rep.iterations = iterations_;
+  rep.residual_evaluations = 1 + static_cast<int>((equation_evals_ + n - 1) / n);
+  rep.converged = ok && rep.residual_norm <= opt_.tolerance;
+  if (rep.converged) {
+    rep.reason = "all loops converged";
+  } else if (!failure_.empty()) {
+    rep.reason = failure_;
+  } else {
+    int worst = 0;
+    for (int i = 0; i < n; ++i) if (!(std::abs(r_[i]) <= std::abs(r_[worst]))) worst = i;
+    rep.reason = "loops converged but the full residual is " + std::to_string(rep.residual_norm) + " at '" +
+                 sys.equation_name(worst) + "'";
+  }
+  rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
 }  // namespace lpesim::solvers::nested

@@ -1,13 +1,53 @@
 #pragma once
-// The paper's back end: nested single-variable Newton-Raphson loops (see plan.hpp).
+// The paper's back end: nested single-variable Newton-Raphson loops following the liquid
+// (plan.hpp), then every remaining equation solved for the unknown it defines, in dependency
+// order. After the plan has run, the full residual vector is evaluated: nested is judged by
+// the same system and the same norm as every global back end.
+#include <memory>
+#include <string>
+
 #include "solvers/algebraic_solver.hpp"
+#include "solvers/nested/plan.hpp"
 #include "solvers/registry.hpp"
+#include "solvers/scalar_newton.hpp"
 
 namespace lpesim::solvers::nested {
 
-class NestedSolver {
+struct NestedOptions {
+  double tolerance = 1e-8;        // max-norm of the full scaled residual for "converged"
+  double loop_tolerance = 1e-10;  // |closing residual| of each loop
+  int max_iterations = 60;        // per loop and per single-equation solve
+  bool secant = false;            // derivative: forward difference (false) or secant (true)
+  double fd_relative_step = 1e-7;
+  bool reuse_derivative = true;   // start each loop with its slope from the previous solve
+  static std::vector<OptionDoc> docs();
+  static NestedOptions from(const OptionMap& m);
+};
+
+class NestedSolver final : public AlgebraicSolver {
  public:
+  explicit NestedSolver(NestedOptions o = {}) : opt_(o) {}
   static BackendInfo info();
+  std::string name() const override { return "nested"; }
+
+  // The network and its current fill state; the plan is rebuilt from it (loop ends move).
+  void set_graph(const FlowGraph& g, const AlgebraicSystem& sys);
+  const Plan& plan() const { return plan_; }
+  SolveReport solve(AlgebraicSystem& system, double* x) override;
+
+ private:
+  bool run(const std::vector<Step>& steps, AlgebraicSystem& sys, double* x, int depth);
+  bool assign(const Step& s, AlgebraicSystem& sys, double* x);
+
+  NestedOptions opt_;
+  Plan plan_;
+  bool have_plan_ = false;
+  std::vector<double> r_;
+  std::vector<SlopeMemory> slopes_;  // per loop of the plan
+  // Counters of the solve in progress.
+  long equation_evals_ = 0;
+  int iterations_ = 0;
+  std::string failure_;
 };
 
 }  // namespace lpesim::solvers::nested

@@ -3,8 +3,12 @@
 // minpack-hybrj): residual and Jacobian written by hand, sparsity given explicitly.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <limits>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,6 +16,7 @@
 
 #include "solvers/algebraic_solver.hpp"
 #include "solvers/algebraic_system.hpp"
+#include "solvers/backends/backends.hpp"
 #include "solvers/registry.hpp"
 
 namespace lpesim::solvers::testing {
@@ -28,11 +33,17 @@ class LambdaSystem : public AlgebraicSystem {
     lb_.assign(n, -std::numeric_limits<double>::infinity());
     ub_.assign(n, std::numeric_limits<double>::infinity());
     dense_.assign(static_cast<size_t>(n) * n, 0.0);
+    seen_min.assign(n, std::numeric_limits<double>::infinity());
+    seen_max.assign(n, -std::numeric_limits<double>::infinity());
   }
 
   int size() const override { return n_; }
   void residual(const double* x, double* r) override {
     ++residual_calls;
+    for (int i = 0; i < n_; ++i) {
+      seen_min[i] = std::min(seen_min[i], x[i]);
+      seen_max[i] = std::max(seen_max[i], x[i]);
+    }
     r_(x, r);
   }
   const SparsityPattern& sparsity() const override { return p_; }
@@ -59,6 +70,7 @@ class LambdaSystem : public AlgebraicSystem {
 
   std::vector<double> scales_, lb_, ub_;
   int residual_calls = 0, jacobian_calls = 0;
+  std::vector<double> seen_min, seen_max;  // range of every x the residual was evaluated at
 
  private:
   int n_;
@@ -178,14 +190,14 @@ inline LambdaSystem sqrt_domain() {
       [](const double* x, double* J) { J[0] = 0.5 / std::sqrt(x[0]); }, dense_pattern(1));
 }
 
-// x^2 - 4 = 0 with bounds [0, 10]: only the root +2 is admissible; from x = 0.1 the first
-// Newton step (to about 20) leaves the box.
+// x^2 - 4 = 0 with bounds [1, 2.2]: only the root +2 is admissible; from x = 1 the Newton step
+// (to 2.5) leaves the box. (A lower bound of 0 would make x = 0, where J = 0, a trap.)
 inline LambdaSystem bounded_square() {
   LambdaSystem s(
       1, [](const double* x, double* r) { r[0] = x[0] * x[0] - 4.0; },
       [](const double* x, double* J) { J[0] = 2.0 * x[0]; }, dense_pattern(1));
-  s.lb_ = {0.0};
-  s.ub_ = {10.0};
+  s.lb_ = {1.0};
+  s.ub_ = {2.2};
   return s;
 }
 
@@ -225,6 +237,9 @@ inline std::vector<double> reference_root(LambdaSystem& s, std::vector<double> x
   return x;
 }
 
+// OptionMap({{"k", "v"}}) is ambiguous with the copy constructor when there is one pair.
+inline OptionMap options_of(std::map<std::string, std::string> kv) { return OptionMap(std::move(kv)); }
+
 // The back end `name` from a list such as ceres_backends(), built from options.
 inline std::unique_ptr<AlgebraicSolver> make_solver(const std::vector<BackendInfo>& list, const std::string& name,
                                                     const OptionMap& opts = OptionMap()) {
@@ -239,12 +254,24 @@ inline const BackendInfo* find_in(const std::vector<BackendInfo>& list, const st
   return nullptr;
 }
 
+// LS_VERBOSE=1 prints every report, to see what each method does on each problem.
+inline void note(const AlgebraicSolver& solver, const SolveReport& rep) {
+  note(solver, rep);
+}
+
+inline bool listed(const std::string& name) {
+  for (const BackendInfo& b : algebraic_backends())
+    if (b.name == name) return b.kind == BackendKind::Algebraic;
+  return false;
+}
+
 // Solves from x0 and checks the report claims convergence, the point is `root` within `within`,
 // and the report is consistent with what the system saw.
 inline SolveReport expect_root(AlgebraicSolver& solver, LambdaSystem& s, std::vector<double> x, const std::vector<double>& root,
                                double within = 1e-6) {
   int r0 = s.residual_calls, j0 = s.jacobian_calls;
   SolveReport rep = solver.solve(s, x.data());
+  note(solver, rep);
   EXPECT_TRUE(rep.converged) << solver.name() << ": " << rep.brief();
   EXPECT_LE(rep.residual_norm, 1e-8) << rep.brief();
   for (size_t i = 0; i < root.size(); ++i)
@@ -261,6 +288,7 @@ inline SolveReport expect_root(AlgebraicSolver& solver, LambdaSystem& s, std::ve
 inline SolveReport expect_no_root(AlgebraicSolver& solver, LambdaSystem& s, std::vector<double> x) {
   SolveReport rep;
   EXPECT_NO_THROW(rep = solver.solve(s, x.data()));
+  note(solver, rep);
   EXPECT_FALSE(rep.converged) << solver.name() << ": " << rep.brief();
   EXPECT_FALSE(rep.residual_norm <= 1e-8) << rep.brief();
   EXPECT_FALSE(rep.reason.empty());

@@ -1,0 +1,123 @@
+#include "experiments/engine_system.hpp"
+
+#include <algorithm>
+#include <ceres/jet.h>
+
+namespace lpesim::experiments {
+namespace {
+
+constexpr int kN = model::kMaxEqVars + model::kMaxEqStates;
+using Jet = ceres::Jet<double, kN>;
+
+// Seeds the unknowns (and optionally the states) of one equation as Jet directions.
+struct JetX {
+  const double* x;
+  const double* yv;
+  const model::Eq* q;
+  bool seed_states;
+  Jet u(int i) const {
+    for (int k = 0; k < q->nv; ++k) if (q->v[k] == i) return Jet(x[i], k);
+    return Jet(x[i]);
+  }
+  Jet y(int s) const {
+    if (seed_states)
+      for (int k = 0; k < q->ns; ++k) if (q->s[k] == s) return Jet(yv[s], model::kMaxEqVars + k);
+    return Jet(yv[s]);
+  }
+};
+
+using Jet1 = ceres::Jet<double, 1>;
+struct Jet1X {
+  const double* x;
+  const double* yv;
+  int var;
+  Jet1 u(int i) const { return i == var ? Jet1(x[i], 0) : Jet1(x[i]); }
+  Jet1 y(int s) const { return Jet1(yv[s]); }
+};
+
+// CSR of the rows' index lists (sorted, unique), with the CSR slot of each list entry.
+void pattern(const std::vector<model::Eq>& eqs, bool states, int cols, solvers::SparsityPattern& sp,
+             std::vector<int>& slot) {
+  const int n = static_cast<int>(eqs.size());
+  const int w = states ? model::kMaxEqStates : model::kMaxEqVars;
+  sp.rows = n;
+  sp.cols = cols;
+  sp.row_ptr.assign(1, 0);
+  sp.col.clear();
+  slot.assign(static_cast<size_t>(n) * w, -1);
+  for (int i = 0; i < n; ++i) {
+    const auto& q = eqs[i];
+    const int cnt = states ? q.ns : q.nv;
+    std::vector<int> c(cnt);
+    for (int k = 0; k < cnt; ++k) c[k] = states ? q.s[k] : q.v[k];
+    std::vector<int> u = c;
+    std::sort(u.begin(), u.end());
+    u.erase(std::unique(u.begin(), u.end()), u.end());
+    for (int k = 0; k < cnt; ++k)
+      slot[i * w + k] = sp.row_ptr.back() + static_cast<int>(std::lower_bound(u.begin(), u.end(), c[k]) - u.begin());
+    sp.col.insert(sp.col.end(), u.begin(), u.end());
+    sp.row_ptr.push_back(static_cast<int>(sp.col.size()));
+  }
+}
+
+}  // namespace
+
+EngineStepSystem::EngineStepSystem(const model::EngineModel& m) : m_(m), n_(m.n_unknowns()) {
+  pattern(m.equations(), false, n_, sp_, slot_);
+  pattern(m.equations(), true, m.n_states(), sp_y_, slot_y_);
+  for (auto& v : m.unknowns()) {
+    scale_.push_back(v.scale);
+    lo_.push_back(v.lower);
+    hi_.push_back(v.upper);
+  }
+}
+
+void EngineStepSystem::set_step(const double* y, double t, const model::Mode* mode, const double* delayed) {
+  y_ = y;
+  ctx_.t = t;
+  ctx_.mode = mode;
+  ctx_.delayed = delayed;
+}
+
+void EngineStepSystem::jacobian(const double* x, double* values) {
+  std::fill(values, values + sp_.nnz(), 0.0);
+  const auto& eqs = m_.equations();
+  for (int i = 0; i < n_; ++i) {
+    const auto& q = eqs[i];
+    Jet r = m_.residual<Jet>(q, JetX{x, y_, &q, false}, ctx_);
+    for (int k = 0; k < q.nv; ++k) values[slot_[i * model::kMaxEqVars + k]] += r.v[k];
+  }
+}
+
+void EngineStepSystem::state_jacobian(const double* x, double* values) {
+  std::fill(values, values + sp_y_.nnz(), 0.0);
+  const auto& eqs = m_.equations();
+  for (int i = 0; i < n_; ++i) {
+    const auto& q = eqs[i];
+    if (q.ns == 0) continue;
+    Jet r = m_.residual<Jet>(q, JetX{x, y_, &q, true}, ctx_);
+    for (int k = 0; k < q.ns; ++k) values[slot_y_[i * model::kMaxEqStates + k]] += r.v[model::kMaxEqVars + k];
+  }
+}
+
+double EngineStepSystem::derivative_one(int eq, int var, const double* x) {
+  return m_.residual<Jet1>(m_.equations()[eq], Jet1X{x, y_, var}, ctx_).v[0];
+}
+
+solvers::nested::FlowGraph EngineStepSystem::flow_graph(const model::Mode& mode) const {
+  solvers::nested::FlowGraph g;
+  const auto& net = m_.network();
+  for (size_t i = 0; i < net.elements.size(); ++i) {
+    const auto& e = net.elements[i];
+    g.elements.push_back({e.name, e.from, e.to, e.m_in, e.m_out, e.dp, e.flow_eq, e.dp_eq, e.outflow_eq,
+                          e.internal, mode.active[i] != 0, mode.filled[i] != 0});
+  }
+  for (size_t i = 0; i < net.nodes.size(); ++i) {
+    const auto& n = net.nodes[i];
+    g.nodes.push_back({n.name, n.boundary, n.source, mode.wet[i] != 0, n.p_var, n.eq, n.in_elem, n.out_elems});
+  }
+  g.definitions = m_.definitions();
+  return g;
+}
+
+}  // namespace lpesim::experiments

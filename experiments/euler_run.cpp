@@ -1,0 +1,118 @@
+#include "experiments/euler_run.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+#include <unistd.h>
+
+#include "experiments/delay_table.hpp"
+#include "experiments/engine_system.hpp"
+#include "solvers/nested/nested_solver.hpp"
+#include "solvers/registry.hpp"
+
+namespace lpesim::experiments {
+
+std::vector<std::string> history_column_names(const model::EngineModel& m) {
+  std::vector<std::string> c{"t_s"};
+  for (auto& h : m.history_columns()) c.push_back(h.name);
+  return c;
+}
+
+RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History& h) {
+  const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
+  if (!info || info->kind == solvers::BackendKind::Dae)
+    throw std::invalid_argument("'" + cfg.solver + "' is not an algebraic back end for the Euler loop");
+  std::unique_ptr<solvers::AlgebraicSolver> solver;
+  solvers::nested::NestedSolver* nested = nullptr;
+  if (info->kind == solvers::BackendKind::Nested) {
+    auto n = std::make_unique<solvers::nested::NestedSolver>(solvers::nested::NestedOptions::from(cfg.options));
+    nested = n.get();
+    solver = std::move(n);
+  } else {
+    solver = info->make(cfg.options);
+  }
+
+  auto wall0 = std::chrono::steady_clock::now();
+  RunSummary s;
+  s.solver = cfg.solver;
+  s.n_unknowns = m.n_unknowns();
+  s.n_states = m.n_states();
+  EngineStepSystem sys(m);
+  std::vector<double> y = m.initial_states(), x = m.initial_unknowns();
+  const auto cols = m.history_columns();
+  h.columns = history_column_names(m);
+  h.data.clear();
+  const auto& rate = m.state_rate_var();
+  const int ns = m.n_states();
+  DelayTable delays(m.delay_sources());
+  if (cfg.guess != "extrapolate" && cfg.guess != "previous")
+    throw solvers::OptionError("--guess must be 'previous' or 'extrapolate', got '" + cfg.guess + "'");
+  const bool extrapolate = cfg.guess == "extrapolate";
+  std::vector<double> x_prev = x;
+  long last_mode_change = 0;
+  model::Mode mode, last_mode;
+  const long n_steps = std::lround(cfg.t_end_s / cfg.dt_s);
+  long next_output = 0;
+  const long output_every = std::max(1L, std::lround(cfg.output_interval_s / cfg.dt_s));
+  const bool show = cfg.progress && isatty(STDERR_FILENO);
+  long next_progress = 0;
+
+  for (long k = 0; k <= n_steps; ++k) {
+    const double t = k * cfg.dt_s;
+    m.apply_limits(y.data());  // the paper's variable limits
+    m.update_mode(y.data(), mode);
+    if (k == 0 || !(mode == last_mode)) {
+      if (k > 0) ++s.mode_changes;
+      last_mode_change = k;
+      if (nested) nested->set_graph(sys.flow_graph(mode), sys);
+      last_mode = mode;
+    }
+    sys.set_step(y.data(), t, &mode, delays.values_at(t));
+    if (extrapolate && k >= last_mode_change + 2) {
+      for (size_t i = 0; i < x.size(); ++i) {
+        double xi = x[i];
+        x[i] = 2.0 * xi - x_prev[i];
+        x_prev[i] = xi;
+      }
+    } else {
+      x_prev = x;
+    }
+    solvers::SolveReport r = solver->solve(sys, x.data());
+    s.nonlinear_iterations += r.iterations;
+    s.residual_evaluations += r.residual_evaluations;
+    s.jacobian_evaluations += r.jacobian_evaluations;
+    s.linear_solves += r.linear_solves;
+    if (std::isfinite(r.residual_norm) && r.residual_norm > s.max_scaled_residual) s.max_scaled_residual = r.residual_norm;
+    if (!r.converged) {
+      s.failed = true;
+      ++s.failed_steps;
+      s.failure_t_s = t;
+      s.failure_step = static_cast<int>(k);
+      s.failure_reason = cfg.solver + ": " + r.reason;
+      s.failure_residual = r.residual_norm;
+      break;
+    }
+    if (k == next_output) {
+      h.data.push_back(t);
+      for (auto& c : cols) h.data.push_back(c.var >= 0 ? x[c.var] : y[c.state]);
+      next_output += output_every;
+    }
+    s.steps = static_cast<int>(k);
+    if (k == n_steps) break;
+    delays.record(t, x.data());
+    for (int j = 0; j < ns; ++j) y[j] += cfg.dt_s * x[rate[j]];  // explicit Euler
+    if (show && k >= next_progress) {
+      std::fprintf(stderr, "\r%s: t = %.3f s of %.3f s", cfg.solver.c_str(), t, cfg.t_end_s);
+      next_progress = k + n_steps / 100 + 1;
+    }
+  }
+  if (show) std::fprintf(stderr, "\r%60s\r", "");
+  s.converged = !s.failed;
+  s.t_end_s = s.failed ? s.failure_t_s : cfg.t_end_s;
+  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return s;
+}
+
+}  // namespace lpesim::experiments

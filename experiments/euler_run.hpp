@@ -1,0 +1,31 @@
+#pragma once
+// The paper's main program (Fig. 2): at each step the variable limits are imposed, the
+// algebraic system is solved by the chosen back end (warm-started from the previous step),
+// outputs are written, the states are integrated by explicit Euler, and the table of delayed
+// values is extended. Any algebraic back end runs in this same loop.
+#include <functional>
+#include <string>
+
+#include "experiments/history.hpp"
+#include "model/engine_model.hpp"
+#include "solvers/algebraic_solver.hpp"
+
+namespace lpesim::experiments {
+
+struct RunConfig {
+  std::string solver = "nested";
+  double dt_s = 1e-4, t_end_s = 5.0, output_interval_s = 1e-3;
+  solvers::OptionMap options;
+  bool progress = false;  // a progress line on stderr (only when it is a terminal)
+  // Initial guess of each step for every back end: the previous solution ("previous") or its
+  // linear extrapolation from the last two steps ("extrapolate"; not across a mode change).
+  std::string guess = "extrapolate";
+};
+
+// Throws solvers::OptionError for a bad option, std::invalid_argument for an unknown solver.
+RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History& h);
+
+// The column set of history.csv for this model.
+std::vector<std::string> history_column_names(const model::EngineModel& m);
+
+}  // namespace lpesim::experiments

@@ -1,0 +1,75 @@
+#include "experiments/history.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace lpesim::experiments {
+
+double History::at(int row, const std::string& col) const {
+  for (size_t c = 0; c < columns.size(); ++c)
+    if (columns[c] == col) return data[row * columns.size() + c];
+  throw std::out_of_range("history has no column '" + col + "'");
+}
+
+void History::write_csv(const std::string& path) const {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot write");
+  for (size_t c = 0; c < columns.size(); ++c) out << (c ? "," : "") << columns[c];
+  out << "\n";
+  char buf[32];
+  const size_t nc = columns.size();
+  for (size_t i = 0; i < data.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.9g", data[i]);
+    out << buf << ((i + 1) % nc ? "," : "\n");
+  }
+}
+
+namespace {
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (c == '\n') { o += "\\n"; continue; }
+    o += c;
+  }
+  return o;
+}
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+}  // namespace
+
+std::string RunSummary::to_json() const {
+  std::ostringstream o;
+  o << "{\n"
+    << "  \"solver\": \"" << esc(solver) << "\",\n"
+    << "  \"converged\": " << (converged ? "true" : "false") << ",\n"
+    << "  \"t_end_s\": " << num(t_end_s) << ",\n"
+    << "  \"steps\": " << steps << ",\n"
+    << "  \"nonlinear_iterations\": " << nonlinear_iterations << ",\n"
+    << "  \"residual_evaluations\": " << residual_evaluations << ",\n"
+    << "  \"jacobian_evaluations\": " << jacobian_evaluations << ",\n"
+    << "  \"linear_solves\": " << linear_solves << ",\n"
+    << "  \"failed_steps\": " << failed_steps << ",\n"
+    << "  \"max_scaled_residual\": " << num(max_scaled_residual) << ",\n"
+    << "  \"wall_time_s\": " << num(wall_time_s) << ",\n"
+    << "  \"n_unknowns\": " << n_unknowns << ",\n"
+    << "  \"n_states\": " << n_states << ",\n"
+    << "  \"mode_changes\": " << mode_changes << ",\n";
+  if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";
+  if (failed)
+    o << "  \"failure\": {\"t_s\": " << num(failure_t_s) << ", \"step\": " << failure_step << ", \"reason\": \""
+      << esc(failure_reason) << "\", \"max_scaled_residual\": " << num(failure_residual) << "}\n";
+  else
+    o << "  \"failure\": null\n";
+  o << "}\n";
+  return o.str();
+}
+
+}  // namespace lpesim::experiments

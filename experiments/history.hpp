@@ -1,0 +1,33 @@
+#pragma once
+// What a run leaves behind: the history table (one row per output interval) and the summary.
+#include <string>
+#include <vector>
+
+namespace lpesim::experiments {
+
+struct History {
+  std::vector<std::string> columns;  // named with units; first is t_s
+  std::vector<double> data;          // row-major
+  int rows() const { return columns.empty() ? 0 : static_cast<int>(data.size() / columns.size()); }
+  double at(int row, const std::string& col) const;  // throws if the column does not exist
+  void write_csv(const std::string& path) const;
+};
+
+struct RunSummary {
+  std::string solver;
+  bool converged = false;           // every step converged and the run reached t_end
+  int steps = 0;
+  long nonlinear_iterations = 0, residual_evaluations = 0, jacobian_evaluations = 0, linear_solves = 0;
+  int failed_steps = 0;
+  double max_scaled_residual = 0, wall_time_s = 0, t_end_s = 0;
+  int n_unknowns = 0, n_states = 0, mode_changes = 0;
+  bool failed = false;
+  double failure_t_s = 0;
+  int failure_step = 0;
+  std::string failure_reason;
+  double failure_residual = 0;
+  std::string extra_json;           // back-end specific counters, a JSON object body or empty
+  std::string to_json() const;
+};
+
+}  // namespace lpesim::experiments

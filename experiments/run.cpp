@@ -1,0 +1,74 @@
+#include "experiments/run.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include "experiments/euler_run.hpp"
+#include "experiments/ida_run.hpp"
+#include "model/engine_input.hpp"
+#include "model/engine_loader.hpp"
+#include "solvers/registry.hpp"
+
+namespace lpesim::experiments {
+
+int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
+  std::unique_ptr<model::EngineModel> m;
+  RunConfig cfg;
+  try {
+    m = model::load_engine(req.engine_file);
+    const auto& sim = m->spec().simulation;
+    cfg.solver = req.solver;
+    cfg.dt_s = req.dt_s > 0 ? req.dt_s : sim.dt_s;
+    cfg.t_end_s = req.t_end_s > 0 ? req.t_end_s : sim.t_end_s;
+    cfg.output_interval_s = req.output_interval_s > 0 ? req.output_interval_s : sim.output_interval_s;
+    cfg.progress = req.progress;
+    const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
+    if (!info) {
+      std::string names;
+      for (auto& b : solvers::backends()) names += " " + b.name;
+      err << "lpesim: unknown solver '" << cfg.solver << "' (known:" << names << ")\n";
+      return 2;
+    }
+    auto fo = m->spec().solver_options.find(cfg.solver);
+    if (fo != m->spec().solver_options.end())
+      for (auto& [k, v] : fo->second) cfg.options.set(k, v);
+    for (auto& [k, v] : req.cli_options) cfg.options.set(k, v);
+    cfg.options.check_known(cfg.solver, info->options);
+    std::filesystem::create_directories(req.out_dir);
+    std::ofstream echo(req.out_dir + "/input_echo.toml");
+    if (!echo) throw model::InputError(req.out_dir + ": cannot write the output folder");
+    echo << model::echo_engine(m->spec());
+  } catch (const model::InputError& e) {
+    err << "lpesim: bad input: " << e.what() << "\n";
+    return 2;
+  } catch (const solvers::OptionError& e) {
+    err << "lpesim: bad solver option: " << e.what() << "\n";
+    return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    err << "lpesim: cannot create output folder: " << e.what() << "\n";
+    return 2;
+  }
+
+  History h;
+  RunSummary s;
+  try {
+    if (solvers::find_backend(cfg.solver)->kind == solvers::BackendKind::Dae) s = run_ida(*m, cfg, h);
+    else s = run_euler(*m, cfg, h);
+  } catch (const solvers::OptionError& e) {
+    err << "lpesim: bad solver option: " << e.what() << "\n";
+    return 2;
+  }
+  h.write_csv(req.out_dir + "/history.csv");
+  std::ofstream(req.out_dir + "/summary.json") << s.to_json();
+  if (s.failed) {
+    err << "lpesim: the simulation failed at t = " << s.failure_t_s << " s (step " << s.failure_step
+        << "): " << s.failure_reason << "\n";
+    return 1;
+  }
+  out << "lpesim: " << cfg.solver << " reached t = " << s.t_end_s << " s in " << s.steps << " steps, "
+      << s.wall_time_s << " s wall; max scaled residual " << s.max_scaled_residual << "; results in " << req.out_dir
+      << "\n";
+  return 0;
+}
+
+}  // namespace lpesim::experiments
