@@ -9,12 +9,25 @@
 
 namespace lpesim::model {
 
-void CombustionTable::locate(double x, const std::vector<double>& g, int& i, double& w) {
+void CombustionTable::Grid::index() {
+  const int bins = 4096;
+  x0 = g.front();
+  inv_bin = bins / (g.back() - g.front());
+  bin_cell.resize(bins + 1);
+  int i = 0;
+  for (int b = 0; b <= bins; ++b) {
+    double xb = x0 + b / inv_bin;
+    while (i + 2 < static_cast<int>(g.size()) && g[i + 1] <= xb) ++i;
+    bin_cell[b] = i;
+  }
+}
+
+void CombustionTable::Grid::locate(double x, int& i, double& w) const {
   const int n = static_cast<int>(g.size());
   if (x <= g.front()) { i = 0; w = 0.0; return; }
   if (x >= g.back()) { i = n - 2; w = 1.0; return; }
-  i = static_cast<int>(std::upper_bound(g.begin(), g.end(), x) - g.begin()) - 1;
-  i = std::clamp(i, 0, n - 2);
+  i = bin_cell[static_cast<int>((x - x0) * inv_bin)];
+  while (i + 2 < n && g[i + 1] <= x) ++i;  // a bin can straddle one grid line
   w = (x - g[i]) / (g[i + 1] - g[i]);
 }
 
@@ -49,6 +62,10 @@ CombustionTable CombustionTable::load(const std::string& path) {
   uniq(t.p_); uniq(t.of_);
   if (t.p_.size() < 2 || t.of_.size() < 2 || rows.size() != t.p_.size() * t.of_.size())
     throw std::runtime_error(path + ": table is not a full rectangular grid in (p, O/F)");
+  t.pg_.g = t.p_;
+  t.og_.g = t.of_;
+  t.pg_.index();
+  t.og_.index();
   for (double p : t.p_)
     for (double of : t.of_) {
       auto& r = rows.at({p, of});

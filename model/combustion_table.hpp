@@ -26,8 +26,8 @@ class CombustionTable {
   template <class T>
   T lookup(int c, const T& p, const T& of) const {
     int i; int j; double wp; double wo;
-    locate(value_of(p), p_, i, wp);
-    locate(value_of(of), of_, j, wo);
+    pg_.locate(value_of(p), i, wp);
+    og_.locate(value_of(of), j, wo);
     const double* v = val_.data();
     auto at = [&](int ii, int jj) { return v[4 * (ii * nof() + jj) + c]; };
     // Weights are affine in p and of inside a cell, so the Jet carries the cell's slopes.
@@ -43,7 +43,14 @@ class CombustionTable {
 
  private:
   int nof() const { return static_cast<int>(of_.size()); }
-  static void locate(double x, const std::vector<double>& g, int& i, double& w);
+  // Cell of x in grid g: an index table over uniform bins gives the cell in O(1).
+  struct Grid {
+    std::vector<double> g;
+    std::vector<int> bin_cell;
+    double x0 = 0, inv_bin = 0;
+    void index();
+    void locate(double x, int& i, double& w) const;
+  };
   // Inside the grid the weight is (x - g_i)/(g_{i+1} - g_i); outside it is frozen (0 or 1).
   template <class T>
   static T clamped_weight(const T& x, int i, const std::vector<double>& g, double w) {
@@ -51,6 +58,7 @@ class CombustionTable {
     return (x - g[i]) / (g[i + 1] - g[i]);
   }
   std::vector<double> p_, of_, val_;  // val_: [ip][iof][4]
+  Grid pg_, og_;
 };
 
 }  // namespace lpesim::model

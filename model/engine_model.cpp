@@ -89,6 +89,8 @@ void EngineModel::build() {
     e.m_s = std::max(e.spec->design_flow_kg_s, 0.1);
     e.m_t = s.laminar_fraction * e.spec->design_flow_kg_s;
     e.dp_s = std::max(std::abs(e.spec->design_dp_Pa), 1e4);
+    e.a_fixed = e.spec->a_m2;
+    e.pump_rise = e.spec->type == ElementType::Pump;
   }
   for (auto& n : nd_)
     if (n.tank < 0 && n.chamber < 0 && n.out_elems.empty())
@@ -556,6 +558,59 @@ void EngineModel::residuals(const double* x, const double* y, const Context& c, 
 }
 
 bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Context& c) const {
+  // The steps of every loop body, kept small and free of the general residual so that the
+  // inner loops of the nested back end stay cheap; everything else goes the general way.
+  const Eq& q = eqs_[i];
+  const Mode& md = *c.mode;
+  switch (q.kind) {
+    case EqKind::DpDef: {
+      const Elem& e = el_[q.comp];
+      const bool pump = e.pump_rise;
+      double pin = e.p_in.var >= 0 ? x[e.p_in.var] : e.p_in.state >= 0 ? y[e.p_in.state] : e.p_in.value;
+      double pout = e.p_out.var >= 0 ? x[e.p_out.var] : e.p_out.state >= 0 ? y[e.p_out.state] : e.p_out.value;
+      if (var == e.dp) { x[var] = pump ? pout - pin : pin - pout; return true; }
+      if (var == e.p_out.var) { x[var] = pump ? pin + x[e.dp] : pin - x[e.dp]; return true; }
+      if (var == e.p_in.var) { x[var] = pump ? pout - x[e.dp] : pout + x[e.dp]; return true; }
+      return false;
+    }
+    case EqKind::Orifice: {
+      const Elem& e = el_[q.comp];
+      if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
+      double a = e.area >= 0 ? x[e.area] : e.a_fixed;
+      if (var == e.dp) {
+        if (a <= 0) return false;
+        x[var] = orifice::dp_from_flow(x[e.m_in], a, e.rho, e.m_t);
+        return true;
+      }
+      if (var == e.m_in) { x[var] = orifice::flow_from_dp(x[e.dp], a, e.rho, e.m_t); return true; }
+      return false;
+    }
+    case EqKind::Outflow: {
+      const Elem& e = el_[q.comp];
+      if (var == e.m_out) { x[var] = md.filled[q.comp] ? x[e.m_in] : 0.0; return true; }
+      if (var == e.m_in && md.filled[q.comp]) { x[var] = x[e.m_out]; return true; }
+      return false;
+    }
+    case EqKind::NodeBalance: {
+      const Node& n = nd_[q.comp];
+      if (md.wet[q.comp] && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {  // series node
+        x[var] = x[el_[n.in_elem].m_out];
+        return true;
+      }
+      return solve_for_general(i, var, x, y, c);
+    }
+    case EqKind::PumpQ: {
+      const Elem& e = el_[q.comp];
+      if (var == e.Q) { x[var] = x[e.m_in] / e.rho; return true; }
+      if (var == e.m_in) { x[var] = x[e.Q] * e.rho; return true; }
+      return false;
+    }
+    default:
+      return solve_for_general(i, var, x, y, c);
+  }
+}
+
+bool EngineModel::solve_for_general(int i, int var, double* x, const double* y, const Context& c) const {
   const Eq& q = eqs_[i];
   PlainX X{x, y};
   const Mode& md = *c.mode;
@@ -564,12 +619,14 @@ bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Co
     return true;
   };
   switch (q.kind) {
-    case EqKind::DpDef: {
+    case EqKind::DpDef: {  // the hot path of every loop: written out, no residual call
       const Elem& e = el_[q.comp];
-      double sgn = e.spec->type == ElementType::Pump ? -1.0 : 1.0;
-      if (var == e.dp) return linear(-1.0);
-      if (var == e.p_in.var) return linear(sgn);
-      if (var == e.p_out.var) return linear(-sgn);
+      const bool pump = e.spec->type == ElementType::Pump;
+      double pin = e.p_in.var >= 0 ? x[e.p_in.var] : e.p_in.state >= 0 ? y[e.p_in.state] : e.p_in.value;
+      double pout = e.p_out.var >= 0 ? x[e.p_out.var] : e.p_out.state >= 0 ? y[e.p_out.state] : e.p_out.value;
+      if (var == e.dp) { x[var] = pump ? pout - pin : pin - pout; return true; }
+      if (var == e.p_out.var) { x[var] = pump ? pin + x[e.dp] : pin - x[e.dp]; return true; }
+      if (var == e.p_in.var) { x[var] = pump ? pout - x[e.dp] : pout + x[e.dp]; return true; }
       return false;
     }
     case EqKind::Orifice: {
@@ -593,20 +650,24 @@ bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Co
     }
     case EqKind::Outflow: {
       const Elem& e = el_[q.comp];
-      if (var == e.m_out) return linear(1.0);
+      if (var == e.m_out) { x[var] = md.filled[q.comp] ? x[e.m_in] : 0.0; return true; }
       if (var == e.m_in && md.filled[q.comp]) return linear(-1.0);
       return false;
     }
     case EqKind::NodeBalance: {
       const Node& n = nd_[q.comp];
       if (!md.wet[q.comp]) return var == n.p_var ? linear(el_[n.in_elem].m_s / n.p_s) : false;
+      if (n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {  // series node
+        x[var] = x[el_[n.in_elem].m_out];
+        return true;
+      }
       if (var == el_[n.in_elem].m_out) return linear(1.0);
       for (int o : n.out_elems) if (var == el_[o].m_in) return linear(-1.0);
       return false;
     }
     case EqKind::PumpQ: {
       const Elem& e = el_[q.comp];
-      if (var == e.Q) return linear(1.0);
+      if (var == e.Q) { x[var] = x[e.m_in] / e.rho; return true; }
       if (var == e.m_in) return linear(-1.0 / e.rho);
       return false;
     }

@@ -151,6 +151,7 @@ class EngineModel {
              const std::string& name, int aux = 0);
   template <class T, class X>
   T pressure(const PRef& p, const X& x) const;
+  [[gnu::noinline]] bool solve_for_general(int i, int var, double* x, const double* y, const Context& c) const;
 
   EngineSpec spec_;
   CombustionTable table_;
@@ -164,7 +165,8 @@ class EngineModel {
 
   struct Elem {
     const ElementSpec* spec;
-    double rho = 0, m_t = 0, m_s = 1, dp_s = 1;
+    double rho = 0, m_t = 0, m_s = 1, dp_s = 1, a_fixed = 0;
+    bool pump_rise = false;  // the drop is a rise: p_out - p_in
     int node_from = -1, node_to = -1;
     PRef p_in, p_out;
     int m_in = -1, m_out = -1, dp = -1, opening = -1, area = -1;

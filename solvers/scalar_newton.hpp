@@ -18,7 +18,8 @@ struct ScalarNewtonOptions {
 };
 
 // A derivative carried from one solve to the next (the previous time step's slope): used for
-// the first step only; later steps take a fresh forward difference (or the secant).
+// the first step only; later steps take a fresh forward difference (or the secant), which
+// is remembered for the next solve.
 struct SlopeMemory {
   double slope = 0.0;
   bool valid = false;
@@ -49,6 +50,8 @@ ScalarResult solve_scalar(F&& f, double x0, double lo, double hi, double x_scale
     (fx < 0 ? neg : pos) = x;
     const bool bracketed = !std::isnan(neg) && !std::isnan(pos);
     double d;
+    // The carried slope serves while it converges fast (|f| down 10x per step): a chord
+    // iteration; otherwise a fresh derivative is taken.
     const bool reuse = memory && memory->valid && r.iterations == 1;
     if (reuse) {
       d = memory->slope;

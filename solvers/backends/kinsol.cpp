@@ -34,7 +34,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -65,11 +64,20 @@ struct KinsolConfig {
   double damping = 1.0;
 };
 
+// KINGetReturnFlagName, completed: in 6.4 it answers "NONE" for the user-function flags.
 std::string flag_name(long flag) {
   char* s = KINGetReturnFlagName(flag);
-  std::string out = s ? s : ("KINSOL flag " + std::to_string(flag));
+  std::string out = s ? s : "NONE";
   std::free(s);
-  return out;
+  if (out != "NONE") return out;
+  switch (flag) {
+    case KIN_SYSFUNC_FAIL: return "KIN_SYSFUNC_FAIL";
+    case KIN_FIRST_SYSFUNC_ERR: return "KIN_FIRST_SYSFUNC_ERR";
+    case KIN_REPTD_SYSFUNC_ERR: return "KIN_REPTD_SYSFUNC_ERR";
+    case KIN_VECTOROP_ERR: return "KIN_VECTOROP_ERR";
+    case KIN_CONTEXT_ERR: return "KIN_CONTEXT_ERR";
+    default: return "KINSOL flag " + std::to_string(flag);
+  }
 }
 
 // ---- counting decorator around a direct SUNLinearSolver ------------------------------------
@@ -77,6 +85,13 @@ struct CountedContent {
   SUNLinearSolver inner = nullptr;
   long setups = 0, solves = 0;
   bool initialized = false, setup_failed = false;
+  // KIN_PICARD calls the setup (and the Jacobian) at every iteration whatever
+  // KINSetMaxSetupCalls says (llnl/sundials issue #120). With freeze, only the first setup of a
+  // solve factorises; later ones keep the factors. KINSOL zeroes the matrix before each Jacobian
+  // call, which KLU does not mind (its factors are its own) but the dense solver does (its LU
+  // lives in the matrix), so the dense factors are kept aside and put back.
+  bool freeze = false, dense = false, factor_this_solve = false;
+  std::vector<double> dense_lu;
 };
 
 CountedContent* counted(SUNLinearSolver S) { return static_cast<CountedContent*>(S->content); }
@@ -91,11 +106,22 @@ int counted_initialize(SUNLinearSolver S) {
 }
 int counted_setup(SUNLinearSolver S, SUNMatrix A) {
   CountedContent* c = counted(S);
+  if (c->freeze && c->factor_this_solve) {
+    if (c->dense) std::copy(c->dense_lu.begin(), c->dense_lu.end(), SUNDenseMatrix_Data(A));
+    return SUNLS_SUCCESS;
+  }
   ++c->setups;
   // A failed KLU factorisation leaves no usable numeric factors to refactor from.
   if (c->setup_failed) SUNLinSolInitialize(c->inner);
   int flag = SUNLinSolSetup(c->inner, A);
   c->setup_failed = flag != SUNLS_SUCCESS;
+  if (flag == SUNLS_SUCCESS && c->freeze) {
+    c->factor_this_solve = true;
+    if (c->dense) {
+      const double* d = SUNDenseMatrix_Data(A);
+      c->dense_lu.assign(d, d + SUNDenseMatrix_LData(A));
+    }
+  }
   return flag;
 }
 int counted_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, realtype tol) {
@@ -182,26 +208,46 @@ class KinsolSolver final : public AlgebraicSolver {
     } else if (c_.strategy == Strategy::FixedPoint && !factorize_j0(z, why)) {
       why += " at the initial guess";
     } else {
-      last_error_.clear();
-      fp_stop_ = FpStop::None;
       const int strategy = c_.strategy == Strategy::LineSearch ? KIN_LINESEARCH
                            : c_.strategy == Strategy::Picard   ? KIN_PICARD
                                                                : KIN_FP;
-      const int flag = KINSol(kmem_, u_, strategy, ones_, ones_);
-      KINGetNumNonlinSolvIters(kmem_, &nni);
+      lsc_.factor_this_solve = false;
+      best_norm_ = max_norm(r_.data(), n);
+      std::memcpy(zbest_.data(), z, sizeof(double) * n);
+      int flag = KIN_SUCCESS, restarts = 0;
+      for (;;) {
+        last_error_.clear();
+        fp_stop_ = FpStop::None;
+        saw_nonfinite_ = false;
+        KINSetNumMaxIters(kmem_, c_.max_iterations - nni);
+        flag = KINSol(kmem_, u_, strategy, ones_, ones_);
+        long run = 0;
+        KINGetNumNonlinSolvIters(kmem_, &run);
+        nni += run;
+        if (fp_stop_ != FpStop::Restart || nni >= c_.max_iterations) break;
+        // Anderson's least-squares problem has gone degenerate: start again from the best
+        // iterate with an empty history (J0 is kept: it is the Jacobian of this solve's start).
+        std::memcpy(z, zbest_.data(), sizeof(double) * n);
+        ++restarts;
+      }
       if (fp_stop_ == FpStop::Converged) std::memcpy(z, zstop_.data(), sizeof(double) * n);
+      if (fp_stop_ == FpStop::Restart) std::memcpy(z, zbest_.data(), sizeof(double) * n);
       const double norm = P_.norm_at(z);
-      const std::string its = " after " + std::to_string(nni) + " iterations";
+      std::string its = " after " + std::to_string(nni) + " iterations";
+      if (restarts)
+        its += " (" + std::to_string(restarts) + " Anderson restarts from the best iterate after |r|max grew " +
+               sci(kRestartGrowth) + "x)";
       if (fp_stop_ == FpStop::Converged) {
         why = "|r|max " + sci(norm) + " <= tolerance " + sci(c_.tolerance) + its +
               " (residual tested by the adapter inside G; KIN_FP tests only the step)";
-      } else if (fp_stop_ == FpStop::NotFinite) {
-        why = "residual not finite at fixed-point iterate " + std::to_string(nni);
+      } else if (fp_stop_ == FpStop::Restart) {
+        why = "max_iterations (" + std::to_string(c_.max_iterations) + ") used up; best |r|max " + sci(norm) + its;
       } else if (fp_stop_ == FpStop::SolveFailed) {
         why = "linear solve with J0 failed at fixed-point iterate " + std::to_string(nni);
       } else {
         why = flag_name(flag);
         if (flag < 0 && !last_error_.empty()) why += " (" + last_error_ + ")";
+        if (flag < 0 && saw_nonfinite_) why += " (the residual was not finite at a point KINSOL tried)";
         why += norm <= c_.tolerance ? ": |r|max " + sci(norm) + " <= tolerance " + sci(c_.tolerance) + its
                                     : ": |r|max " + sci(norm) + " > tolerance " + sci(c_.tolerance) + its;
       }
@@ -214,40 +260,49 @@ class KinsolSolver final : public AlgebraicSolver {
   }
 
  private:
-  enum class FpStop { None, Converged, NotFinite, SolveFailed };
+  enum class FpStop { None, Converged, Restart, SolveFailed };
+  // Residual growth over the best iterate at which the Anderson history is thrown away.
+  static constexpr double kRestartGrowth = 100.0;
 
   static int sys_fn(N_Vector u, N_Vector f, void* self) {
     return static_cast<KinsolSolver*>(self)->eval(N_VGetArrayPointer(u), N_VGetArrayPointer(f));
   }
   static int jac_fn(N_Vector u, N_Vector, SUNMatrix J, void* self, N_Vector, N_Vector) {
     auto* s = static_cast<KinsolSolver*>(self);
+    if (s->lsc_.freeze && s->lsc_.factor_this_solve) return 0;  // L stays J(z0): see counted_setup
     if (!s->P_.jacobian(N_VGetArrayPointer(u), s->jv_.data())) return 1;  // KINSOL reports KIN_LSETUP_FAIL
     s->load(J);
     return 0;
   }
-  static void on_error(int code, const char* module, const char* function, char* msg, void* self) {
+  // Keeps KINSOL's words for the report instead of printing them to stderr on every failure.
+  static void on_error(int /*code*/, const char* module, const char* function, char* msg, void* self) {
     auto* s = static_cast<KinsolSolver*>(self);
     s->last_error_ = std::string(module ? module : "") + "::" + (function ? function : "") + ": " + (msg ? msg : "");
-    (void)code;
   }
 
   int eval(const double* z, double* out) {
     if (c_.strategy != Strategy::FixedPoint) {
       if (P_.residual_cached(z, out)) return 0;
+      saw_nonfinite_ = true;
       // KIN_LINESEARCH halves the step on a recoverable failure; KIN_PICARD ignores positive
       // values and would iterate on NaN, so there it must be unrecoverable.
       return c_.strategy == Strategy::LineSearch ? 1 : -1;
     }
     double* r = N_VGetArrayPointer(rvec_);
-    if (!P_.residual_cached(z, r)) {
-      fp_stop_ = FpStop::NotFinite;
-      return -1;
-    }
-    if (std::getenv("KDBG")) std::fprintf(stderr, "G eval |r|=%g\n", max_norm(r, P_.n()));
-    if (max_norm(r, P_.n()) <= c_.tolerance) {
+    const bool finite = P_.residual_cached(z, r);
+    const double norm = finite ? max_norm(r, P_.n()) : std::numeric_limits<double>::infinity();
+    if (norm <= c_.tolerance) {
       fp_stop_ = FpStop::Converged;
       std::memcpy(zstop_.data(), z, sizeof(double) * P_.n());
       return -1;
+    }
+    if (!(norm <= kRestartGrowth * best_norm_)) {
+      fp_stop_ = FpStop::Restart;
+      return -1;
+    }
+    if (norm < best_norm_) {
+      best_norm_ = norm;
+      std::memcpy(zbest_.data(), z, sizeof(double) * P_.n());
     }
     ++fp_solves_;
     if (SUNLinSolSolve(inner_, J_, dvec_, rvec_, 0.0) != SUNLS_SUCCESS) {
@@ -291,8 +346,8 @@ class KinsolSolver final : public AlgebraicSolver {
     const int flag = SUNLinSolSetup(inner_, J_);
     fp_setup_failed_ = flag != SUNLS_SUCCESS;
     if (fp_setup_failed_) {
-      why = "factorisation of J0 failed (SUNLinSolSetup flag " + std::to_string(flag) +
-            (flag == SUNLS_LUFACT_FAIL || flag > 0 ? ", singular matrix" : "") + ")";
+      why = "factorisation of J0 failed (SUNLinSolSetup returned " + std::to_string(flag) +
+            (flag == SUNLS_LUFACT_FAIL ? ": SUNLS_LUFACT_FAIL, zero pivot" : "") + ")";
       return false;
     }
     return true;
@@ -316,6 +371,8 @@ class KinsolSolver final : public AlgebraicSolver {
     inner_ = c_.klu ? SUNLinSol_KLU(u_, J_, ctx_) : SUNLinSol_Dense(u_, J_, ctx_);
     if (!inner_) return (why = c_.klu ? "SUNLinSol_KLU failed" : "SUNLinSol_Dense failed"), false;
     lsc_ = CountedContent{};
+    lsc_.freeze = c_.strategy == Strategy::Picard;
+    lsc_.dense = !c_.klu;
     fp_setup_failed_ = false;
     if (fp) {
       if (SUNLinSolInitialize(inner_) != SUNLS_SUCCESS) return (why = "SUNLinSolInitialize failed"), false;
@@ -345,7 +402,8 @@ class KinsolSolver final : public AlgebraicSolver {
     if (!fp) {
       if (!ok(KINSetLinearSolver(kmem_, counted_ls_, J_), "KINSetLinearSolver")) return false;
       if (!ok(KINSetJacFn(kmem_, jac_fn), "KINSetJacFn")) return false;
-      // Picard keeps L = J(z0) for the whole solve (each KINSol forces one setup at its start).
+      // Picard keeps L = J(z0) for the whole solve; see CountedContent::freeze for why this alone
+      // is not enough.
       const long msbset = c_.strategy == Strategy::Picard ? c_.max_iterations + 1L : c_.max_setup_calls;
       if (!ok(KINSetMaxSetupCalls(kmem_, msbset), "KINSetMaxSetupCalls")) return false;
       if (!ok(KINSetFuncNormTol(kmem_, c_.tolerance), "KINSetFuncNormTol")) return false;
@@ -358,6 +416,7 @@ class KinsolSolver final : public AlgebraicSolver {
     r_.assign(n, 0.0);
     jv_.assign(P_.nnz(), 0.0);
     zstop_.assign(n, 0.0);
+    zbest_.assign(n, 0.0);
     return true;
   }
 
@@ -387,6 +446,9 @@ class KinsolSolver final : public AlgebraicSolver {
   std::vector<double> r_, jv_, zstop_;
   std::string last_error_;
   FpStop fp_stop_ = FpStop::None;
+  bool saw_nonfinite_ = false;
+  double best_norm_ = 0.0;
+  std::vector<double> zbest_;
   bool fp_setup_failed_ = false;
   long fp_solves_ = 0;
 };

@@ -13,7 +13,8 @@ std::vector<OptionDoc> NestedOptions::docs() {
           {"max_iterations", "60", "iteration limit of each loop and of each single-equation solve"},
           {"secant", "false", "derivative of each loop: forward difference (false, Newton-Raphson) or secant"},
           {"fd_relative_step", "1e-7", "relative step of the forward-difference derivative"},
-          {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (refreshed by a forward difference as soon as a step fails to halve the residual)"}};
+          {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (later iterations take a fresh forward difference)"},
+          {"predict_nested", "true", "a nested loop starts from its last solution moved by its measured sensitivity to the pressure at its start"}};
 }
 
 NestedOptions NestedOptions::from(const OptionMap& m) {
@@ -25,6 +26,7 @@ NestedOptions NestedOptions::from(const OptionMap& m) {
   o.secant = m.get_bool("secant", o.secant);
   o.fd_relative_step = m.get_double("fd_relative_step", o.fd_relative_step);
   o.reuse_derivative = m.get_bool("reuse_derivative", o.reuse_derivative);
+  o.predict_nested = m.get_bool("predict_nested", o.predict_nested);
   if (o.tolerance <= 0 || o.loop_tolerance <= 0 || o.max_iterations < 1 || o.fd_relative_step <= 0)
     throw OptionError("nested: tolerances, max_iterations and fd_relative_step must be positive");
   return o;
@@ -39,13 +41,17 @@ BackendInfo NestedSolver::info() {
 void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
   plan_ = build_plan(g, sys);
   have_plan_ = true;
-  slopes_.assign(plan_.loops.size(), SlopeMemory{});
+  memory_.assign(plan_.loops.size(), LoopMemory{});
+  stats_.assign(plan_.loops.size(), LoopStats{});
 }
 
 bool NestedSolver::assign(const Step& s, AlgebraicSystem& sys, double* x) {
   ++equation_evals_;
-  if (sys.solve_one(s.eq, s.var, x)) return true;
-  // No closed form: a single-variable Newton on this one equation with its exact derivative.
+  return sys.solve_one(s.eq, s.var, x) || assign_by_newton(s, sys, x);
+}
+
+// No closed form: a single-variable Newton on this one equation with its exact derivative.
+bool NestedSolver::assign_by_newton(const Step& s, AlgebraicSystem& sys, double* x) {
   const auto& lo = sys.lower_bounds();
   const auto& hi = sys.upper_bounds();
   for (int k = 0; k < opt_.max_iterations; ++k) {
@@ -81,9 +87,28 @@ bool NestedSolver::run(const std::vector<Step>& steps, AlgebraicSystem& sys, dou
       ++equation_evals_;
       return sys.residual_one(L.closing_eq, x);
     };
-    ScalarResult r = solve_scalar(f, x[L.var], sys.lower_bounds()[L.var], sys.upper_bounds()[L.var],
-                                  sys.variable_scales()[L.var], so, opt_.reuse_derivative ? &slopes_[s.loop] : nullptr);
+    LoopMemory& mem = memory_[s.loop];
+    double theta0 = x[L.var];
+    const double in = L.in_var >= 0 ? x[L.in_var] : 0.0;
+    if (opt_.predict_nested && L.in_var >= 0 && mem.have_sensitivity)
+      theta0 = mem.last_theta + mem.sensitivity * (in - mem.last_in);
+    ScalarResult r = solve_scalar(f, theta0, sys.lower_bounds()[L.var], sys.upper_bounds()[L.var],
+                                  sys.variable_scales()[L.var], so, opt_.reuse_derivative ? &mem.slope : nullptr);
+    if (r.converged && L.in_var >= 0) {
+      const double d_in = in - mem.last_in;
+      if (mem.have_last && std::abs(d_in) > 1e-12 * (std::abs(in) + 1.0)) {
+        mem.sensitivity = (r.x - mem.last_theta) / d_in;
+        mem.have_sensitivity = std::isfinite(mem.sensitivity);
+      }
+      mem.last_in = in;
+      mem.last_theta = r.x;
+      mem.have_last = true;
+    }
     iterations_ += r.iterations;
+    LoopStats& st = stats_[s.loop];
+    ++st.solves;
+    st.iterations += r.iterations;
+    st.evaluations += r.evaluations;
     if (!r.converged) {
       if (failure_.empty()) {
         char buf[160];

@@ -20,6 +20,7 @@ struct NestedOptions {
   bool secant = false;            // derivative: forward difference (false) or secant (true)
   double fd_relative_step = 1e-7;
   bool reuse_derivative = true;   // start each loop with its slope from the previous solve
+  bool predict_nested = true;     // start a nested loop from its sensitivity to its inlet pressure
   static std::vector<OptionDoc> docs();
   static NestedOptions from(const OptionMap& m);
 };
@@ -38,12 +39,30 @@ class NestedSolver final : public AlgebraicSolver {
  private:
   bool run(const std::vector<Step>& steps, AlgebraicSystem& sys, double* x, int depth);
   bool assign(const Step& s, AlgebraicSystem& sys, double* x);
+  [[gnu::noinline]] bool assign_by_newton(const Step& s, AlgebraicSystem& sys, double* x);
 
   NestedOptions opt_;
   Plan plan_;
   bool have_plan_ = false;
   std::vector<double> r_;
-  std::vector<SlopeMemory> slopes_;  // per loop of the plan
+  // What each loop of the plan remembers from its last solve: its slope, and how its solution
+  // moved with the pressure where it starts (a nested loop is re-solved for every iterate of
+  // its parent; predicting its start from that sensitivity saves most of its iterations).
+  struct LoopMemory {
+    SlopeMemory slope;
+    double last_in = 0, last_theta = 0, sensitivity = 0;
+    bool have_last = false, have_sensitivity = false;
+  };
+ public:
+  // Totals per loop since the plan was built: solves, iterations, body evaluations.
+  struct LoopStats {
+    long solves = 0, iterations = 0, evaluations = 0;
+  };
+  const std::vector<LoopStats>& loop_stats() const { return stats_; }
+
+ private:
+  std::vector<LoopStats> stats_;
+  std::vector<LoopMemory> memory_;
   // Counters of the solve in progress.
   long equation_evals_ = 0;
   int iterations_ = 0;

@@ -123,6 +123,7 @@ class Builder {
     Loop L;
     L.var = first.m_in;
     L.depth = depth;
+    L.in_var = g_.nodes[first.from].p_var;
     // A loop ending at a known pressure closes on the mass balance before its last element,
     // whose flow follows from its drop (so a closed valve there simply passes nothing); a last
     // element with internal relations (a pump) instead closes on its own pressure drop.

@@ -46,6 +46,7 @@ struct Step {
 
 struct Loop {
   int var = -1, closing_eq = -1, depth = 0;
+  int in_var = -1;  // the pressure where the loop starts, if an unknown (a dividing node)
   std::vector<Step> body;
   std::string description;
 };

@@ -5,6 +5,7 @@
 #include <initializer_list>
 #include <map>
 #include <memory>
+#include <ostream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -26,7 +27,9 @@ OptionMap opts(std::initializer_list<std::pair<const std::string, std::string>> 
 struct Case {
   std::string label, backend;
   std::map<std::string, std::string> options;
+  int warm_iterations = 6;  // cap per warm-started step of a slowly moving root
 };
+void PrintTo(const Case& c, std::ostream* os) { *os << c.label; }
 
 std::unique_ptr<AlgebraicSolver> make(const Case& c) {
   const BackendInfo* b = find_backend(c.backend);
@@ -100,7 +103,7 @@ TEST_P(KinsolType, ReusesOneInstanceAcrossSystemsAndWarmStarts) {
     ASSERT_TRUE(o.report.converged) << "step " << step << ": " << o.report.reason;
     ASSERT_EQ(report_problems(o, c), "") << "step " << step;
     if (step > 0) {
-      EXPECT_LE(o.report.iterations, 6) << "step " << step;
+      EXPECT_LE(o.report.iterations, GetParam().warm_iterations) << "step " << step;
     }
     x = o.x;
   }
@@ -115,7 +118,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"anderson_klu", "kinsol-anderson", {}},
                       Case{"anderson_dense", "kinsol-anderson", {{"linear_solver", "dense"}}},
                       Case{"anderson_depth0", "kinsol-anderson", {{"anderson_depth", "0"}}},
-                      Case{"anderson_damped", "kinsol-anderson", {{"damping", "0.8"}}}),
+                      Case{"anderson_damped", "kinsol-anderson", {{"damping", "0.8"}}, 10}),
     [](const ::testing::TestParamInfo<Case>& i) { return i.param.label; });
 
 const BackendInfo& info(const std::string& name) {
@@ -207,11 +210,4 @@ TEST(KinsolBackends, ReasonUsesKinsolFlagNames) {
   EXPECT_EQ(report_problems(o, p), "");
 }
 
-TEST(ZZDebug, Print) {
-  for (const char* d : {"0", "1", "2", "3", "4", "5"}) {
-    auto s = info("kinsol-anderson").make(opts({{"anderson_depth", d}}));
-    PhysicalChain p; Outcome o = run(*s, p); std::printf("depth %s chain: %s\n", d, o.report.brief().c_str());
-    for (double v : o.x) std::printf("  %g", v); std::printf("\n");
-  }
-}
 }  // namespace

@@ -5,6 +5,7 @@
 #include <initializer_list>
 #include <map>
 #include <memory>
+#include <ostream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -26,7 +27,9 @@ OptionMap opts(std::initializer_list<std::pair<const std::string, std::string>> 
 struct Case {
   std::string label, backend;
   std::map<std::string, std::string> options;
+  int warm_iterations = 6;  // cap per warm-started step of a slowly moving root
 };
+void PrintTo(const Case& c, std::ostream* os) { *os << c.label; }
 
 std::unique_ptr<AlgebraicSolver> make(const Case& c) {
   const BackendInfo* b = find_backend(c.backend);
@@ -100,7 +103,7 @@ TEST_P(NewtonType, ReusesOneInstanceAcrossSystemsAndWarmStarts) {
     ASSERT_TRUE(o.report.converged) << "step " << step << ": " << o.report.reason;
     ASSERT_EQ(report_problems(o, c), "") << "step " << step;
     if (step > 0) {
-      EXPECT_LE(o.report.iterations, 6) << "step " << step;
+      EXPECT_LE(o.report.iterations, GetParam().warm_iterations) << "step " << step;
     }
     x = o.x;
   }
