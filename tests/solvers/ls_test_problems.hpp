@@ -256,7 +256,7 @@ inline const BackendInfo* find_in(const std::vector<BackendInfo>& list, const st
 
 // LS_VERBOSE=1 prints every report, to see what each method does on each problem.
 inline void note(const AlgebraicSolver& solver, const SolveReport& rep) {
-  note(solver, rep);
+  if (std::getenv("LS_VERBOSE")) std::printf("  %s: %s\n", solver.name().c_str(), rep.brief().c_str());
 }
 
 inline bool listed(const std::string& name) {

@@ -1,0 +1,85 @@
+// Speed of the model and of the nested back end (Google Benchmark; quote medians):
+//   one residual evaluation of the whole model, its exact Jacobian, one nested step at the
+//   design point, and the whole nominal 5 s start-up at dt = 1e-4 s.
+// Run: build/lpesim_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include "experiments/engine_system.hpp"
+#include "experiments/euler_run.hpp"
+#include "model/engine_loader.hpp"
+#include "solvers/nested/nested_solver.hpp"
+
+using namespace lpesim;
+
+namespace {
+
+const model::EngineModel& engine() {
+  static auto m = model::load_engine(std::string(LPESIM_SOURCE_DIR) + "/model/engines/re400.toml");
+  return *m;
+}
+
+struct DesignStep {
+  const model::EngineModel& m = engine();
+  std::vector<double> y = m.design_states(), x = m.design_unknowns(), r, delayed;
+  model::Mode mode = m.mode_from_states(y.data());
+  experiments::EngineStepSystem sys{m};
+  DesignStep() : r(m.n_unknowns()), delayed(2 * m.spec().chambers.size(), 0.0) {
+    sys.set_step(y.data(), m.design_time(), &mode, delayed.data());
+  }
+};
+
+void BM_ResidualEvaluation(benchmark::State& st) {
+  DesignStep d;
+  for (auto _ : st) {
+    d.sys.residual(d.x.data(), d.r.data());
+    benchmark::DoNotOptimize(d.r.data());
+  }
+  st.counters["equations"] = d.m.n_unknowns();
+}
+BENCHMARK(BM_ResidualEvaluation);
+
+void BM_JacobianEvaluation(benchmark::State& st) {
+  DesignStep d;
+  std::vector<double> v(d.sys.sparsity().nnz());
+  for (auto _ : st) {
+    d.sys.jacobian(d.x.data(), v.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+  st.counters["nonzeros"] = d.sys.sparsity().nnz();
+}
+BENCHMARK(BM_JacobianEvaluation);
+
+// One nested step at the design point, from the previous step's solution (slightly moved,
+// as a time step moves it).
+void BM_NestedStep(benchmark::State& st) {
+  DesignStep d;
+  solvers::nested::NestedSolver ns;
+  ns.set_graph(d.sys.flow_graph(d.mode), d.sys);
+  std::vector<double> x0 = d.x, x;
+  for (double& v : x0) v *= 1.0 + 1e-6;
+  for (auto _ : st) {
+    x = x0;
+    auto rep = ns.solve(d.sys, x.data());
+    if (!rep.converged) st.SkipWithError(rep.reason.c_str());
+    benchmark::DoNotOptimize(x.data());
+  }
+}
+BENCHMARK(BM_NestedStep);
+
+void BM_StartupNested(benchmark::State& st) {
+  experiments::RunConfig cfg;
+  cfg.dt_s = 1e-4;
+  cfg.t_end_s = 5.0;
+  cfg.output_interval_s = 1e-3;
+  for (auto _ : st) {
+    experiments::History h;
+    auto s = experiments::run_euler(engine(), cfg, h);
+    if (s.failed) st.SkipWithError(s.failure_reason.c_str());
+    benchmark::DoNotOptimize(h.data.data());
+  }
+}
+BENCHMARK(BM_StartupNested)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();

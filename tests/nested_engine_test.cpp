@@ -1,0 +1,179 @@
+// The nested back end on the reference engine: the plan follows the liquid, its solutions
+// satisfy the full residual system and the conservation laws, and the start-up reaches the
+// design point of reference-engine.md.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "experiments/engine_system.hpp"
+#include "experiments/euler_run.hpp"
+#include "solvers/nested/nested_solver.hpp"
+#include "tests/engine_fixture.hpp"
+
+using namespace lpesim;
+using lpesim::testing::reference_model;
+
+namespace {
+
+struct Step {
+  const model::EngineModel& m = reference_model();
+  std::vector<double> y, x, delayed = std::vector<double>(4, 0.0);
+  model::Mode mode;
+  experiments::EngineStepSystem sys{m};
+  solvers::nested::NestedSolver ns;
+  Step(std::vector<double> y0, std::vector<double> x0, double t) : y(std::move(y0)), x(std::move(x0)) {
+    m.update_mode(y.data(), mode);
+    sys.set_step(y.data(), t, &mode, delayed.data());
+    ns.set_graph(sys.flow_graph(mode), sys);
+  }
+};
+
+const experiments::History& nominal_startup(experiments::RunSummary* summary = nullptr) {
+  static experiments::RunSummary s;
+  static experiments::History h = [] {
+    experiments::History hh;
+    experiments::RunConfig cfg;
+    s = experiments::run_euler(reference_model(), cfg, hh);
+    return hh;
+  }();
+  if (summary) *summary = s;
+  return h;
+}
+
+}  // namespace
+
+TEST(NestedPlan, FollowsTheLiquidAtTheDesignPoint) {
+  Step st(reference_model().design_states(), reference_model().design_unknowns(), reference_model().design_time());
+  const auto& p = st.ns.plan();
+  // Two tanks: one root loop each, nested loops for the two branches of each dividing node.
+  ASSERT_EQ(p.loops.size(), 6u);
+  int roots = 0, nested = 0;
+  for (auto& L : p.loops) (L.depth == 0 ? roots : nested)++;
+  EXPECT_EQ(roots, 2);
+  EXPECT_EQ(nested, 4);
+  EXPECT_NE(p.describe(st.sys).find("closed by the mass balance at n_ox"), std::string::npos) << p.describe(st.sys);
+  EXPECT_NE(p.describe(st.sys).find("closed by the mass balance at n_fu"), std::string::npos);
+}
+
+TEST(NestedPlan, LoopEndsMoveWhileElementsFill) {
+  const auto& m = reference_model();
+  std::vector<double> y = m.initial_states();
+  Step rest(y, m.initial_unknowns(), 0.0);
+  EXPECT_EQ(rest.ns.plan().loops.size(), 0u);  // only the diaphragm valves hold liquid: direct solves
+  y[m.find_state("dv10.fill")] = 1.0;          // DV10 filled: one loop, ending where the suction line fills
+  Step one(y, m.initial_unknowns(), 0.2);
+  ASSERT_EQ(one.ns.plan().loops.size(), 1u);
+  EXPECT_NE(one.ns.plan().loops[0].description.find("ox_suction"), std::string::npos);
+  EXPECT_NE(one.ns.plan().loops[0].description.find("being filled"), std::string::npos);
+}
+
+TEST(NestedSolve, SatisfiesFullResidualAndConservationFromAPerturbedGuess) {
+  const auto& m = reference_model();
+  std::vector<double> x = m.design_unknowns();
+  for (size_t i = 0; i < x.size(); ++i) x[i] *= 1.0 + 0.05 * std::sin(1.0 + i);  // 5 % off everywhere
+  std::vector<double> y = m.design_states();
+  y[m.find_state("turbopump.omega_rad_s")] *= 0.93;  // and a state away from design
+  Step st(y, x, m.design_time());
+  auto rep = st.ns.solve(st.sys, st.x.data());
+  ASSERT_TRUE(rep.converged) << rep.reason;
+  std::vector<double> r(m.n_unknowns());
+  st.sys.residual(st.x.data(), r.data());
+  for (int i = 0; i < m.n_unknowns(); ++i) EXPECT_LE(std::abs(r[i]), 1e-8) << m.equation_names()[i];
+  // Mass balance at every liquid node, from the flows themselves.
+  const auto& net = m.network();
+  for (auto& n : net.nodes) {
+    if (n.boundary) continue;
+    double in = st.x[net.elements[n.in_elem].m_out], out = 0;
+    for (int o : n.out_elems) out += st.x[net.elements[o].m_in];
+    EXPECT_NEAR(in, out, 1e-8 * std::max(1.0, in)) << n.name;
+  }
+}
+
+TEST(NestedSolve, ReportsFailureWhenTheLoopsCannotConverge) {
+  const auto& m = reference_model();
+  Step st(m.design_states(), m.design_unknowns(), m.design_time());
+  solvers::nested::NestedOptions o;
+  o.max_iterations = 1;
+  o.loop_tolerance = 1e-300;  // unreachable
+  solvers::nested::NestedSolver strict(o);
+  strict.set_graph(st.sys.flow_graph(st.mode), st.sys);
+  auto rep = strict.solve(st.sys, st.x.data());
+  EXPECT_FALSE(rep.converged);
+  EXPECT_NE(rep.reason.find("loop on"), std::string::npos) << rep.reason;
+}
+
+TEST(Filling, AnElementFillsWhenTheMassThatEnteredEqualsItsVolume) {
+  // DV10 opens at 0.100-0.105 s; from then on Eq. 27 fills it. Integrate with the nested
+  // solution and check that it is full exactly when the inflow integral reaches rho V, and
+  // that nothing leaves it while it fills (assumption 18).
+  const auto& m = reference_model();
+  std::vector<double> y = m.initial_states(), x = m.initial_unknowns(), delayed(4, 0.0);
+  experiments::EngineStepSystem sys(m);
+  solvers::nested::NestedSolver ns;
+  model::Mode mode;
+  const int m_in = m.find_unknown("dv10.mdot_in_kg_s");
+  const int m_out = m.find_unknown("dv10.mdot_out_kg_s"), next_in = m.find_unknown("ox_suction.mdot_in_kg_s");
+  const auto& dv10 = m.spec().elements[0];
+  ASSERT_EQ(dv10.name, "dv10");
+  const double rho = m.spec().density.at("ox"), dt = 1e-6;
+  double mass = 0, t = 0.1;
+  y[m.find_state("turbopump.omega_rad_s")] = 200.0;
+  bool full = false;
+  for (int k = 0; k < 200000 && !full; ++k, t += dt) {
+    m.apply_limits(y.data());
+    m.update_mode(y.data(), mode);
+    sys.set_step(y.data(), t, &mode, delayed.data());
+    ns.set_graph(sys.flow_graph(mode), sys);
+    auto rep = ns.solve(sys, x.data());
+    ASSERT_TRUE(rep.converged) << rep.reason;
+    if (mode.filled[0]) { full = true; break; }
+    EXPECT_EQ(x[m_out], 0.0);
+    EXPECT_EQ(x[next_in], 0.0);
+    mass += dt * x[m_in];
+    for (int j = 0; j < m.n_states(); ++j) y[j] += dt * x[m.state_rate_var()[j]];
+  }
+  ASSERT_TRUE(full);
+  EXPECT_NEAR(mass, rho * dv10.volume_m3, 1e-3 * rho * dv10.volume_m3);
+  EXPECT_GT(t, 0.1);
+  EXPECT_LT(t, 0.2);
+}
+
+TEST(Startup, ReachesTheDesignPointWithinHalfAPercentBy5s) {
+  experiments::RunSummary s;
+  const auto& h = nominal_startup(&s);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  EXPECT_LE(s.max_scaled_residual, 1e-8);
+  const int last = h.rows() - 1;
+  EXPECT_NEAR(h.at(last, "t_s"), 5.0, 1e-9);
+  const std::pair<const char*, double> table1[] = {
+      {"omega_rad_s", 1500.0}, {"p_gg_Pa", 4.0e6}, {"mdot_fu_gg_kg_s", 2.760}, {"mdot_ox_gg_kg_s", 0.828},
+      {"p_cc_Pa", 7.0e6}, {"mdot_fu_cc_kg_s", 34.0}, {"mdot_ox_cc_kg_s", 136.0},
+      {"p_fu_pump_out_Pa", 10.8e6}, {"p_ox_pump_out_Pa", 8.7e6}, {"power_turbine_W", 1.817e6}};
+  for (auto& [col, design] : table1) EXPECT_NEAR(h.at(last, col), design, 0.005 * design) << col;
+}
+
+TEST(Startup, LooksLikeARealStart) {
+  const auto& h = nominal_startup();
+  double t_light = -1, w_at_light = 0, t_burnout = 0;
+  const auto& st = reference_model().spec().starter;
+  t_burnout = st.ignition_s + st.rise_s + st.burn_s + st.tailoff_s;
+  for (int i = 0; i < h.rows(); ++i)
+    if (t_light < 0 && h.at(i, "p_cc_Pa") > 3 * 101325.0) { t_light = h.at(i, "t_s"); w_at_light = h.at(i, "omega_rad_s"); }
+  ASSERT_GT(t_light, 0);
+  EXPECT_GT(w_at_light, 300.0) << "the starter spins the turbopump up before ignition";
+  EXPECT_LT(t_light, 2.0);
+  // After the starter has burnt out, the gas generator alone holds the turbopump near design speed.
+  for (int i = 0; i < h.rows(); ++i) {
+    double t = h.at(i, "t_s");
+    if (t > t_burnout + 0.1) {
+      EXPECT_EQ(h.at(i, "starter_mdot_kg_s"), 0.0);
+      EXPECT_GT(h.at(i, "omega_rad_s"), 0.8 * 1500.0) << "t = " << t;
+    }
+  }
+  // Mass balance at the dividing nodes and the shaft's power balance at the end (steady state).
+  const int last = h.rows() - 1;
+  EXPECT_NEAR(h.at(last, "mdot_ox_pump_kg_s"), h.at(last, "mdot_ox_cc_kg_s") + h.at(last, "mdot_ox_gg_kg_s"), 1e-6);
+  EXPECT_NEAR(h.at(last, "mdot_fu_pump_kg_s"), h.at(last, "mdot_fu_cc_kg_s") + h.at(last, "mdot_fu_gg_kg_s"), 1e-6);
+  EXPECT_NEAR(h.at(last, "power_turbine_W"), h.at(last, "power_ox_pump_W") + h.at(last, "power_fu_pump_W"),
+              1e-3 * h.at(last, "power_turbine_W"));
+}
