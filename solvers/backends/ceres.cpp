@@ -30,6 +30,8 @@ struct CeresConfig {
 class CeresSolver final : public AlgebraicSolver {
  public:
   explicit CeresSolver(CeresConfig cfg) : cfg_(std::move(cfg)), context_(ceres::Context::Create()) {
+    prepare_.s = this;
+    stop_.P = &P_;
     cfg_.options.callbacks.push_back(&stop_);
   }
   ~CeresSolver() override {
@@ -59,7 +61,7 @@ class CeresSolver final : public AlgebraicSolver {
     rep.linear_solves = std::max(0, summary.num_linear_solves);
     std::string lib = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " + summary.message;
     if (rep.converged) {
-      // Ceres' own words are noise when we cut it short: we abort its evaluations once solved.
+      // Ceres' own words (USER_SUCCESS) say nothing when we stopped it.
       rep.reason = P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib);
     } else if (summary.termination_type == ceres::NO_CONVERGENCE) {
       rep.reason = P_.describe_failure(norm, false, "max_iterations (" +
@@ -73,11 +75,11 @@ class CeresSolver final : public AlgebraicSolver {
 
  private:
   // The shared evaluation: Ceres has copied the point into z_ (our parameter blocks) before
-  // calling this. Once a solution is captured, Ceres asks for the Jacobian there (it accepted the
-  // step): it gets zeros, which stop it at once on its gradient test, instead of a model
-  // Jacobian we would discard. Failing that evaluation would stop it too, but Ceres then logs an
-  // error line on every solve. Any other point after the solution fails, which Ceres treats as
-  // an invalid step (silently), and StopWhenSolved ends the iteration.
+  // calling this. Once a solution is captured, Ceres still asks for the Jacobian there (it
+  // accepted the step): it gets zeros rather than a model Jacobian nobody will use, and
+  // StopWhenSolved ends the solve right after. (Failing that evaluation would stop Ceres too,
+  // but it then logs an error line on every solve.) Any other point after the solution fails,
+  // which Ceres treats, silently, as an invalid step.
   struct Prepare final : ceres::EvaluationCallback {
     CeresSolver* s = nullptr;
     void PrepareForEvaluation(bool jacobians, bool /*new_point*/) override {
@@ -98,7 +100,8 @@ class CeresSolver final : public AlgebraicSolver {
     }
   };
 
-  // The case an evaluation cannot catch: a solution captured at a step Ceres then rejects.
+  // Ends the solve at the end of the iteration in which a solution was captured: Ceres' own
+  // tests know nothing of our max-norm tolerance.
   struct StopWhenSolved final : ceres::IterationCallback {
     const lsq::ScaledProblem* P = nullptr;
     ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
@@ -144,9 +147,7 @@ class CeresSolver final : public AlgebraicSolver {
     costs_.clear();
     const int n = P_.n();
     const SparsityPattern& p = P_.pattern();
-    z_.assign(n, 0.0);  // never resized again: Ceres keeps pointers into it
-    prepare_.s = this;
-    stop_.P = &P_;
+    z_.assign(n, 0.0);  // not resized until the next build: Ceres keeps pointers into it
 
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -202,8 +203,9 @@ std::vector<OptionDoc> ceres_docs(bool dogleg) {
       lsq::tolerance_doc(),
       {"max_iterations", "50", "cap on trust-region iterations (Ceres max_num_iterations)"},
       {"linear_solver", "sparse_normal_cholesky",
-       "Ceres linear solver (any Ceres name, e.g. dense_qr, dense_normal_cholesky); falls back to dense_qr, "
-       "noted in the reason, if the build lacks it"},
+       "Ceres linear solver (a Ceres name: sparse_normal_cholesky, dense_qr, dense_normal_cholesky, ...); "
+       "the default falls back to dense_qr, noted in every reason, if this Ceres build has no sparse library; "
+       "an explicit choice Ceres rejects for this method is an option error"},
       {"function_tolerance", "1e-14", "Ceres relative cost-change stop; tight so that `tolerance` decides"},
       {"gradient_tolerance", "1e-14", "Ceres projected-gradient max-norm stop; tight so that `tolerance` decides"},
       {"parameter_tolerance", "1e-14", "Ceres relative step stop; tight so that `tolerance` decides"},

@@ -69,7 +69,9 @@ class NloptSolver final : public AlgebraicSolver {
     rep.iterations = evaluations_;
     rep.linear_solves = 0;
     std::string lib = std::string("NLopt ") + nlopt_result_to_string(res);
-    if (res < 0 && res != NLOPT_FORCED_STOP) {
+    if (capped_) {
+      lib = "stopped by the adapter at the cap; " + lib;
+    } else if (res < 0 && res != NLOPT_FORCED_STOP) {
       const char* msg = nlopt_get_errmsg(opt_);
       if (msg && *msg) lib += ": " + std::string(msg);
     }
