@@ -51,10 +51,12 @@ class CombustionTable {
     void index();
     void locate(double x, int& i, double& w) const;
   };
-  // Inside the grid the weight is (x - g_i)/(g_{i+1} - g_i); outside it is frozen (0 or 1).
+  // Inside the grid the weight is (x - g_i)/(g_{i+1} - g_i), a grid line included (the slope
+  // is then the cell's above it); outside the grid it is frozen at 0 or 1.
   template <class T>
   static T clamped_weight(const T& x, int i, const std::vector<double>& g, double w) {
-    if (w <= 0.0 || w >= 1.0) return T(w);
+    const double v = value_of(x);
+    if (v < g.front() || v >= g.back()) return T(w);
     return (x - g[i]) / (g[i + 1] - g[i]);
   }
   std::vector<double> p_, of_, val_;  // val_: [ip][iof][4]

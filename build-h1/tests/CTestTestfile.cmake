@@ -1,8 +1,0 @@
-# CMake generated Testfile for 
-# Source directory: /work/main/tests
-# Build directory: /work/main/build-h1/tests
-# 
-# This file includes the relevant testing commands required for 
-# testing this directory and lists subdirectories to be tested as well.
-include("/work/main/build-h1/tests/lpesim_tests[1]_include.cmake")
-include("/work/main/build-h1/tests/lpesim_solver_tests[1]_include.cmake")

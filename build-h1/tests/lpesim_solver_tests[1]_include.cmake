@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-h1/tests/lpesim_solver_tests[1]_tests.cmake")
-  include("/work/main/build-h1/tests/lpesim_solver_tests[1]_tests.cmake")
-else()
-  add_test(lpesim_solver_tests_NOT_BUILT lpesim_solver_tests_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-h1/tests/lpesim_tests[1]_tests.cmake")
-  include("/work/main/build-h1/tests/lpesim_tests[1]_tests.cmake")
-else()
-  add_test(lpesim_tests_NOT_BUILT lpesim_tests_NOT_BUILT)
-endif()
