@@ -4,6 +4,7 @@ add_library(lpesim_experiments STATIC
   history.cpp
   euler_run.cpp
   ida_run.cpp
+  engine_dae.cpp
   run.cpp
 )
 target_include_directories(lpesim_experiments PUBLIC ${PROJECT_SOURCE_DIR})

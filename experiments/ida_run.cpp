@@ -1,13 +1,54 @@
 #include "experiments/ida_run.hpp"
 
+#include <chrono>
+#include <sstream>
+
+#include "experiments/engine_dae.hpp"
+#include "solvers/backends/ida.hpp"
+
 namespace lpesim::experiments {
 
 RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h) {
+  auto wall0 = std::chrono::steady_clock::now();
   RunSummary s;
   s.solver = cfg.solver;
-  s.failed = true;
-  s.failure_reason = "ida: the DAE adapter of the engine model is not built yet";
-  h.columns = history_column_names(m);
+  s.n_unknowns = m.n_unknowns();
+  s.n_states = m.n_states();
+  const std::string reinit = cfg.options.get_string("reinit_guess", "nested");
+  if (reinit != "nested" && reinit != "previous")
+    throw solvers::OptionError("ida: reinit_guess must be 'nested' or 'previous', got '" + reinit + "'");
+  EngineDae dae(m, h, cfg.t_end_s, reinit == "nested");
+  for (auto& c : m.spec().chambers)
+    if (c.delay_s > 0) {
+      s.failed = true;
+      s.failure_reason = "ida: combustion delays (chamber '" + c.name + "' delay_s > 0) are not supported on the DAE path";
+      return s;
+    }
+  std::vector<double> w = dae.initial_w();
+  solvers::DaeReport r = solvers::integrate_ida(dae, 0.0, cfg.t_end_s, cfg.output_interval_s, w, cfg.options);
+  s.steps = r.steps;
+  s.nonlinear_iterations = r.nonlinear_iterations;
+  s.residual_evaluations = r.residual_evaluations;
+  s.jacobian_evaluations = r.jacobian_evaluations;
+  s.max_scaled_residual = dae.max_output_residual();
+  s.mode_changes = dae.mode_changes();
+  std::ostringstream extra;
+  extra << "\"error_test_failures\": " << r.error_test_failures
+        << ", \"nonlinear_convergence_failures\": " << r.nonlinear_convergence_failures
+        << ", \"events\": " << r.events << ", \"reinitialisations\": " << r.reinitialisations
+        << ", \"reinit_guess\": \"" << reinit << "\", \"reinit_guess_failures\": " << dae.reinit_failures();
+  s.extra_json = extra.str();
+  if (!r.completed) {
+    s.failed = true;
+    s.failed_steps = 1;
+    s.failure_t_s = r.t_reached;
+    s.failure_step = r.steps;
+    s.failure_reason = "ida: " + r.reason;
+    s.failure_residual = dae.max_output_residual();
+  }
+  s.converged = r.completed;
+  s.t_end_s = r.completed ? cfg.t_end_s : r.t_reached;
+  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return s;
 }
 

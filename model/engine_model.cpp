@@ -446,6 +446,7 @@ void EngineModel::update_mode(const double* y, Mode& m) const {
   m.filled.assign(el_.size(), 0);
   m.wet.assign(nd_.size(), 0);
   m.lit.assign(ch_.size(), 0);
+  if (m.stop.size() != el_.size()) m.stop.assign(el_.size(), 0);
   for (size_t n = 0; n < nd_.size(); ++n) m.wet[n] = nd_[n].tank >= 0;
   for (int i : order_) {  // liquid order: an element's inlet is settled before it
     const Elem& e = el_[i];

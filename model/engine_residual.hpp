@@ -116,10 +116,14 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       break;
     }
     case EqKind::StabFd: { const Elem& e = el_[q.comp]; r = U(e.Fd) - e.spec->stabilizer.damping_N_s_m * x.y(e.v_state); break; }
-    case EqKind::StabXRate: { const Elem& e = el_[q.comp]; r = U(e.xrate) - x.y(e.v_state); break; }
+    case EqKind::StabXRate: {  // at a stop the diaphragm rests
+      const Elem& e = el_[q.comp];
+      r = md.stop[q.comp] ? U(e.xrate) : U(e.xrate) - x.y(e.v_state);
+      break;
+    }
     case EqKind::StabVRate: {
       const Elem& e = el_[q.comp];
-      r = U(e.vrate) - (U(e.Fs) - U(e.Fp) - U(e.Fd)) / e.spec->stabilizer.mass_kg;
+      r = md.stop[q.comp] ? U(e.vrate) : U(e.vrate) - (U(e.Fs) - U(e.Fp) - U(e.Fd)) / e.spec->stabilizer.mass_kg;
       break;
     }
     // ---------------- chambers: Eqs. 14-23 ----------------

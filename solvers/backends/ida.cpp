@@ -41,6 +41,7 @@ std::vector<OptionDoc> ida_option_docs() {
       {"min_step", "0", "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"},
       {"suppress_alg", "false", "exclude algebraic components from the local error test"},
       {"max_events", "10000", "give up after this many root events (guards against chattering modes)"},
+      {"reinit_guess", "nested", "read by the engine harness, not by IDA: the guess of the algebraic unknowns handed to IDACalcIC after an event, 'nested' (the nested plan solved in the new mode) or 'previous' (the values before the event)"},
   };
 }
 
@@ -129,6 +130,7 @@ struct Callbacks {
   DaeSystem* dae = nullptr;
   const SparsityPattern* pattern = nullptr;
   bool dense = false;
+  SUNLinearSolver klu = nullptr;
   std::vector<double> jac_values;
   std::string exception;
   std::string last_message;  // IDA's last error or warning text, silenced from stderr
@@ -186,6 +188,11 @@ int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMat
       idx[k] = p.col[k];
       val[k] = c.jac_values[k];
     }
+    // KLU otherwise refactors with the pivot order of its first factorisation; across the
+    // model's mode changes and kinks the values move so much that an old pivot can be ~0
+    // (seen on the engine at the starter's burn-out). A fresh factorisation per new Jacobian
+    // costs little at this size and keeps the pivots sound.
+    if (c.klu) SUNLinSol_KLUReInit(c.klu, J, p.nnz(), SUNKLU_REINIT_PARTIAL);
   }
   return 0;
 }
@@ -360,6 +367,7 @@ class Run {
     } else {
       A_.m = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_.ctx);
       if (A_.m) LS_.s = SUNLinSol_KLU(yy_.v, A_.m, ctx_.ctx);
+      cb_.klu = LS_.s;
     }
     if (!A_.m || !LS_.s) return fail("creating the matrix or linear solver failed");
     if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_.s, A_.m))) return false;

@@ -1,0 +1,62 @@
+#pragma once
+// The engine model as one semi-explicit DAE for SUNDIALS IDA: w = [y; x],
+//   F_state = (y' - x[rate]) / scale_y = 0,   F_alg = r(x, y, t) = 0.
+// Discrete changes are events: an element filling up (fill fraction reaches 1, Eq. 27), and
+// the stabilizer diaphragm reaching or leaving a stop (a held stop is a mode in which it rests,
+// left when the net force on it reverses). The Euler loop projects onto the stops instead.
+#include <vector>
+
+#include "experiments/engine_system.hpp"
+#include "experiments/history.hpp"
+#include "solvers/nested/nested_solver.hpp"
+#include "solvers/dae_system.hpp"
+
+namespace lpesim::experiments {
+
+class EngineDae final : public solvers::DaeSystem {
+ public:
+  // nested_reinit: after each event, hand IDACalcIC the nested plan's solution in the new
+  // mode as its guess of the algebraic unknowns (else the values before the event).
+  EngineDae(const model::EngineModel& m, History& h, double t_end, bool nested_reinit);
+
+  std::vector<double> initial_w() const;
+  double max_output_residual() const { return max_residual_; }
+  int mode_changes() const { return mode_changes_; }
+  int reinit_failures() const { return reinit_failures_; }
+
+  int n_states() const override { return ns_; }
+  int n_algebraic() const override { return nx_; }
+  void residual(double t, const double* w, const double* wp, double* F) override;
+  const solvers::SparsityPattern& jacobian_pattern() const override { return pattern_; }
+  void jacobian(double t, const double* w, double cj, double* values) override;
+  const std::vector<double>& scales() const override { return scales_; }
+  int n_events() const override { return static_cast<int>(fills_.size() + 3 * diaphragms_.size()); }
+  void events(double t, const double* w, double* g) override;
+  void on_event(double t, double* w) override;
+  std::vector<double> breakpoints() const override { return breakpoints_; }
+  void on_output(double t, const double* w) override;
+
+ private:
+  struct Fill { int elem, state; };
+  struct Diaphragm { int elem, x, v, Fs, Fp, Fd; double stroke; };
+  void step_context(double t, const double* w);
+
+  const model::EngineModel& m_;
+  History& h_;
+  EngineStepSystem sys_;
+  int ns_, nx_;
+  model::Mode mode_;
+  std::vector<double> delayed_, scales_, breakpoints_, r_, jx_, jy_;
+  solvers::SparsityPattern pattern_;
+  std::vector<int> slot_x_, slot_y_, slot_state_diag_, slot_state_rate_;
+  std::vector<Fill> fills_;
+  std::vector<Diaphragm> diaphragms_;
+  std::vector<model::EngineModel::HistoryColumn> cols_;
+  bool nested_reinit_;
+  solvers::nested::NestedSolver nested_;
+  int reinit_failures_ = 0;
+  double max_residual_ = 0;
+  int mode_changes_ = 0;
+};
+
+}  // namespace lpesim::experiments
