@@ -360,8 +360,8 @@ void EngineModel::build() {
       add_eq(EqKind::StWork, si, {st.W, p3_}, {}, 1e6, nm + ": Eq. 11 adiabatic work");
       add_eq(EqKind::StPower, si, {st.power, m3_, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
     }
-    add_eq(EqKind::StSpout, si, {st.C, st.W}, {}, 1400.0, nm + ": C = sqrt(2 W)");
-    add_eq(EqKind::StRatio, si, {st.ratio, u_, st.C}, {}, 0.25, nm + ": u/C");
+    add_eq(EqKind::StSpout, si, {st.C, st.W}, {}, 1400.0 * 1400.0, nm + ": C^2 = 2 W");
+    add_eq(EqKind::StRatio, si, {st.ratio, u_, st.C}, {}, u_d, nm + ": velocity ratio u/C (times C)");
     add_eq(EqKind::StEta, si, {st.eta, st.ratio}, {}, 0.5, nm + ": Eq. 12 efficiency");
     add_eq(EqKind::StTorque, si, {st.torque, st.power}, {w_state_}, P_d / w_d, nm + ": Eq. 10 torque");
   }
@@ -673,6 +673,18 @@ bool EngineModel::solve_for_general(int i, int var, double* x, const double* y, 
       return false;
     }
     case EqKind::ChMach: return false;
+    case EqKind::StSpout: {
+      const Stage& s = st_[q.comp];
+      if (var != s.C) return false;
+      x[var] = gas::spouting_velocity(x[s.W]);  // the positive root
+      return true;
+    }
+    case EqKind::StRatio: {
+      const Stage& s = st_[q.comp];
+      if (var != s.ratio || x[s.C] == 0.0) return false;
+      x[var] = x[u_] / x[s.C];
+      return true;
+    }
     default:
       if (var != q.v[0]) return false;
       return linear(1.0);

@@ -18,7 +18,7 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
   using std::pow; using std::sqrt;
   const Mode& md = *c.mode;
   auto U = [&](int i) -> T { return x.u(i); };
-  auto w_eff = [&]() -> T { return max_of(x.y(w_state_), spec_.shaft.min_speed_in_torque_rad_s); };
+  auto w_eff = [&]() -> T { return smooth_max(x.y(w_state_), spec_.shaft.min_speed_in_torque_rad_s, 1.0); };
   T r;
   switch (q.kind) {
     // ---------------- liquid network ----------------
@@ -104,7 +104,7 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
     case EqKind::PumpPhyd: { const Elem& e = el_[q.comp]; r = U(e.phyd) - U(e.m_in) * U(e.H); break; }
     case EqKind::PumpPower: {  // shaft power; a pump driven backwards by the liquid returns eta of it
       const Elem& e = el_[q.comp]; T ph = U(e.phyd);
-      r = U(e.power) - (value_of(ph) >= 0 ? T(ph / U(e.eta)) : T(ph * U(e.eta)));
+      r = U(e.power) - ph / U(e.eta);
       break;
     }
     case EqKind::PumpTorque: { const Elem& e = el_[q.comp]; r = U(e.torque) - U(e.power) / w_eff(); break; }
@@ -137,8 +137,9 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
     case EqKind::ChIn: { const Chamber& ch = ch_[q.comp]; r = U(ch.m_in) - (U(ch.m_ox_del) + U(ch.m_fu_del)); break; }
     case EqKind::ChOF: {
       const Chamber& ch = ch_[q.comp];
-      T mf = max_of(U(ch.m_fu_del), 1e-6 * ch.spec->design_flow_kg_s);
-      r = U(ch.of) - min_of(T(U(ch.m_ox_del) / mf), 100.0);
+      const double eps = 1e-6 * ch.spec->design_flow_kg_s;
+      T mf = smooth_max(U(ch.m_fu_del), eps, eps);
+      r = U(ch.of) - smooth_min(T(U(ch.m_ox_del) / mf), 100.0, 1.0);
       break;
     }
     case EqKind::ChProp: {  // table lookup at (p, O/F) times the input's correction factors
@@ -190,12 +191,13 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
     }
     case EqKind::ChThrust: {  // F = Cf p1 A_t; no separated-flow model, so no negative thrust
       const Chamber& ch = ch_[q.comp];
-      r = md.lit[q.comp] ? U(ch.F) - max_of(T(U(ch.Cf) * x.y(ch.p_state) * ch.spec->throat_area_m2), 0.0) : U(ch.F);
+      r = md.lit[q.comp] ? U(ch.F) - smooth_max(T(U(ch.Cf) * x.y(ch.p_state) * ch.spec->throat_area_m2), 0.0, 100.0) : U(ch.F);
       break;
     }
     case EqKind::ChIsp: {
       const Chamber& ch = ch_[q.comp];
-      r = U(ch.Isp) - U(ch.F) / max_of(U(ch.m_out), 1e-6 * ch.spec->design_flow_kg_s);
+      const double eps = 1e-6 * ch.spec->design_flow_kg_s;
+      r = U(ch.Isp) - U(ch.F) / smooth_max(U(ch.m_out), eps, eps);
       break;
     }
     // ---------------- turbine: Eqs. 10-12; shaft: Eq. 9 ----------------
@@ -212,8 +214,16 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       }
       break;
     }
-    case EqKind::StSpout: { const Stage& s = st_[q.comp]; r = U(s.C) - sqrt(2.0 * max_of(U(s.W), 1.0)); break; }
-    case EqKind::StRatio: { const Stage& s = st_[q.comp]; r = U(s.ratio) - U(u_) / U(s.C); break; }
+    case EqKind::StSpout: {  // C^2 = 2 W (+1 m^2/s^2 floor): polynomial, no infinite slope at W = 0
+      const Stage& s = st_[q.comp];
+      r = U(s.C) * U(s.C) - (2.0 * smooth_max(U(s.W), 0.0, 1.0) + 1.0);
+      break;
+    }
+    case EqKind::StRatio: {  // u/C multiplied out: no pole while the starter's gas barely expands
+      const Stage& s = st_[q.comp];
+      r = U(s.ratio) * U(s.C) - U(u_);
+      break;
+    }
     case EqKind::StEta: { const Stage& s = st_[q.comp]; r = U(s.eta) - gas::turbine_efficiency(U(s.ratio), spec_.turbine.eta_c); break; }
     case EqKind::StPower: {
       const Stage& s = st_[q.comp];
@@ -223,7 +233,7 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
     }
     case EqKind::StTorque: { const Stage& s = st_[q.comp]; r = U(s.torque) - U(s.power) / w_eff(); break; }
     case EqKind::StarterFlow: r = U(m3_) - spec_.starter.flow_at(c.t); break;
-    case EqKind::StarterP: r = U(p3_) - max_of(T(U(m3_) * cstar3_ / spec_.starter.throat_area_m2), spec_.p_amb_Pa); break;
+    case EqKind::StarterP: r = U(p3_) - smooth_max(T(U(m3_) * cstar3_ / spec_.starter.throat_area_m2), spec_.p_amb_Pa, 1e3); break;
     case EqKind::TurbPower: {
       r = U(P_turb_);
       for (auto& s : st_) r = r - U(s.power);
@@ -240,7 +250,7 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       T mo(0.0), mf(0.0);
       for (int i : tank_elems_ox_) mo = mo + U(el_[i].m_in);
       for (int i : tank_elems_fu_) mf = mf + U(el_[i].m_in);
-      r = U(of_e_) - mo / max_of(mf, 1e-3);
+      r = U(of_e_) - mo / smooth_max(mf, 1e-3, 1e-3);
       break;
     }
     case EqKind::EngIsp: {
@@ -248,7 +258,7 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       for (int i : tank_elems_ox_) m = m + U(el_[i].m_in);
       for (int i : tank_elems_fu_) m = m + U(el_[i].m_in);
       for (auto& ch : ch_) if (ch.F >= 0) F = F + U(ch.F);
-      r = U(isp_e_) - F / max_of(m, 1e-3);
+      r = U(isp_e_) - F / smooth_max(m, 1e-3, 1e-3);
       break;
     }
   }

@@ -19,4 +19,24 @@ T max_of(const T& a, double b) { return value_of(a) >= b ? a : T(b); }
 template <class T>
 T min_of(const T& a, double b) { return value_of(a) <= b ? a : T(b); }
 
+// C1 smooth max and min: exactly max(a, b) when |a - b| >= w, a quadratic blend inside. The
+// model's clamps use these so that Newton-type solvers see no jump in a derivative, while
+// values away from the clamp (the design point among them) are exact.
+template <class T>
+T smooth_max(const T& a, double b, double w) {
+  const double d = value_of(a) - b;
+  if (d >= w) return a;
+  if (d <= -w) return T(b);
+  T e = a - b + w;
+  return b + e * e / (4.0 * w);
+}
+template <class T>
+T smooth_min(const T& a, double b, double w) {
+  const double d = b - value_of(a);
+  if (d >= w) return a;
+  if (d <= -w) return T(b);
+  T e = b - a + w;
+  return b - e * e / (4.0 * w);
+}
+
 }  // namespace lpesim::model

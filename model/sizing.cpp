@@ -146,7 +146,7 @@ void size_engine(EngineSpec& s, const CombustionTable& table) {
     double k = g.gamma * c.corr_gamma, R = g.R_J_kgK * c.corr_R;
     auto power_gap = [&](double fT) {
       double W = gas::adiabatic_work(k, R, g.T_K * fT, c.design_pressure_Pa, tu.exit_pressure_Pa);
-      return c.design_flow_kg_s * W * gas::turbine_efficiency(u / std::sqrt(2 * W), tu.eta_c) - pump_power;
+      return c.design_flow_kg_s * W * gas::turbine_efficiency(u / gas::spouting_velocity(W), tu.eta_c) - pump_power;
     };
     if (power_gap(0.2) > 0 || power_gap(5.0) < 0)
       fail(s, 0, "chamber '" + c.name + "': no temperature correction in [0.2, 5] balances turbine and pump power");

@@ -13,18 +13,25 @@ T Gamma(const T& k) {
   return sqrt(k) * pow(2.0 / (k + 1.0), (k + 1.0) / (2.0 * (k - 1.0)));
 }
 
-// Eq. 11: adiabatic work of the expansion p -> p_exit; zero when there is no pressure ratio.
+// Eq. 11: adiabatic work of the expansion p -> p_exit; no work without a pressure ratio
+// (a smooth floor 1 kJ/kg wide, far below the design value of about 1 MJ/kg).
 template <class T>
 T adiabatic_work(const T& k, const T& R, const T& Tgas, const T& p, double p_exit) {
   using std::pow;
-  if (value_of(p) <= p_exit) return T(0.0);
-  return k / (k - 1.0) * R * Tgas * (1.0 - pow(p_exit / p, (k - 1.0) / k));
+  return smooth_max(T(k / (k - 1.0) * R * Tgas * (1.0 - pow(p_exit / p, (k - 1.0) / k))), 0.0, 1e3);
 }
 
-// Eq. 12 generalised: eta = c0 + c1 (u/C) + c2 (u/C)^2, not below zero.
+// C2 = sqrt(2 W) (nomenclature), kept finite and differentiable at W = 0 (1 m/s floor).
+template <class T>
+T spouting_velocity(const T& W) {
+  using std::sqrt;
+  return sqrt(2.0 * smooth_max(W, 0.0, 1.0) + 1.0);
+}
+
+// Eq. 12 generalised: eta = c0 + c1 (u/C) + c2 (u/C)^2, not below zero (smooth floor).
 template <class T>
 T turbine_efficiency(const T& ratio, const double c[3]) {
-  return max_of(c[0] + c[1] * ratio + c[2] * ratio * ratio, 0.0);
+  return smooth_max(T(c[0] + c[1] * ratio + c[2] * ratio * ratio), 0.0, 1e-3);
 }
 
 // Isentropic area ratio A/A* at Mach M.

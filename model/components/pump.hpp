@@ -31,7 +31,7 @@ template <class T>
 T efficiency(const T& Q, const T& w_eff, double eta_d, double phi_d, double kappa) {
   T x = Q / (w_eff * phi_d) - 1.0;
   T eta = eta_d * (1.0 - kappa * x * x);
-  return max_of(eta, 0.1 * eta_d);
+  return smooth_max(eta, 0.1 * eta_d, 0.02 * eta_d);
 }
 
 }  // namespace lpesim::model::pump
