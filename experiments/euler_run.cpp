@@ -100,7 +100,17 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       next_output += output_every;
     }
     s.steps = static_cast<int>(k);
+    if (cfg.observer && !cfg.observer(k, t, y.data(), x.data(), mode)) break;
     if (k == n_steps) break;
+    if (cfg.max_wall_s > 0 && (k & 255) == 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > cfg.max_wall_s) {
+      s.failed = true;
+      s.failure_t_s = t;
+      s.failure_step = static_cast<int>(k);
+      s.failure_reason = cfg.solver + ": wall-time limit of " + std::to_string(cfg.max_wall_s) + " s reached";
+      s.failure_residual = r.residual_norm;
+      break;
+    }
     delays.record(t, x.data());
     for (int j = 0; j < ns; ++j) y[j] += cfg.dt_s * x[rate[j]];  // explicit Euler
     if (show && k >= next_progress) {

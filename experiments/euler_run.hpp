@@ -20,6 +20,10 @@ struct RunConfig {
   // Initial guess of each step for every back end: the previous solution ("previous") or its
   // linear extrapolation from the last two steps ("extrapolate"; not across a mode change).
   std::string guess = "extrapolate";
+  double max_wall_s = 0;  // > 0: the run fails with a located reason once it has taken this long
+  // Called after every solved step (before the states are integrated); returning false ends
+  // the run there (not a failure). For harnesses and benchmarks that need a step's inputs.
+  std::function<bool(long step, double t, const double* y, const double* x, const model::Mode& mode)> observer;
 };
 
 // Throws solvers::OptionError for a bad option, std::invalid_argument for an unknown solver.

@@ -1,6 +1,6 @@
 // lpesim: the command-line program.
 //   lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S] [--out DIR]
-//                          [--solver-option KEY=VALUE]... [--quiet]
+//                          [--solver-option KEY=VALUE]... [--guess previous|extrapolate] [--max-wall S] [--quiet]
 //   lpesim solvers
 // Exit codes: 0 done; 1 the simulation failed (summary.json says when and why); 2 bad input.
 #include <cstdio>
@@ -21,7 +21,8 @@ namespace {
 int usage(const std::string& msg) {
   std::cerr << "lpesim: " << msg << "\n"
             << "usage: lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S]\n"
-            << "                  [--out DIR] [--solver-option KEY=VALUE]... [--quiet]\n"
+            << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess previous|extrapolate]\n"
+            << "                  [--max-wall S] [--quiet]\n"
             << "       lpesim solvers\n";
   return 2;
 }
@@ -64,6 +65,8 @@ int main(int argc, char** argv) {
       else if (a == "--output-interval") req.output_interval_s = parse_positive(a, value());
       else if (a == "--out") req.out_dir = value();
       else if (a == "--quiet") req.progress = false;
+      else if (a == "--max-wall") req.max_wall_s = parse_positive(a, value());
+      else if (a == "--guess") req.guess = value();
       else if (a == "--solver-option") {
         std::string kv = value();
         auto eq = kv.find('=');

@@ -22,6 +22,10 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     cfg.t_end_s = req.t_end_s > 0 ? req.t_end_s : sim.t_end_s;
     cfg.output_interval_s = req.output_interval_s > 0 ? req.output_interval_s : sim.output_interval_s;
     cfg.progress = req.progress;
+    cfg.max_wall_s = req.max_wall_s;
+    cfg.guess = req.guess;
+    if (cfg.guess != "extrapolate" && cfg.guess != "previous")
+      throw solvers::OptionError("--guess must be 'previous' or 'extrapolate', got '" + cfg.guess + "'");
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
     if (!info) {
       std::string names;
