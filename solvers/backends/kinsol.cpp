@@ -85,6 +85,8 @@ struct CountedContent {
   SUNLinearSolver inner = nullptr;
   long setups = 0, solves = 0;
   bool initialized = false, setup_failed = false;
+  int last_setup_flag = SUNLS_SUCCESS;
+  bool failed_this_solve = false;
   // KIN_PICARD calls the setup (and the Jacobian) at every iteration whatever
   // KINSetMaxSetupCalls says (llnl/sundials issue #120). With freeze, only the first setup of a
   // solve factorises; later ones keep the factors. KINSOL zeroes the matrix before each Jacobian
@@ -115,6 +117,8 @@ int counted_setup(SUNLinearSolver S, SUNMatrix A) {
   if (c->setup_failed) SUNLinSolInitialize(c->inner);
   int flag = SUNLinSolSetup(c->inner, A);
   c->setup_failed = flag != SUNLS_SUCCESS;
+  c->last_setup_flag = flag;
+  c->failed_this_solve = c->failed_this_solve || c->setup_failed;
   if (flag == SUNLS_SUCCESS && c->freeze) {
     c->factor_this_solve = true;
     if (c->dense) {
@@ -211,20 +215,23 @@ class KinsolSolver final : public AlgebraicSolver {
       const int strategy = c_.strategy == Strategy::LineSearch ? KIN_LINESEARCH
                            : c_.strategy == Strategy::Picard   ? KIN_PICARD
                                                                : KIN_FP;
-      lsc_.factor_this_solve = false;
+      lsc_.factor_this_solve = lsc_.failed_this_solve = false;
       best_norm_ = max_norm(r_.data(), n);
       std::memcpy(zbest_.data(), z, sizeof(double) * n);
       int flag = KIN_SUCCESS, restarts = 0;
+      long calls = 0;  // KINSOL iterations including those that only evaluated G
       for (;;) {
         last_error_.clear();
         fp_stop_ = FpStop::None;
         saw_nonfinite_ = false;
-        KINSetNumMaxIters(kmem_, c_.max_iterations - nni);
+        KINSetNumMaxIters(kmem_, c_.max_iterations - calls);
         flag = KINSol(kmem_, u_, strategy, ones_, ones_);
         long run = 0;
         KINGetNumNonlinSolvIters(kmem_, &run);
-        nni += run;
-        if (fp_stop_ != FpStop::Restart || nni >= c_.max_iterations) break;
+        calls += run;
+        // KIN_FP counts the call to G in which the adapter stopped it, which made no step.
+        nni += fp_stop_ == FpStop::None ? run : run - 1;
+        if (fp_stop_ != FpStop::Restart || calls >= c_.max_iterations) break;
         // Anderson's least-squares problem has gone degenerate: start again from the best
         // iterate with an empty history (J0 is kept: it is the Jacobian of this solve's start).
         std::memcpy(z, zbest_.data(), sizeof(double) * n);
@@ -248,6 +255,8 @@ class KinsolSolver final : public AlgebraicSolver {
         why = flag_name(flag);
         if (flag < 0 && !last_error_.empty()) why += " (" + last_error_ + ")";
         if (flag < 0 && saw_nonfinite_) why += " (the residual was not finite at a point KINSOL tried)";
+        // KIN_PICARD reports a failed setup as KIN_SYSFUNC_FAIL.
+        if (flag < 0 && lsc_.failed_this_solve) why += " (" + setup_failure_words(lsc_.last_setup_flag) + ")";
         why += norm <= c_.tolerance ? ": |r|max " + sci(norm) + " <= tolerance " + sci(c_.tolerance) + its
                                     : ": |r|max " + sci(norm) + " > tolerance " + sci(c_.tolerance) + its;
       }
@@ -334,6 +343,16 @@ class KinsolSolver final : public AlgebraicSolver {
     }
   }
 
+  std::string setup_failure_words(int flag) const {
+    std::string w = "SUNLinSolSetup returned " + std::to_string(flag);
+    if (flag == SUNLS_LUFACT_FAIL) return w + ": SUNLS_LUFACT_FAIL, zero pivot, singular Jacobian";
+    if (c_.klu && inner_) {
+      const int status = SUNLinSol_KLUGetCommon(inner_)->status;
+      return w + (status == KLU_SINGULAR ? ": KLU_SINGULAR, singular Jacobian" : ": KLU status " + std::to_string(status));
+    }
+    return w;
+  }
+
   bool factorize_j0(const double* z, std::string& why) {
     if (!P_.jacobian(z, jv_.data())) {
       why = "Jacobian not finite";
@@ -346,8 +365,7 @@ class KinsolSolver final : public AlgebraicSolver {
     const int flag = SUNLinSolSetup(inner_, J_);
     fp_setup_failed_ = flag != SUNLS_SUCCESS;
     if (fp_setup_failed_) {
-      why = "factorisation of J0 failed (SUNLinSolSetup returned " + std::to_string(flag) +
-            (flag == SUNLS_LUFACT_FAIL ? ": SUNLS_LUFACT_FAIL, zero pivot" : "") + ")";
+      why = "factorisation of J0 failed (" + setup_failure_words(flag) + ")";
       return false;
     }
     return true;

@@ -70,6 +70,14 @@ TEST_P(KinsolType, ReportsNoRealRootAsFailure) {
   EXPECT_EQ(fails_honestly(*solver, p), "");
 }
 
+// At x0 = 0 the Jacobian of NoRealRoot is singular: a failure to report, not to crash on.
+TEST_P(KinsolType, ReportsSingularJacobianAsFailure) {
+  NoRealRoot p;
+  Outcome o = run(*solver, p, {0.0, 0.0});
+  EXPECT_FALSE(o.report.converged);
+  EXPECT_EQ(report_problems(o, p), "");
+}
+
 TEST_P(KinsolType, ReportsNonFiniteStartPoint) {
   PhysicalChain p;
   std::vector<double> x0 = p.start;
