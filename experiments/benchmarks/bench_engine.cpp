@@ -82,4 +82,4 @@ BENCHMARK(BM_StartupNested)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Runs the nominal start-up with every back end (each capped in wall time) and compares them
+# with nested: results/backends/{NAME/,comparison.md,comparison.png}.
+set -uo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+bash "$root/scripts/build.sh" >/dev/null
+out="${1:-$root/results/backends}"
+cap="${MAX_WALL_S:-300}"
+mkdir -p "$out"
+for s in $("$root/build/lpesim" solvers | awk '$1 !~ /^-/ && NF > 1 && $2 != "" {print $1}' | grep -v -- '--solver-option'); do
+  echo "== $s" >&2
+  "$root/build/lpesim" run "$root/model/engines/re400.toml" --solver "$s" --out "$out/$s" --max-wall "$cap" --quiet 2>&1 | tail -1
+done
+/usr/bin/python3 "$root/experiments/compare_backends.py" "$out" "$out/comparison.md" "$out/comparison.png"
