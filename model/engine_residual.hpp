@@ -102,9 +102,13 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       break;
     }
     case EqKind::PumpPhyd: { const Elem& e = el_[q.comp]; r = U(e.phyd) - U(e.m_in) * U(e.H); break; }
-    case EqKind::PumpPower: {  // shaft power; a pump driven backwards by the liquid returns eta of it
+    case EqKind::PumpPower: {
+      // Shaft power: P_hyd / eta while the pump works the liquid; a pump driven by the liquid
+      // (negative head at low speed) returns only eta of it. The two branches are joined C1
+      // (smooth_max + smooth_min of the same argument add up to it exactly).
       const Elem& e = el_[q.comp]; T ph = U(e.phyd);
-      r = U(e.power) - ph / U(e.eta);
+      const double w = 1e-3 * vars_[e.phyd].scale;
+      r = U(e.power) - (smooth_max(ph, 0.0, w) / U(e.eta) + smooth_min(ph, 0.0, w) * U(e.eta));
       break;
     }
     case EqKind::PumpTorque: { const Elem& e = el_[q.comp]; r = U(e.torque) - U(e.power) / w_eff(); break; }
