@@ -3,10 +3,16 @@
 // All three run KINSOL in scaled unknowns z = x / variable_scales() with u_scale = f_scale = 1,
 // so KINSOL's scaled norms are plain norms of z and of the (already scaled) residual.
 //
-//  kinsol           KIN_LINESEARCH, Jacobian from system.jacobian, modified Newton with the
+//  kinsol           Newton with the Jacobian from system.jacobian, modified Newton with the
 //                   Jacobian reused for up to max_setup_calls iterations (KINSOL's default 10;
 //                   1 gives exact Newton). KINSOL's own stopping test (max-norm of f_scale*F <=
-//                   fnormtol) is ours, so fnormtol = tolerance.
+//                   fnormtol) is ours, so fnormtol = tolerance. Globalisation by the option
+//                   strategy: linesearch = KIN_LINESEARCH as shipped (backtracking on
+//                   0.5|F|^2 with KINSOL's alpha/beta conditions), none = KIN_NONE (full steps;
+//                   KINSOL still halves a step whose residual is not finite). Full steps exist
+//                   because a merit function on |F| can stall where the Newton iteration itself
+//                   converges: the engine's start-up, where the linearisation overshoots the
+//                   spouting velocity and |F| grows along the Newton direction.
 //  kinsol-picard    KIN_PICARD with L = J(z0), the Jacobian at the initial guess of each solve,
 //                   kept for the whole solve: the chord iteration z+ = z - J(z0)^{-1} r(z).
 //  kinsol-anderson  KIN_FP with Anderson acceleration on G(z) = z - J0^{-1} r(z), J0 = J(z0) factorised
@@ -51,7 +57,7 @@ using nwt::sci;
 using nwt::ScaledUnknowns;
 using Clock = std::chrono::steady_clock;
 
-enum class Strategy { LineSearch, Picard, FixedPoint };
+enum class Strategy { LineSearch, FullNewton, Picard, FixedPoint };
 
 struct KinsolConfig {
   std::string name;
@@ -212,9 +218,10 @@ class KinsolSolver final : public AlgebraicSolver {
     } else if (c_.strategy == Strategy::FixedPoint && !factorize_j0(z, why)) {
       why += " at the initial guess";
     } else {
-      const int strategy = c_.strategy == Strategy::LineSearch ? KIN_LINESEARCH
-                           : c_.strategy == Strategy::Picard   ? KIN_PICARD
-                                                               : KIN_FP;
+      const int strategy = c_.strategy == Strategy::LineSearch   ? KIN_LINESEARCH
+                           : c_.strategy == Strategy::FullNewton ? KIN_NONE
+                           : c_.strategy == Strategy::Picard     ? KIN_PICARD
+                                                                 : KIN_FP;
       lsc_.factor_this_solve = lsc_.failed_this_solve = false;
       best_norm_ = max_norm(r_.data(), n);
       std::memcpy(zbest_.data(), z, sizeof(double) * n);
@@ -293,9 +300,9 @@ class KinsolSolver final : public AlgebraicSolver {
     if (c_.strategy != Strategy::FixedPoint) {
       if (P_.residual_cached(z, out)) return 0;
       saw_nonfinite_ = true;
-      // KIN_LINESEARCH halves the step on a recoverable failure; KIN_PICARD ignores positive
-      // values and would iterate on NaN, so there it must be unrecoverable.
-      return c_.strategy == Strategy::LineSearch ? 1 : -1;
+      // KIN_LINESEARCH and KIN_NONE halve the step on a recoverable failure; KIN_PICARD ignores
+      // positive values and would iterate on NaN, so there it must be unrecoverable.
+      return c_.strategy == Strategy::LineSearch || c_.strategy == Strategy::FullNewton ? 1 : -1;
     }
     double* r = N_VGetArrayPointer(rvec_);
     const bool finite = P_.residual_cached(z, r);
@@ -507,13 +514,22 @@ BackendInfo info(const std::string& name, const std::string& summary, std::vecto
 
 std::vector<BackendInfo> kinsol_backends() {
   std::vector<BackendInfo> v;
-  v.push_back(info("kinsol", "SUNDIALS KINSOL, KIN_LINESEARCH, user Jacobian, modified Newton (Jacobian reuse)",
+  v.push_back(info("kinsol",
+                   "SUNDIALS KINSOL Newton, KIN_LINESEARCH (or KIN_NONE: full steps), user Jacobian, modified Newton "
+                   "(Jacobian reuse)",
                    {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc(),
                     {"max_setup_calls", "10",
                      "KINSetMaxSetupCalls: iterations between Jacobian evaluations (10 is KINSOL's modified Newton; "
-                     "1 is exact Newton)"}},
+                     "1 is exact Newton)"},
+                    {"strategy", "linesearch",
+                     "linesearch: KIN_LINESEARCH as shipped (backtracking on 0.5|F|^2); none: KIN_NONE, full Newton "
+                     "steps (a step to a non-finite residual is still halved by KINSOL)"}},
                    [](const OptionMap& o, KinsolConfig& c) {
                      c.max_setup_calls = nwt::count_option(o, "max_setup_calls", 10, 1);
+                     const std::string st = o.get_string("strategy", "linesearch");
+                     if (st != "linesearch" && st != "none")
+                       throw OptionError("option 'strategy': must be linesearch or none, not '" + st + "'");
+                     c.strategy = st == "none" ? Strategy::FullNewton : Strategy::LineSearch;
                    },
                    Strategy::LineSearch));
   v.push_back(info("kinsol-picard",

@@ -1,19 +1,45 @@
 // The `newton` and `broyden` back ends: Newton-type iterations written here, on Eigen::SparseLU.
 //
-// Both work in scaled unknowns z = x / variable_scales() and globalise with the same
-// backtracking line search on f(z) = 0.5 |r(z)|_2^2: a trial step z + lambda d is accepted when
-// f(z + lambda d) <= (1 - 2 armijo lambda) f(z), the Armijo condition with the slope -2 f(z) that
-// the linear model B d = -r predicts (exact for Newton, where B = J; for Broyden it is the
-// model's slope, so a direction that is not a descent direction of the true f fails the search
-// and triggers a Jacobian refresh). Backtracking takes the minimiser of the quadratic through
-// f(z), that slope and f(z + lambda d), kept within [0.1, 0.5] lambda; a non-finite residual at a
-// trial point counts as no decrease (lambda / 10). The search gives up below min_step.
+// Both work in scaled unknowns z = x / variable_scales() and share one globalisation, chosen by
+// the option line_search:
+//
+//  natural  Deuflhard's error-oriented damping (NLEQ-ERR, the restricted "natural monotonicity
+//           test"; Deuflhard, Newton Methods for Nonlinear Problems, 2004, sect. 3.3.3). With the
+//           correction dx = -M r(z) (M = J(z)^-1 for Newton, the current inverse approximation H
+//           for Broyden) and, for a damping factor lambda, the simplified correction
+//           dxbar = -M r(z + lambda dx) (same factorisation, no new Jacobian), the trial point is
+//           accepted when |dxbar| <= (1 - lambda/4) |dx| (2-norms in z). Otherwise lambda becomes
+//           min(lambda/2, mu'), mu' = 0.5 |dx| lambda^2 / |dxbar - (1 - lambda) dx|, which is
+//           1 / ([omega] |dx|) for the a posteriori estimate [omega] of the affine-covariant
+//           Lipschitz constant. An accepted lambda whose mu' is >= 4 lambda is retried once at
+//           min(1, mu'), unless the iteration has already changed lambda (as NLEQ1 does, so that
+//           reduction and increase cannot cycle). Each iteration starts from the a priori prediction
+//           min(1, |dx_prev| |dxbar| / (|dxbar - dx| |dx|) lambda_prev) (the first of a solve
+//           from 1). Why not a merit function: the test compares corrections, not residuals, so
+//           it is invariant under any rescaling of the equations. 0.5|r|^2 is not: when the
+//           linearisation overshoots an unknown whose equation is weighted more heavily than the
+//           one driving the step (the start-up's spouting velocity C, C^2 = 2W + 1, with W
+//           jumping from 0 to 250 J/kg), |r| grows along the Newton direction and Armijo accepts
+//           only tiny steps, while the corrections still contract.
+//           A trial point whose residual already meets the tolerance is accepted without the
+//           test (convergence is decided by the residual alone; this saves the dxbar solve).
+//  armijo   backtracking on f(z) = 0.5 |r(z)|_2^2: z + lambda d is accepted when
+//           f(z + lambda d) <= (1 - 2 armijo lambda) f(z), the Armijo condition with the slope
+//           -2 f(z) that the linear model B d = -r predicts (exact for Newton, where B = J; for
+//           Broyden it is the model's slope, so a direction that is not a descent direction of
+//           the true f fails the search and triggers a Jacobian refresh). Backtracking takes the
+//           minimiser of the quadratic through f(z), that slope and f(z + lambda d), kept within
+//           [0.1, 0.5] lambda.
+//  none     full steps.
+// A non-finite residual at a trial point counts as a failed test (lambda / 2 for natural,
+// lambda / 10 for armijo). Both searches give up below min_step.
 //
 // broyden is "good" Broyden on the inverse, in product form (Kelley, Iterative Methods for Linear
 // and Nonlinear Equations, ch. 7): H_k = (I + w_{k-1} s_{k-1}^T) ... (I + w_0 s_0^T) J0^{-1},
 // w = (s - H y) / (s^T H y), with J0^{-1} applied through the sparse LU of an exact Jacobian. No
 // dense matrix is formed: one application costs one sparse triangular solve plus 4 m n flops for
-// m stored updates, and each iteration needs only one application (H_k y = H_k r_new + d_k).
+// m stored updates, and each iteration needs only one application (H_k y = H_k r_new + d_k; under
+// natural, H_k r_new = -dxbar of the accepted trial, so the update costs no solve at all).
 #include <Eigen/SparseCore>
 #include <Eigen/SparseLU>
 
@@ -107,21 +133,49 @@ double dot(const double* a, const double* b, int n) {
   return s;
 }
 
+enum class Globalisation { Natural, Armijo, None };
+
 struct LineSearchOptions {
-  bool enabled = true;
+  Globalisation kind = Globalisation::Natural;
   double armijo = 1e-4;
-  double min_step = 1e-10;
+  double min_step = 1e-8;
 };
 
 struct LineSearchOutcome {
   bool ok = false;
   double lambda = 1.0;
   int backtracks = 0;
-  std::string why;  // on failure
+  bool have_dxbar = false;  // natural: dxbar holds -M r at the accepted point
+  std::string why;          // on failure
 };
 
-// From (z, r) along d; on success (zt, rt) hold the accepted point.
-LineSearchOutcome line_search(ScaledUnknowns& P, const LineSearchOptions& o, const std::vector<double>& z,
+double norm2(const double* v, int n) { return std::sqrt(dot(v, v, n)); }
+
+// |a - c b|_2
+double norm2_diff(const double* a, double c, const double* b, int n) {
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double t = a[i] - c * b[i];
+    s += t * t;
+  }
+  return std::sqrt(s);
+}
+
+// What the natural monotonicity test carries from one accepted step to the next iteration's
+// a priori damping prediction.
+struct NaturalHistory {
+  bool valid = false;
+  double dx_norm = 0.0, lambda = 1.0;
+  std::vector<double> dxbar;  // simplified correction at the accepted point, with the old M
+
+  void reset(int n) {
+    valid = false;
+    dxbar.assign(n, 0.0);
+  }
+};
+
+// armijo and none. From (z, r) along d; on success (zt, rt) hold the accepted point.
+LineSearchOutcome armijo_search(ScaledUnknowns& P, const LineSearchOptions& o, const std::vector<double>& z,
                               const std::vector<double>& r, const std::vector<double>& d, std::vector<double>& zt,
                               std::vector<double>& rt) {
   const int n = P.n();
@@ -131,7 +185,7 @@ LineSearchOutcome line_search(ScaledUnknowns& P, const LineSearchOptions& o, con
   for (;;) {
     for (int i = 0; i < n; ++i) zt[i] = z[i] + lambda * d[i];
     const bool finite = P.residual(zt.data(), rt.data());
-    if (!o.enabled) {
+    if (o.kind == Globalisation::None) {
       out.ok = finite;
       out.lambda = 1.0;
       if (!finite) out.why = "residual not finite after the full step";
@@ -159,6 +213,88 @@ LineSearchOutcome line_search(ScaledUnknowns& P, const LineSearchOptions& o, con
       out.why = "line search failed: no sufficient decrease of 0.5|r|^2 (armijo " + sci(o.armijo) +
                 ") after " + std::to_string(out.backtracks) + " backtracks, next step fraction " + sci(next) +
                 " < min_step " + sci(o.min_step);
+      return out;
+    }
+    lambda = next;
+  }
+}
+
+// natural. From z along dx (= -M r(z)); solve(rhs, out) applies M (the factorisation this dx came
+// from) and returns false if out is not finite. On success (zt, rt) hold the accepted point and,
+// if have_dxbar, dxbar = -M r(zt); h is updated for the next iteration's prediction.
+template <class Solve>
+LineSearchOutcome natural_search(ScaledUnknowns& P, const LineSearchOptions& o, double tolerance, NaturalHistory& h,
+                                 const std::vector<double>& z, const std::vector<double>& dx, std::vector<double>& zt,
+                                 std::vector<double>& rt, std::vector<double>& dxbar, Solve&& solve) {
+  const int n = P.n();
+  const double nd = norm2(dx.data(), n);
+  LineSearchOutcome out;
+  if (!(nd > 0.0) || !std::isfinite(nd)) {
+    out.why = "natural monotonicity test impossible: |dx| = " + sci(nd);
+    return out;
+  }
+  double lambda = 1.0;
+  if (h.valid) {
+    // A priori: mu = 1 / ([omega] |dx|) with [omega] from the change of correction between the
+    // previous M (dxbar) and this one (dx) at the same point.
+    const double nb = norm2(h.dxbar.data(), n);
+    const double mu = h.dx_norm * nb / (norm2_diff(h.dxbar.data(), 1.0, dx.data(), n) * nd) * h.lambda;
+    lambda = mu < 1.0 ? mu : 1.0;  // also 1 for NaN or infinity (no measurable nonlinearity)
+  }
+  if (!(lambda >= o.min_step)) {
+    out.lambda = lambda;
+    out.why = "natural monotonicity test failed at lambda = " + sci(lambda) + " (a priori prediction < min_step " +
+              sci(o.min_step) + ")";
+    return out;
+  }
+  bool repeated = false;  // lambda already changed in this iteration: no increase (NLEQ1's QREP)
+  for (;;) {
+    for (int i = 0; i < n; ++i) zt[i] = z[i] + lambda * dx[i];
+    const bool finite = P.residual(zt.data(), rt.data());
+    if (finite && max_norm(rt.data(), n) <= tolerance) {
+      out.ok = true;
+      out.lambda = lambda;
+      return out;
+    }
+    double next = 0.5 * lambda;
+    std::string words = "residual not finite";
+    if (finite) {
+      for (int i = 0; i < n; ++i) rt[i] = -rt[i];
+      const bool dxbar_finite = solve(rt.data(), dxbar.data());
+      for (int i = 0; i < n; ++i) rt[i] = -rt[i];
+      words = "simplified correction not finite";
+      if (dxbar_finite) {
+        const double theta = norm2(dxbar.data(), n) / nd;
+        // A posteriori: 1 / ([omega] |dx|) from the deviation of dxbar from its linear prediction.
+        const double mu = 0.5 * nd * lambda * lambda / norm2_diff(dxbar.data(), 1.0 - lambda, dx.data(), n);
+        const double mu1 = mu < 1.0 ? mu : 1.0;
+        if (theta <= 1.0 - 0.25 * lambda) {
+          if (!repeated && mu1 >= 4.0 * lambda) {
+            lambda = mu1;  // the step was far too cautious: try the predicted one
+            repeated = true;
+            ++out.backtracks;
+            continue;
+          }
+          out.ok = true;
+          out.lambda = lambda;
+          out.have_dxbar = true;
+          h.valid = true;
+          h.dx_norm = nd;
+          h.lambda = lambda;
+          std::copy(dxbar.begin(), dxbar.end(), h.dxbar.begin());
+          return out;
+        }
+        words = "|dxbar|/|dx| = " + sci(theta) + " > 1 - lambda/4";
+        if (mu < next) next = mu;  // false for NaN: then lambda / 2
+      }
+    }
+    ++out.backtracks;
+    repeated = true;
+    if (!(next >= o.min_step)) {
+      out.lambda = lambda;
+      out.why = "natural monotonicity test failed at lambda = " + sci(lambda) + " (" + words + "; next lambda " +
+                sci(next) + " < min_step " + sci(o.min_step) + ", " + std::to_string(out.backtracks) +
+                " trial points)";
       return out;
     }
     lambda = next;
@@ -206,10 +342,11 @@ class NewtonSolver final : public AlgebraicSolver {
     if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
     const int n = P_.n();
     if (bound == ScaledUnknowns::Bind::Rebuilt) {
-      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &negr_}) v->assign(n, 0.0);
+      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &negr_, &dxbar_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       lu_.build(P_.pattern());
     }
+    hist_.reset(n);  // each solve's first iteration tries the full step
     P_.reset_counters();
     P_.to_z(x, z_.data());
 
@@ -247,7 +384,17 @@ class NewtonSolver final : public AlgebraicSolver {
           break;
         }
         ++it;
-        LineSearchOutcome ls = line_search(P_, c_.ls, z_, r_, d_, zt_, rt_);
+        LineSearchOutcome ls;
+        if (c_.ls.kind == Globalisation::Natural) {
+          ls = natural_search(P_, c_.ls, c_.tolerance, hist_, z_, d_, zt_, rt_, dxbar_,
+                              [this, n, &nsolve](const double* b, double* out) {
+                                lu_.solve(b, out);
+                                ++nsolve;
+                                return nwt::all_finite(out, n);
+                              });
+        } else {
+          ls = armijo_search(P_, c_.ls, z_, r_, d_, zt_, rt_);
+        }
         if (!ls.ok) {
           why = ls.why + at + "; |r|max " + sci(rn);
           break;
@@ -267,7 +414,8 @@ class NewtonSolver final : public AlgebraicSolver {
   NewtonConfig c_;
   ScaledUnknowns P_;
   SparseJacobianLU lu_;
-  std::vector<double> z_, r_, d_, zt_, rt_, negr_, jv_;
+  NaturalHistory hist_;
+  std::vector<double> z_, r_, d_, zt_, rt_, negr_, jv_, dxbar_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -291,7 +439,7 @@ class BroydenSolver final : public AlgebraicSolver {
     if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
     const int n = P_.n();
     if (bound == ScaledUnknowns::Bind::Rebuilt) {
-      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &q_, &hy_, &s_}) v->assign(n, 0.0);
+      for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &q_, &hy_, &s_, &dxbar_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       W_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
       S_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
@@ -300,6 +448,7 @@ class BroydenSolver final : public AlgebraicSolver {
       m_ = 0;
     }
     if (!c_.reuse_jacobian_across_solves) have_lu_ = false;
+    hist_.reset(n);  // each solve's first iteration tries the full step
     P_.reset_counters();
     nsolve_ = 0;
     P_.to_z(x, z_.data());
@@ -346,7 +495,16 @@ class BroydenSolver final : public AlgebraicSolver {
           why = "step not finite" + at + " (Jacobian numerically singular)";
           break;
         }
-        LineSearchOutcome ls = line_search(P_, c_.ls, z_, r_, d_, zt_, rt_);
+        LineSearchOutcome ls;
+        if (c_.ls.kind == Globalisation::Natural) {
+          ls = natural_search(P_, c_.ls, c_.tolerance, hist_, z_, d_, zt_, rt_, dxbar_,
+                              [this, n](const double* b, double* out) {
+                                apply_h(b, out);  // counts the solve
+                                return nwt::all_finite(out, n);
+                              });
+        } else {
+          ls = armijo_search(P_, c_.ls, z_, r_, d_, zt_, rt_);
+        }
         if (!ls.ok) {
           if (c_.jacobian_on_failure && !fresh) {
             have_lu_ = false;  // restart from an exact Jacobian at the current point
@@ -367,8 +525,12 @@ class BroydenSolver final : public AlgebraicSolver {
           ++restarts;
           continue;
         }
-        // q = H_k r_new; H_k y = q - H_k r_old = q + d.
-        apply_h(r_.data(), q_.data());
+        // q = H_k r_new; H_k y = q - H_k r_old = q + d. The natural test has computed q already.
+        if (ls.have_dxbar) {
+          for (int i = 0; i < n; ++i) q_[i] = -dxbar_[i];
+        } else {
+          apply_h(r_.data(), q_.data());
+        }
         for (int i = 0; i < n; ++i) hy_[i] = q_[i] + d_[i];
         const double den = dot(s_.data(), hy_.data(), n);
         const double scale = std::sqrt(dot(s_.data(), s_.data(), n) * dot(hy_.data(), hy_.data(), n));
@@ -436,23 +598,44 @@ class BroydenSolver final : public AlgebraicSolver {
   bool have_lu_ = false;
   int m_ = 0, nsolve_ = 0;
   std::vector<double> W_, S_;
-  std::vector<double> z_, r_, d_, zt_, rt_, q_, hy_, s_, jv_;
+  NaturalHistory hist_;
+  std::vector<double> z_, r_, d_, zt_, rt_, q_, hy_, s_, jv_, dxbar_;
 };
 
 // ---------------------------------------------------------------------------------------------
 std::vector<OptionDoc> line_search_docs() {
   return {
-      {"line_search", "true", "backtracking line search on 0.5|r|^2 (false: full steps)"},
-      {"armijo", "1e-4", "sufficient-decrease constant of the Armijo test, in (0, 1)"},
-      {"min_step", "1e-10", "smallest step fraction lambda tried before the line search fails"},
+      {"line_search", "natural",
+       "natural: Deuflhard's damping by the natural monotonicity test |dxbar| <= (1 - lambda/4) |dx| on "
+       "simplified corrections in scaled unknowns (NLEQ-ERR; invariant under equation scaling); armijo: "
+       "backtracking on 0.5|r|^2; none: full steps (the old values true and false mean armijo and none)"},
+      {"armijo", "1e-4", "sufficient-decrease constant of the Armijo test, in (0, 1) (line_search=armijo only)"},
+      {"min_step", "1e-8", "smallest damping factor lambda tried before the step is reported as failed (natural, armijo)"},
   };
 }
 
 LineSearchOptions read_line_search(const OptionMap& o) {
   LineSearchOptions ls;
-  ls.enabled = o.get_bool("line_search", true);
+  const std::string v = o.get_string("line_search", "natural");
+  if (v == "natural") {
+    ls.kind = Globalisation::Natural;
+  } else if (v == "armijo") {
+    ls.kind = Globalisation::Armijo;
+  } else if (v == "none") {
+    ls.kind = Globalisation::None;
+  } else {
+    // Before the choice existed the option was a boolean: true was the Armijo search.
+    bool old = true;
+    try {
+      old = o.get_bool("line_search", true);
+    } catch (const OptionError&) {
+      throw OptionError("option 'line_search': must be natural, armijo or none (or the old booleans: true = armijo, "
+                        "false = none), not '" + v + "'");
+    }
+    ls.kind = old ? Globalisation::Armijo : Globalisation::None;
+  }
   ls.armijo = nwt::fraction_option(o, "armijo", 1e-4);
-  ls.min_step = nwt::fraction_option(o, "min_step", 1e-10);
+  ls.min_step = nwt::fraction_option(o, "min_step", 1e-8);
   return ls;
 }
 
@@ -465,7 +648,7 @@ std::vector<OptionDoc> newton_docs() {
 std::vector<OptionDoc> broyden_docs() {
   std::vector<OptionDoc> d = newton_docs();
   d.push_back({"jacobian_on_failure", "true",
-               "when the line search fails (or the step is not finite) with an updated matrix, recompute the "
+               "when the damping fails (or the step is not finite) with an updated matrix, recompute the "
                "exact Jacobian at the current point and retry"});
   d.push_back({"reuse_jacobian_across_solves", "false",
                "true: start a solve from the factorised Jacobian and the rank-one updates left by the previous "
@@ -483,7 +666,9 @@ std::vector<BackendInfo> newton_backends() {
     BackendInfo b;
     b.name = "newton";
     b.kind = BackendKind::Algebraic;
-    b.summary = "Newton, exact Jacobian every iteration, Eigen SparseLU, Armijo backtracking on 0.5|r|^2";
+    b.summary =
+        "Newton, exact Jacobian every iteration, Eigen SparseLU, damped by Deuflhard's natural monotonicity test "
+        "(or Armijo backtracking, or full steps)";
     b.options = newton_docs();
     b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
       o.check_known("newton", docs);
@@ -500,8 +685,8 @@ std::vector<BackendInfo> newton_backends() {
     b.name = "broyden";
     b.kind = BackendKind::Algebraic;
     b.summary =
-        "good Broyden on the inverse (product form over a sparse LU of an exact Jacobian), line search, "
-        "Jacobian restarts";
+        "good Broyden on the inverse (product form over a sparse LU of an exact Jacobian), natural monotonicity "
+        "test with the current inverse (or Armijo, or full steps), Jacobian restarts";
     b.options = broyden_docs();
     b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
       o.check_known("broyden", docs);

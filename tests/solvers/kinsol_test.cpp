@@ -12,12 +12,53 @@
 #include <vector>
 
 #include "solvers/registry.hpp"
+// GCC 12 at -O2 and above reports a false -Wrestrict inside std::string's operator+ (GCC bug
+// 105651) for test_problems.hpp's "x" + std::to_string(i), depending on what else this file
+// inlines.
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ == 12
+#pragma GCC diagnostic ignored "-Wrestrict"
+#endif
 #include "test_problems.hpp"
 
 using namespace lpesim::solvers;
 using namespace lpesim::solvers::testing;
 
 namespace {
+
+// The start-up's difficulty in three unknowns x = (W [J/kg], C [m/s], P [W/kg]):
+//   r0 = (W - a) / 1e8               the expansion work jumps to a = 250 J/kg (weighted lightly,
+//                                    like a balance scaled by a large design energy)
+//   r1 = (C^2 - 2 W - 1) / s^2       spouting velocity, s = 1400 m/s
+//   r2 = (P - 10 C) / 1e4            a power proportional to C, coupled to the others through C
+// from W = 0, C = 1, P = 10 (the previous step's solution before the gas expands). The root is
+// W = a, C = sqrt(2 a + 1) ~ 22.4. The Newton step from below overshoots C to 251, where r1 is
+// 1e4 times the starting |r|: KIN_LINESEARCH's merit function 0.5|F|^2 accepts only
+// small steps (as in newton_test.cpp, which has the same system).
+class StartUp : public TestSystem {
+ public:
+  static constexpr double a = 250.0, s = 1400.0;
+  double w_weight = 1e8;  // r0's divisor
+  StartUp() {
+    set_structure({{0}, {0, 1}, {1, 2}}, {1e6, 1400.0, 1.4e4});
+    start = {0.0, 1.0, 10.0};
+    const double c = std::sqrt(2.0 * a + 1.0);
+    root = {a, c, 10.0 * c};
+  }
+
+ protected:
+  void eval_residual(const double* x, double* r) override {
+    r[0] = (x[0] - a) / w_weight;
+    r[1] = (x[1] * x[1] - 2.0 * x[0] - 1.0) / (s * s);
+    r[2] = (x[2] - 10.0 * x[1]) / 1e4;
+  }
+  void eval_jacobian(const double* x, double* v) override {
+    v[0] = 1.0 / w_weight;
+    v[1] = -2.0 / (s * s);
+    v[2] = 2.0 * x[1] / (s * s);
+    v[3] = -10.0 / 1e4;
+    v[4] = 1.0 / 1e4;
+  }
+};
 
 // OptionMap's constructor is ambiguous for a single brace-enclosed pair.
 OptionMap opts(std::initializer_list<std::pair<const std::string, std::string>> kv) {
@@ -121,6 +162,10 @@ INSTANTIATE_TEST_SUITE_P(
     Backends, KinsolType,
     ::testing::Values(Case{"kinsol_klu", "kinsol", {}}, Case{"kinsol_dense", "kinsol", {{"linear_solver", "dense"}}},
                       Case{"kinsol_exact_newton", "kinsol", {{"max_setup_calls", "1"}}},
+                      Case{"kinsol_linesearch", "kinsol", {{"strategy", "linesearch"}}},
+                      Case{"kinsol_full_steps", "kinsol", {{"strategy", "none"}}},
+                      Case{"kinsol_full_steps_dense", "kinsol", {{"strategy", "none"}, {"linear_solver", "dense"}}},
+                      Case{"kinsol_full_steps_exact", "kinsol", {{"strategy", "none"}, {"max_setup_calls", "1"}}},
                       Case{"picard_klu", "kinsol-picard", {}},
                       Case{"picard_dense", "kinsol-picard", {{"linear_solver", "dense"}}},
                       Case{"anderson_klu", "kinsol-anderson", {}},
@@ -137,7 +182,7 @@ const BackendInfo& info(const std::string& name) {
 
 TEST(KinsolBackends, AreRegisteredWithDocumentedOptions) {
   const std::map<std::string, std::vector<std::string>> expected = {
-      {"kinsol", {"tolerance", "max_iterations", "linear_solver", "max_setup_calls"}},
+      {"kinsol", {"tolerance", "max_iterations", "linear_solver", "max_setup_calls", "strategy"}},
       {"kinsol-picard", {"tolerance", "max_iterations", "linear_solver"}},
       {"kinsol-anderson", {"tolerance", "max_iterations", "linear_solver", "anderson_depth", "damping"}},
   };
@@ -166,6 +211,7 @@ TEST(KinsolBackends, AreRegisteredWithDocumentedOptions) {
   std::map<std::string, std::string> k;
   for (const auto& d : info("kinsol").options) k[d.key] = d.default_value;
   EXPECT_EQ(k["max_setup_calls"], "10");
+  EXPECT_EQ(k["strategy"], "linesearch");
 }
 
 TEST(KinsolBackends, RejectUnknownAndMalformedOptions) {
@@ -177,6 +223,13 @@ TEST(KinsolBackends, RejectUnknownAndMalformedOptions) {
     EXPECT_THROW(b.make(opts({{"tolerance", "0"}})), OptionError) << name;
   }
   EXPECT_THROW(info("kinsol").make(opts({{"max_setup_calls", "0"}})), OptionError);
+  EXPECT_THROW(info("kinsol").make(opts({{"strategy", "natural"}})), OptionError);
+  EXPECT_THROW(info("kinsol").make(opts({{"strategy", "None"}})), OptionError);
+  EXPECT_NO_THROW(info("kinsol").make(opts({{"strategy", "none"}})));
+  EXPECT_NO_THROW(info("kinsol").make(opts({{"strategy", "linesearch"}})));
+  // The strategy is what distinguishes the other two back ends: not an option of theirs.
+  EXPECT_THROW(info("kinsol-picard").make(opts({{"strategy", "none"}})), OptionError);
+  EXPECT_THROW(info("kinsol-anderson").make(opts({{"strategy", "none"}})), OptionError);
   EXPECT_THROW(info("kinsol-picard").make(opts({{"max_setup_calls", "1"}})), OptionError);
   EXPECT_THROW(info("kinsol-anderson").make(opts({{"damping", "1.5"}})), OptionError);
   EXPECT_THROW(info("kinsol-anderson").make(opts({{"anderson_depth", "-1"}})), OptionError);
@@ -216,6 +269,41 @@ TEST(KinsolBackends, ReasonUsesKinsolFlagNames) {
   EXPECT_FALSE(o.report.converged);
   EXPECT_NE(o.report.reason.find("KIN_MAXITER_REACHED"), std::string::npos) << o.report.reason;
   EXPECT_EQ(report_problems(o, p), "");
+}
+
+// The start-up's overshoot: KIN_LINESEARCH stalls; KIN_NONE's full steps converge with exact
+// Newton, while with the default Jacobian reuse the chord iteration on J(C = 1) diverges (so
+// strategy=none wants max_setup_calls=1 on such a step).
+TEST(KinsolBackends, FullStepsSolveTheStartUpOvershootWhereTheLineSearchStalls) {
+  for (const char* msc : {"10", "1"}) {
+    StartUp p;
+    Outcome ls = run(*info("kinsol").make(opts({{"max_setup_calls", msc}})), p);
+    EXPECT_FALSE(ls.report.converged) << msc << ": " << ls.report.reason;
+    EXPECT_NE(ls.report.reason.find("KIN_MAXITER_REACHED"), std::string::npos) << ls.report.reason;
+    EXPECT_EQ(report_problems(ls, p), "") << msc;
+  }
+  StartUp pe, pm;
+  Outcome exact = run(*info("kinsol").make(opts({{"strategy", "none"}, {"max_setup_calls", "1"}})), pe);
+  ASSERT_TRUE(exact.report.converged) << exact.report.reason;
+  EXPECT_NE(exact.report.reason.find("KIN_SUCCESS"), std::string::npos) << exact.report.reason;
+  EXPECT_LE(exact.report.iterations, 15) << exact.report.reason;
+  EXPECT_LE(scaled_distance(pe, exact.x, pe.root), 1e-6);
+  EXPECT_EQ(report_problems(exact, pe), "");
+  Outcome chord = run(*info("kinsol").make(opts({{"strategy", "none"}})), pm);
+  EXPECT_FALSE(chord.report.converged) << chord.report.reason;
+  EXPECT_EQ(report_problems(chord, pm), "");
+}
+
+// Under KIN_NONE, max_setup_calls still sets the Jacobian reuse.
+TEST(KinsolBackends, FullStepsKeepTheJacobianReuseOption) {
+  auto exact = info("kinsol").make(opts({{"strategy", "none"}, {"max_setup_calls", "1"}}));
+  auto modified = info("kinsol").make(opts({{"strategy", "none"}}));
+  BroydenTridiagonal p;
+  Outcome e = run(*exact, p), m = run(*modified, p);
+  ASSERT_TRUE(e.report.converged) << e.report.reason;
+  ASSERT_TRUE(m.report.converged) << m.report.reason;
+  EXPECT_EQ(e.report.jacobian_evaluations, e.report.iterations);
+  EXPECT_LT(m.report.jacobian_evaluations, m.report.iterations);
 }
 
 }  // namespace
