@@ -32,6 +32,9 @@ class EngineStepSystem final : public solvers::AlgebraicSystem {
   double residual_one(int eq, const double* x) override { return m_.residual(eq, x, y_, ctx_); }
   double derivative_one(int eq, int var, const double* x) override;
   bool solve_one(int eq, int var, double* x) override { return m_.solve_for(eq, var, x, y_, ctx_); }
+  int solve_sequence(const int* eq, const int* var, int n, double* x) override {
+    return m_.solve_sequence(eq, var, n, x, y_, ctx_);
+  }
 
   // d r / d y (states), in a CSR pattern over state columns: what an implicit integrator needs.
   const solvers::SparsityPattern& state_sparsity() const { return sp_y_; }

@@ -22,15 +22,6 @@ void CombustionTable::Grid::index() {
   }
 }
 
-void CombustionTable::Grid::locate(double x, int& i, double& w) const {
-  const int n = static_cast<int>(g.size());
-  if (x <= g.front()) { i = 0; w = 0.0; return; }
-  if (x >= g.back()) { i = n - 2; w = 1.0; return; }
-  i = bin_cell[static_cast<int>((x - x0) * inv_bin)];
-  while (i + 2 < n && g[i + 1] <= x) ++i;  // a bin can straddle one grid line
-  w = (x - g[i]) / (g[i + 1] - g[i]);
-}
-
 CombustionTable CombustionTable::load(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open combustion table");

@@ -49,7 +49,15 @@ class CombustionTable {
     std::vector<int> bin_cell;
     double x0 = 0, inv_bin = 0;
     void index();
-    void locate(double x, int& i, double& w) const;
+    // Inline: every table residual locates (p, O/F), several times per time step.
+    void locate(double x, int& i, double& w) const {
+      const int n = static_cast<int>(g.size());
+      if (x <= g.front()) { i = 0; w = 0.0; return; }
+      if (x >= g.back()) { i = n - 2; w = 1.0; return; }
+      i = bin_cell[static_cast<int>((x - x0) * inv_bin)];
+      while (i + 2 < n && g[i + 1] <= x) ++i;  // a bin can straddle one grid line
+      w = (x - g[i]) / (g[i + 1] - g[i]);
+    }
   };
   // Inside the grid the weight is (x - g_i)/(g_{i+1} - g_i), a grid line included (the slope
   // is then the cell's above it); outside the grid it is frozen at 0 or 1.

@@ -118,6 +118,9 @@ void EngineModel::build() {
     c.p_state = add_state(c.spec->name + ".p_Pa", "Pa", c.spec->design_pressure_Pa, p_amb, 3.0 * c.spec->design_pressure_Pa, 0.01);
     c.prate = rate_var_.back();
     c.Vc = c.spec->Lstar_m * c.spec->throat_area_m2;
+    const ChamberSpec& cs = *c.spec;
+    const double corr[4] = {cs.corr_T, cs.corr_cstar, cs.corr_gamma, cs.corr_R};
+    std::copy(corr, corr + 4, c.corr);
   }
   for (auto& n : nd_) if (n.chamber >= 0) n.p_s = ch_[n.chamber].spec->design_pressure_Pa;
   std::function<void(int, std::vector<int>&)> downstream = [&](int ni, std::vector<int>& out) {
@@ -411,6 +414,12 @@ void EngineModel::build() {
   if (eqs_.size() != vars_.size())
     throw std::logic_error("model is not square: " + std::to_string(eqs_.size()) + " equations, " +
                            std::to_string(vars_.size()) + " unknowns");
+  for (auto& q : eqs_) q.inv_scale = 1.0 / q.scale;
+  for (int i : order_) {
+    const Elem& e = el_[i];
+    mode_steps_.push_back({i, e.node_from, e.node_to, e.fill_state, nd_[e.node_to].chamber >= 0});
+  }
+  for (auto& n : nd_) tank_node_.push_back(n.tank >= 0);
   network_eq_.assign(eqs_.size(), 0);
   for (auto& ne : net_.elements) {
     for (int q : {ne.flow_eq, ne.dp_eq, ne.outflow_eq}) if (q >= 0) network_eq_[q] = 1;
@@ -442,19 +451,23 @@ Mode EngineModel::mode_from_states(const double* y) const {
 }
 
 void EngineModel::update_mode(const double* y, Mode& m) const {
-  m.active.assign(el_.size(), 0);
-  m.filled.assign(el_.size(), 0);
-  m.wet.assign(nd_.size(), 0);
-  m.lit.assign(ch_.size(), 0);
+  // Every entry is written below (order_ holds every element), so a Mode that is reused from
+  // step to step keeps its storage: this runs once per time step.
+  m.active.resize(el_.size());
+  m.filled.resize(el_.size());
+  m.wet.resize(nd_.size());
+  m.lit.resize(ch_.size());
   if (m.stop.size() != el_.size()) m.stop.assign(el_.size(), 0);
-  for (size_t n = 0; n < nd_.size(); ++n) m.wet[n] = nd_[n].tank >= 0;
-  for (int i : order_) {  // liquid order: an element's inlet is settled before it
-    const Elem& e = el_[i];
-    m.active[i] = m.wet[e.node_from];
-    m.filled[i] = m.active[i] && (e.fill_state < 0 || y[e.fill_state] >= 1.0);
-    if (nd_[e.node_to].chamber < 0) m.wet[e.node_to] = m.filled[i];
+  uint8_t *active = m.active.data(), *filled = m.filled.data(), *wet = m.wet.data();
+  std::copy(tank_node_.begin(), tank_node_.end(), wet);
+  for (const ModeStep& s : mode_steps_) {  // liquid order: an element's inlet is settled before it
+    const uint8_t a = wet[s.from];
+    const uint8_t f = a && (s.fill_state < 0 || y[s.fill_state] >= 1.0);
+    active[s.elem] = a;
+    filled[s.elem] = f;
+    if (!s.to_chamber) wet[s.to] = f;
   }
-  for (size_t c = 0; c < ch_.size(); ++c) m.lit[c] = m.active[ch_[c].ox_inj] && m.active[ch_[c].fu_inj];
+  for (size_t c = 0; c < ch_.size(); ++c) m.lit[c] = active[ch_[c].ox_inj] && active[ch_[c].fu_inj];
 }
 
 void EngineModel::apply_limits(double* y) const {
@@ -552,88 +565,49 @@ double EngineModel::residual(int i, const double* x, const double* y, const Cont
   return residual<double>(eqs_[i], PlainX{x, y}, c);
 }
 
-void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
+// Flattened: the switch of every kind is inlined into this one loop (it runs after every step).
+[[gnu::flatten]] void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
   PlainX X{x, y};
   const int n = static_cast<int>(eqs_.size());
   for (int i = 0; i < n; ++i) r[i] = residual<double>(eqs_[i], X, c);
 }
 
-bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Context& c) const {
-  // The steps of every loop body, kept small and free of the general residual so that the
-  // inner loops of the nested back end stay cheap; everything else goes the general way.
+namespace {
+double pressure_value(const PRef& p, const double* x, const double* y) {
+  return p.var >= 0 ? x[p.var] : p.state >= 0 ? y[p.state] : p.value;
+}
+}  // namespace
+
+inline bool EngineModel::solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const {
+  // Closed forms: the laws of the liquid network for whichever unknown the plan asks (the
+  // steps of every loop body, so kept small), and every definition U(v[0]) = f for v[0].
   const Eq& q = eqs_[i];
   const Mode& md = *c.mode;
   switch (q.kind) {
-    case EqKind::DpDef: {
+    case EqKind::DpDef: {  // dp = p_in - p_out, or p_out - p_in across a pump
       const Elem& e = el_[q.comp];
       const bool pump = e.pump_rise;
-      double pin = e.p_in.var >= 0 ? x[e.p_in.var] : e.p_in.state >= 0 ? y[e.p_in.state] : e.p_in.value;
-      double pout = e.p_out.var >= 0 ? x[e.p_out.var] : e.p_out.state >= 0 ? y[e.p_out.state] : e.p_out.value;
-      if (var == e.dp) { x[var] = pump ? pout - pin : pin - pout; return true; }
-      if (var == e.p_out.var) { x[var] = pump ? pin + x[e.dp] : pin - x[e.dp]; return true; }
-      if (var == e.p_in.var) { x[var] = pump ? pout - x[e.dp] : pout + x[e.dp]; return true; }
-      return false;
-    }
-    case EqKind::Orifice: {
-      const Elem& e = el_[q.comp];
-      if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
-      double a = e.area >= 0 ? x[e.area] : e.a_fixed;
+      if (var == e.p_out.var) {
+        const double pin = pressure_value(e.p_in, x, y);
+        x[var] = pump ? pin + x[e.dp] : pin - x[e.dp];
+        return true;
+      }
       if (var == e.dp) {
-        if (a <= 0) return false;
-        x[var] = orifice::dp_from_flow(x[e.m_in], a, e.rho, e.m_t);
+        const double pin = pressure_value(e.p_in, x, y), pout = pressure_value(e.p_out, x, y);
+        x[var] = pump ? pout - pin : pin - pout;
         return true;
       }
-      if (var == e.m_in) { x[var] = orifice::flow_from_dp(x[e.dp], a, e.rho, e.m_t); return true; }
-      return false;
-    }
-    case EqKind::Outflow: {
-      const Elem& e = el_[q.comp];
-      if (var == e.m_out) { x[var] = md.filled[q.comp] ? x[e.m_in] : 0.0; return true; }
-      if (var == e.m_in && md.filled[q.comp]) { x[var] = x[e.m_out]; return true; }
-      return false;
-    }
-    case EqKind::NodeBalance: {
-      const Node& n = nd_[q.comp];
-      if (md.wet[q.comp] && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {  // series node
-        x[var] = x[el_[n.in_elem].m_out];
+      if (var == e.p_in.var) {
+        const double pout = pressure_value(e.p_out, x, y);
+        x[var] = pump ? pout - x[e.dp] : pout + x[e.dp];
         return true;
       }
-      return solve_for_general(i, var, x, y, c);
-    }
-    case EqKind::PumpQ: {
-      const Elem& e = el_[q.comp];
-      if (var == e.Q) { x[var] = x[e.m_in] / e.rho; return true; }
-      if (var == e.m_in) { x[var] = x[e.Q] * e.rho; return true; }
-      return false;
-    }
-    default:
-      return solve_for_general(i, var, x, y, c);
-  }
-}
-
-bool EngineModel::solve_for_general(int i, int var, double* x, const double* y, const Context& c) const {
-  const Eq& q = eqs_[i];
-  PlainX X{x, y};
-  const Mode& md = *c.mode;
-  auto linear = [&](double coef) {  // r = (... + coef * x_var) / scale
-    x[var] -= residual<double>(q, X, c) * q.scale / coef;
-    return true;
-  };
-  switch (q.kind) {
-    case EqKind::DpDef: {  // the hot path of every loop: written out, no residual call
-      const Elem& e = el_[q.comp];
-      const bool pump = e.spec->type == ElementType::Pump;
-      double pin = e.p_in.var >= 0 ? x[e.p_in.var] : e.p_in.state >= 0 ? y[e.p_in.state] : e.p_in.value;
-      double pout = e.p_out.var >= 0 ? x[e.p_out.var] : e.p_out.state >= 0 ? y[e.p_out.state] : e.p_out.value;
-      if (var == e.dp) { x[var] = pump ? pout - pin : pin - pout; return true; }
-      if (var == e.p_out.var) { x[var] = pump ? pin + x[e.dp] : pin - x[e.dp]; return true; }
-      if (var == e.p_in.var) { x[var] = pump ? pout - x[e.dp] : pout + x[e.dp]; return true; }
       return false;
     }
     case EqKind::Orifice: {
       const Elem& e = el_[q.comp];
       if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
-      double a = e.area >= 0 ? x[e.area] : e.spec->a_m2;
+      const double a = e.area >= 0 ? x[e.area] : e.a_fixed;
       if (var == e.dp) {
         if (a <= 0) return false;
         x[var] = orifice::dp_from_flow(x[e.m_in], a, e.rho, e.m_t);
@@ -652,27 +626,24 @@ bool EngineModel::solve_for_general(int i, int var, double* x, const double* y, 
     case EqKind::Outflow: {
       const Elem& e = el_[q.comp];
       if (var == e.m_out) { x[var] = md.filled[q.comp] ? x[e.m_in] : 0.0; return true; }
-      if (var == e.m_in && md.filled[q.comp]) return linear(-1.0);
+      if (var == e.m_in && md.filled[q.comp]) { x[var] = x[e.m_out]; return true; }
       return false;
     }
     case EqKind::NodeBalance: {
       const Node& n = nd_[q.comp];
-      if (!md.wet[q.comp]) return var == n.p_var ? linear(el_[n.in_elem].m_s / n.p_s) : false;
-      if (n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {  // series node
+      if (md.wet[q.comp] && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {  // series node
         x[var] = x[el_[n.in_elem].m_out];
         return true;
       }
-      if (var == el_[n.in_elem].m_out) return linear(1.0);
-      for (int o : n.out_elems) if (var == el_[o].m_in) return linear(-1.0);
-      return false;
+      return solve_node_balance(i, var, x, y, c);
     }
     case EqKind::PumpQ: {
       const Elem& e = el_[q.comp];
       if (var == e.Q) { x[var] = x[e.m_in] / e.rho; return true; }
-      if (var == e.m_in) return linear(-1.0 / e.rho);
+      if (var == e.m_in) { x[var] = x[e.Q] * e.rho; return true; }
       return false;
     }
-    case EqKind::ChMach: return false;
+    case EqKind::ChMach: return false;  // implicit: the nested back end iterates it
     case EqKind::StSpout: {
       const Stage& s = st_[q.comp];
       if (var != s.C) return false;
@@ -687,8 +658,34 @@ bool EngineModel::solve_for_general(int i, int var, double* x, const double* y, 
     }
     default:
       if (var != q.v[0]) return false;
-      return linear(1.0);
+      x[var] = defined_value<double>(q, PlainX{x, y}, c);
+      return true;
   }
+}
+
+// The balance is linear in each flow (and, dry, in the pressure): one Newton step on it is exact.
+bool EngineModel::solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const {
+  const Eq& q = eqs_[i];
+  const Node& n = nd_[q.comp];
+  auto linear = [&](double coef) {  // r = (... + coef * x_var) / scale
+    x[var] -= residual<double>(q, PlainX{x, y}, c) * q.scale / coef;
+    return true;
+  };
+  if (!(*c.mode).wet[q.comp]) return var == n.p_var ? linear(el_[n.in_elem].m_s / n.p_s) : false;
+  if (var == el_[n.in_elem].m_out) return linear(1.0);
+  for (int o : n.out_elems) if (var == el_[o].m_in) return linear(-1.0);
+  return false;
+}
+
+bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Context& c) const {
+  return solve_closed_form(i, var, x, y, c);
+}
+
+int EngineModel::solve_sequence(const int* eq, const int* var, int n, double* x, const double* y,
+                                const Context& c) const {
+  int k = 0;
+  while (k < n && solve_closed_form(eq[k], var[k], x, y, c)) ++k;
+  return k;
 }
 
 std::vector<EngineModel::HistoryColumn> EngineModel::history_columns() const {

@@ -45,6 +45,7 @@ struct Eq {
   std::array<int, kMaxEqVars> v{};  // v[0] is the unknown the equation defines, if it defines one
   std::array<int, kMaxEqStates> s{};
   double scale = 1;
+  double inv_scale = 1;  // 1 / scale, set once the model is built: residuals multiply by it
 };
 
 // A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
@@ -134,6 +135,9 @@ class EngineModel {
   void residuals(const double* x, const double* y, const Context& c, double* r) const;
   // Solves equation i for unknown var in closed form where the model has one; false otherwise.
   bool solve_for(int i, int var, double* x, const double* y, const Context& c) const;
+  // solve_for on eq[k], var[k] in turn up to the first without a closed form; returns how many
+  // were solved. The inner loops of the nested back end run through it.
+  int solve_sequence(const int* eq, const int* var, int n, double* x, const double* y, const Context& c) const;
 
   struct HistoryColumn {
     std::string name;
@@ -154,7 +158,11 @@ class EngineModel {
              const std::string& name, int aux = 0);
   template <class T, class X>
   T pressure(const PRef& p, const X& x) const;
-  [[gnu::noinline]] bool solve_for_general(int i, int var, double* x, const double* y, const Context& c) const;
+  // f of an equation that defines its first unknown, U(v[0]) = f (see engine_residual.hpp).
+  template <class T, class X>
+  T defined_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;
+  [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;
 
   EngineSpec spec_;
   CombustionTable table_;
@@ -191,6 +199,7 @@ class EngineModel {
     int m_ox_del, m_fu_del, m_in, of, T, cstar, k, R, Gam, m_out, m_gas, mrate, prate;
     int Me = -1, pe = -1, Cf = -1, F = -1, Isp = -1;
     double Vc = 0;
+    double corr[4] = {1, 1, 1, 1};  // the input's factors on the table's T, c*, k, R
   };
   struct Stage {
     int chamber = -1;  // gas generator index, or -1 for the starter
@@ -201,6 +210,13 @@ class EngineModel {
   std::vector<Chamber> ch_;
   std::vector<Stage> st_;
   std::vector<int> order_;  // elements in liquid order (from the tanks)
+  // update_mode's walk along order_, with only what it reads (it runs every time step).
+  struct ModeStep {
+    int elem, from, to, fill_state;
+    bool to_chamber;
+  };
+  std::vector<ModeStep> mode_steps_;
+  std::vector<uint8_t> tank_node_;  // per node: a tank, so always wet
   int w_state_ = -1, u_ = -1, m3_ = -1, p3_ = -1, P_turb_ = -1, TQ_net_ = -1, w_rate_ = -1, of_e_ = -1, isp_e_ = -1;
   double cstar3_ = 0;
   std::vector<int> tank_elems_ox_, tank_elems_fu_;

@@ -37,6 +37,14 @@ class AlgebraicSystem {
   virtual double derivative_one(int eq, int var, const double* x) = 0;
   // Solves equation eq for unknown var in closed form if the model knows one; else false.
   virtual bool solve_one(int /*eq*/, int /*var*/, double* /*x*/) { return false; }
+  // solve_one for eq[k], var[k], k = 0 .. n-1 in turn, stopping at the first without a closed
+  // form: returns how many were solved (n if all). A nested method calls it for each run of
+  // single-equation steps; a system may override it to save a call per equation.
+  virtual int solve_sequence(const int* eq, const int* var, int n, double* x) {
+    int k = 0;
+    while (k < n && solve_one(eq[k], var[k], x)) ++k;
+    return k;
+  }
 };
 
 }  // namespace lpesim::solvers

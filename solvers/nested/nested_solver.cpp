@@ -38,89 +38,116 @@ BackendInfo NestedSolver::info() {
           NestedOptions::docs(), {}};
 }
 
+NestedSolver::NestedSolver(NestedOptions o) : opt_(o) {
+  loop_options_.tol = opt_.loop_tolerance;
+  loop_options_.max_iterations = opt_.max_iterations;
+  loop_options_.secant = opt_.secant;
+  loop_options_.fd_relative_step = opt_.fd_relative_step;
+}
+
 void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
   plan_ = build_plan(g, sys);
   have_plan_ = true;
   memory_.assign(plan_.loops.size(), LoopMemory{});
   stats_.assign(plan_.loops.size(), LoopStats{});
+  eq_.clear();
+  var_.clear();
+  top_ = compile(plan_.steps);
+  body_.clear();
+  for (const Loop& L : plan_.loops) body_.push_back(compile(L.body));
 }
 
-bool NestedSolver::assign(const Step& s, AlgebraicSystem& sys, double* x) {
-  ++equation_evals_;
-  return sys.solve_one(s.eq, s.var, x) || assign_by_newton(s, sys, x);
+NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
+  Blocks out;
+  for (const Step& s : steps) {
+    if (s.kind == Step::Loop) {
+      out.push_back({0, 0, s.loop});
+      continue;
+    }
+    if (out.empty() || out.back().loop >= 0) out.push_back({static_cast<int>(eq_.size()), 0, -1});
+    eq_.push_back(s.eq);
+    var_.push_back(s.var);
+    ++out.back().count;
+  }
+  return out;
 }
 
 // No closed form: a single-variable Newton on this one equation with its exact derivative.
-bool NestedSolver::assign_by_newton(const Step& s, AlgebraicSystem& sys, double* x) {
-  const auto& lo = sys.lower_bounds();
-  const auto& hi = sys.upper_bounds();
+bool NestedSolver::assign_by_newton(int eq, int var, AlgebraicSystem& sys, double* x) {
   for (int k = 0; k < opt_.max_iterations; ++k) {
-    double r = sys.residual_one(s.eq, x);
+    double r = sys.residual_one(eq, x);
     ++equation_evals_;
     if (std::abs(r) <= opt_.loop_tolerance) return true;
-    double d = sys.derivative_one(s.eq, s.var, x);
+    double d = sys.derivative_one(eq, var, x);
     ++equation_evals_;
     if (d == 0.0 || !std::isfinite(d) || !std::isfinite(r)) break;
-    x[s.var] = std::clamp(x[s.var] - r / d, lo[s.var], hi[s.var]);
+    x[var] = std::clamp(x[var] - r / d, lo_[var], hi_[var]);
   }
-  if (failure_.empty()) failure_ = "no solution of '" + sys.equation_name(s.eq) + "' for " + sys.variable_name(s.var);
+  if (failure_.empty()) failure_ = "no solution of '" + sys.equation_name(eq) + "' for " + sys.variable_name(var);
   return false;
 }
 
-bool NestedSolver::run(const std::vector<Step>& steps, AlgebraicSystem& sys, double* x, int depth) {
+// Each step in closed form where the system has one, else by assign_by_newton.
+bool NestedSolver::run_assigns(const Block& b, AlgebraicSystem& sys, double* x) {
+  const int* eq = eq_.data() + b.first;
+  const int* var = var_.data() + b.first;
+  equation_evals_ += b.count;
   bool ok = true;
-  for (const Step& s : steps) {
-    if (s.kind == Step::Assign) {
-      ok = assign(s, sys, x) && ok;
-      continue;
-    }
-    const Loop& L = plan_.loops[s.loop];
-    ScalarNewtonOptions so;
-    so.tol = opt_.loop_tolerance;
-    so.max_iterations = opt_.max_iterations;
-    so.secant = opt_.secant;
-    so.fd_relative_step = opt_.fd_relative_step;
-    bool inner_ok = true;
-    auto f = [&](double theta) {
-      x[L.var] = theta;
-      inner_ok = run(L.body, sys, x, depth + 1);
-      ++equation_evals_;
-      return sys.residual_one(L.closing_eq, x);
-    };
-    LoopMemory& mem = memory_[s.loop];
-    double theta0 = x[L.var];
-    const double in = L.in_var >= 0 ? x[L.in_var] : 0.0;
-    if (opt_.predict_nested && L.in_var >= 0 && mem.have_sensitivity)
-      theta0 = mem.last_theta + mem.sensitivity * (in - mem.last_in);
-    ScalarResult r = solve_scalar(f, theta0, sys.lower_bounds()[L.var], sys.upper_bounds()[L.var],
-                                  sys.variable_scales()[L.var], so, opt_.reuse_derivative ? &mem.slope : nullptr);
-    if (r.converged && L.in_var >= 0) {
-      const double d_in = in - mem.last_in;
-      if (mem.have_last && std::abs(d_in) > 1e-12 * (std::abs(in) + 1.0)) {
-        mem.sensitivity = (r.x - mem.last_theta) / d_in;
-        mem.have_sensitivity = std::isfinite(mem.sensitivity);
-      }
-      mem.last_in = in;
-      mem.last_theta = r.x;
-      mem.have_last = true;
-    }
-    iterations_ += r.iterations;
-    LoopStats& st = stats_[s.loop];
-    ++st.solves;
-    st.iterations += r.iterations;
-    st.evaluations += r.evaluations;
-    if (!r.converged) {
-      if (failure_.empty()) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, ": %s after %d iterations, closing residual %.3e at %s = %.6g", r.reason,
-                      r.iterations, r.f, sys.variable_name(L.var).c_str(), r.x);
-        failure_ = L.description + buf;
-      }
-      ok = false;
-    }
-    ok = ok && inner_ok;
+  for (int k = 0; k < b.count; ++k) {
+    k += sys.solve_sequence(eq + k, var + k, b.count - k, x);
+    if (k < b.count) ok = assign_by_newton(eq[k], var[k], sys, x) && ok;
   }
   return ok;
+}
+
+bool NestedSolver::run(const Blocks& blocks, AlgebraicSystem& sys, double* x) {
+  bool ok = true;
+  for (const Block& b : blocks) ok = (b.loop < 0 ? run_assigns(b, sys, x) : run_loop(b.loop, sys, x)) && ok;
+  return ok;
+}
+
+bool NestedSolver::run_loop(int loop, AlgebraicSystem& sys, double* x) {
+  const Loop& L = plan_.loops[loop];
+  const Blocks& body = body_[loop];
+  bool inner_ok = true;
+  auto f = [&](double theta) {
+    x[L.var] = theta;
+    inner_ok = run(body, sys, x);
+    ++equation_evals_;
+    return sys.residual_one(L.closing_eq, x);
+  };
+  LoopMemory& mem = memory_[loop];
+  double theta0 = x[L.var];
+  const double in = L.in_var >= 0 ? x[L.in_var] : 0.0;
+  if (opt_.predict_nested && L.in_var >= 0 && mem.have_sensitivity)
+    theta0 = mem.last_theta + mem.sensitivity * (in - mem.last_in);
+  ScalarResult r = solve_scalar(f, theta0, lo_[L.var], hi_[L.var], scale_[L.var], loop_options_,
+                                opt_.reuse_derivative ? &mem.slope : nullptr);
+  if (r.converged && L.in_var >= 0) {
+    const double d_in = in - mem.last_in;
+    if (mem.have_last && std::abs(d_in) > 1e-12 * (std::abs(in) + 1.0)) {
+      mem.sensitivity = (r.x - mem.last_theta) / d_in;
+      mem.have_sensitivity = std::isfinite(mem.sensitivity);
+    }
+    mem.last_in = in;
+    mem.last_theta = r.x;
+    mem.have_last = true;
+  }
+  iterations_ += r.iterations;
+  LoopStats& st = stats_[loop];
+  ++st.solves;
+  st.iterations += r.iterations;
+  st.evaluations += r.evaluations;
+  if (!r.converged) {
+    if (failure_.empty()) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, ": %s after %d iterations, closing residual %.3e at %s = %.6g", r.reason,
+                    r.iterations, r.f, sys.variable_name(L.var).c_str(), r.x);
+      failure_ = L.description + buf;
+    }
+    return false;
+  }
+  return inner_ok;
 }
 
 SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
@@ -133,7 +160,10 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
   equation_evals_ = 0;
   iterations_ = 0;
   failure_.clear();
-  bool ok = run(plan_.steps, sys, x, 0);
+  lo_ = sys.lower_bounds().data();
+  hi_ = sys.upper_bounds().data();
+  scale_ = sys.variable_scales().data();
+  bool ok = run(top_, sys, x);
   const int n = sys.size();
   r_.resize(n);
   sys.residual(x, r_.data());

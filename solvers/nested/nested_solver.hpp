@@ -27,7 +27,7 @@ struct NestedOptions {
 
 class NestedSolver final : public AlgebraicSolver {
  public:
-  explicit NestedSolver(NestedOptions o = {}) : opt_(o) {}
+  explicit NestedSolver(NestedOptions o = {});
   static BackendInfo info();
   std::string name() const override { return "nested"; }
 
@@ -37,13 +37,29 @@ class NestedSolver final : public AlgebraicSolver {
   SolveReport solve(AlgebraicSystem& system, double* x) override;
 
  private:
-  bool run(const std::vector<Step>& steps, AlgebraicSystem& sys, double* x, int depth);
-  bool assign(const Step& s, AlgebraicSystem& sys, double* x);
-  [[gnu::noinline]] bool assign_by_newton(const Step& s, AlgebraicSystem& sys, double* x);
+  // The plan's step lists, compiled once per plan: each is a list of blocks, a block being a
+  // run of single-equation steps (their equations and unknowns side by side in eq_, var_, for
+  // AlgebraicSystem::solve_sequence) or one loop.
+  struct Block {
+    int first = 0, count = 0;  // assigns eq_[first .. first+count)
+    int loop = -1;             // or this loop of the plan
+  };
+  using Blocks = std::vector<Block>;
+  Blocks compile(const std::vector<Step>& steps);
+  bool run(const Blocks& blocks, AlgebraicSystem& sys, double* x);
+  bool run_assigns(const Block& b, AlgebraicSystem& sys, double* x);
+  bool run_loop(int loop, AlgebraicSystem& sys, double* x);
+  [[gnu::noinline]] bool assign_by_newton(int eq, int var, AlgebraicSystem& sys, double* x);
 
   NestedOptions opt_;
+  ScalarNewtonOptions loop_options_;  // every loop's, from opt_
   Plan plan_;
   bool have_plan_ = false;
+  Blocks top_;
+  std::vector<Blocks> body_;  // per loop
+  std::vector<int> eq_, var_;
+  // The system's bounds and scales, looked up once per solve.
+  const double *lo_ = nullptr, *hi_ = nullptr, *scale_ = nullptr;
   std::vector<double> r_;
   // What each loop of the plan remembers from its last solve: its slope, and how its solution
   // moved with the pressure where it starts (a nested loop is re-solved for every iterate of
