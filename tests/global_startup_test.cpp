@@ -1,0 +1,79 @@
+// The nominal start-up with the global back ends: IDA on the whole DAE, and Newton (full
+// steps) inside the same Euler loop as nested, reach the same steady state as nested within
+// 1 % on the paper's Table 1 variables. A back end that fails ends the run with a located
+// reason instead of crashing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "experiments/euler_run.hpp"
+#include "experiments/ida_run.hpp"
+#include "tests/engine_fixture.hpp"
+
+using namespace lpesim;
+using lpesim::testing::reference_model;
+
+namespace {
+
+const char* kTable1[] = {"omega_rad_s", "p_gg_Pa", "mdot_fu_gg_kg_s", "mdot_ox_gg_kg_s", "p_cc_Pa",
+                         "mdot_fu_cc_kg_s", "mdot_ox_cc_kg_s", "p_fu_pump_out_Pa", "p_ox_pump_out_Pa",
+                         "power_turbine_W"};
+
+const experiments::History& nested_run() {
+  static experiments::History h = [] {
+    experiments::History hh;
+    experiments::run_euler(reference_model(), experiments::RunConfig{}, hh);
+    return hh;
+  }();
+  return h;
+}
+
+void expect_same_end(const experiments::History& a, const experiments::History& b, double rel) {
+  ASSERT_GT(a.rows(), 0);
+  ASSERT_GT(b.rows(), 0);
+  const int ia = a.rows() - 1, ib = b.rows() - 1;
+  EXPECT_NEAR(a.at(ia, "t_s"), b.at(ib, "t_s"), 1e-9);
+  for (const char* k : kTable1) EXPECT_NEAR(a.at(ia, k), b.at(ib, k), rel * std::abs(b.at(ib, k))) << k;
+}
+
+}  // namespace
+
+TEST(GlobalStartup, IdaReachesNestedSteadyState) {
+  experiments::RunConfig cfg;
+  cfg.solver = "ida";
+  experiments::History h;
+  auto s = experiments::run_ida(reference_model(), cfg, h);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  expect_same_end(h, nested_run(), 0.01);
+}
+
+TEST(GlobalStartup, NewtonWithFullStepsReachesNestedSteadyState) {
+  experiments::RunConfig cfg;
+  cfg.solver = "newton";
+  cfg.options.set("line_search", "none");
+  experiments::History h;
+  auto s = experiments::run_euler(reference_model(), cfg, h);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  EXPECT_LE(s.max_scaled_residual, 1e-8);
+  expect_same_end(h, nested_run(), 0.01);
+  // Same equations, same Euler steps, both converged to 1e-8: the trajectories coincide.
+  const auto& n = nested_run();
+  for (int i = 0; i < h.rows(); i += 97)
+    EXPECT_NEAR(h.at(i, "omega_rad_s"), n.at(i, "omega_rad_s"), 1e-3 * 1500.0) << "t = " << h.at(i, "t_s");
+}
+
+TEST(GlobalStartup, AFailingBackEndEndsTheRunWithALocatedReason) {
+  experiments::RunConfig cfg;
+  cfg.solver = "newton";
+  cfg.options.set("max_iterations", "1");
+  cfg.t_end_s = 1.0;
+  experiments::History h;
+  auto s = experiments::run_euler(reference_model(), cfg, h);
+  ASSERT_TRUE(s.failed);
+  EXPECT_EQ(s.failed_steps, 1);
+  EXPECT_GE(s.failure_t_s, 0.0);
+  EXPECT_LE(s.failure_t_s, 1.0);
+  EXPECT_NE(s.failure_reason.find("newton: "), std::string::npos) << s.failure_reason;
+  EXPECT_GT(s.failure_residual, 1e-8);
+  EXPECT_NE(s.to_json().find("\"failure\": {\"t_s\""), std::string::npos);
+}
