@@ -104,6 +104,20 @@ double EngineStepSystem::derivative_one(int eq, int var, const double* x) {
   return m_.residual<Jet1>(m_.equations()[eq], Jet1X{x, y_, var}, ctx_).v[0];
 }
 
+int EngineStepSystem::prepare_sequence(const int* eq, const int* var, int n) {
+  seq_.push_back({eq, var, n, static_cast<int>(ops_.size())});
+  for (int k = 0; k < n; ++k) ops_.push_back(m_.prepare(eq[k], var[k]));
+  return static_cast<int>(seq_.size()) - 1;
+}
+
+int EngineStepSystem::solve_prepared(int handle, int first, const int* eq, const int* var, int n, double* x) {
+  // A handle from another plan or another user of this system (or none): the plain path.
+  const bool known = handle >= 0 && handle < static_cast<int>(seq_.size()) && seq_[handle].eq == eq &&
+                     seq_[handle].var == var && seq_[handle].n == n;
+  if (!known) return solve_sequence(eq + first, var + first, n - first, x);
+  return m_.solve_prepared(ops_.data() + seq_[handle].first_op + first, n - first, x, y_, ctx_);
+}
+
 solvers::nested::FlowGraph EngineStepSystem::flow_graph(const model::Mode& mode) const {
   solvers::nested::FlowGraph g;
   const auto& net = m_.network();

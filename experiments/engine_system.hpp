@@ -35,6 +35,13 @@ class EngineStepSystem final : public solvers::AlgebraicSystem {
   int solve_sequence(const int* eq, const int* var, int n, double* x) override {
     return m_.solve_sequence(eq, var, n, x, y_, ctx_);
   }
+  // Prepared sequences: the model's PreparedOps, kept here (one system per model user).
+  int prepare_sequence(const int* eq, const int* var, int n) override;
+  int solve_prepared(int handle, int first, const int* eq, const int* var, int n, double* x) override;
+  void clear_prepared() override {
+    ops_.clear();
+    seq_.clear();
+  }
 
   // d r / d y (states), in a CSR pattern over state columns: what an implicit integrator needs.
   const solvers::SparsityPattern& state_sparsity() const { return sp_y_; }
@@ -50,6 +57,12 @@ class EngineStepSystem final : public solvers::AlgebraicSystem {
   solvers::SparsityPattern sp_, sp_y_;
   std::vector<int> slot_, slot_y_;  // CSR position of each equation's k-th unknown / state
   std::vector<double> scale_, lo_, hi_;
+  std::vector<model::PreparedOp> ops_;
+  struct Prepared {
+    const int *eq, *var;  // the arrays it was prepared from: a handle is only used for them
+    int n, first_op;
+  };
+  std::vector<Prepared> seq_;
 };
 
 }  // namespace lpesim::experiments

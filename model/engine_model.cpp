@@ -219,6 +219,7 @@ void EngineModel::build() {
       ne.flow_eq = add_eq(EqKind::PumpRise, i, {e.m_in, e.dp, e.H}, {}, e.dp_s, nm + ": pressure rise = rho H");
     } else {
       ne.flow_eq = add_eq(EqKind::Orifice, i, {e.m_in, e.dp, e.area}, {}, e.m_s * (e.m_s + e.m_t), nm + ": Eq. 26 orifice law");
+      eqs_.back().k = {e.rho, e.m_t, e.a_fixed, e.m_s};
     }
     ne.dp_eq = add_eq(EqKind::DpDef, i, {e.dp, e.p_in.var, e.p_out.var}, {e.p_in.state, e.p_out.state}, e.dp_s, nm + ": pressure drop definition");
     if (e.fill_state >= 0) {
@@ -685,6 +686,138 @@ int EngineModel::solve_sequence(const int* eq, const int* var, int n, double* x,
                                 const Context& c) const {
   int k = 0;
   while (k < n && solve_closed_form(eq[k], var[k], x, y, c)) ++k;
+  return k;
+}
+
+PreparedOp EngineModel::prepare(int i, int var) const {
+  // Mirrors solve_closed_form case by case: the same test picks the same formula, so a prepared
+  // step computes bit for bit what solve_for computes. What depends on the mode is not decided
+  // here (see PreparedOp): those steps check their flag when they run.
+  const Eq& q = eqs_[i];
+  PreparedOp op;
+  op.eq = i;
+  op.out = var;
+  auto ref = [](const PRef& p, uint8_t& src, int& idx, double& k) {
+    if (p.var >= 0) { src = 0; idx = p.var; }
+    else if (p.state >= 0) { src = 1; idx = p.state; }
+    else { src = 2; k = p.value; }
+  };
+  auto linear = [&](const PRef& A, const PRef& B, double sign) {
+    op.kind = PreparedOp::Linear;
+    ref(A, op.a_src, op.a, op.ka);
+    ref(B, op.b_src, op.b, op.kb);
+    op.sign = sign;
+  };
+  switch (q.kind) {
+    case EqKind::DpDef: {
+      const Elem& e = el_[q.comp];
+      const bool pump = e.pump_rise;
+      PRef dp;
+      dp.var = e.dp;
+      if (var == e.p_out.var) linear(e.p_in, dp, pump ? 1.0 : -1.0);
+      else if (var == e.dp) pump ? linear(e.p_out, e.p_in, -1.0) : linear(e.p_in, e.p_out, -1.0);
+      else if (var == e.p_in.var) linear(e.p_out, dp, pump ? -1.0 : 1.0);
+      return op;
+    }
+    case EqKind::Orifice: {
+      const Elem& e = el_[q.comp];
+      if (var != e.dp && var != e.m_in) return op;
+      op.kind = var == e.dp ? PreparedOp::OrificeDp : PreparedOp::OrificeFlow;
+      op.a = var == e.dp ? e.m_in : e.dp;
+      op.b = e.area;
+      op.comp = q.comp;
+      op.k[0] = e.a_fixed;
+      op.k[1] = e.rho;
+      op.k[2] = e.m_t;
+      return op;
+    }
+    case EqKind::PumpRise: {  // only while active; the inactive form is left to solve_for
+      const Elem& e = el_[q.comp];
+      op.comp = q.comp;
+      op.k[0] = e.rho;
+      if (var == e.dp) { op.kind = PreparedOp::Multiply; op.a = e.H; }
+      else if (var == e.H) { op.kind = PreparedOp::Divide; op.a = e.dp; }
+      return op;
+    }
+    case EqKind::Outflow: {
+      const Elem& e = el_[q.comp];
+      if (var == e.m_out) { op.kind = PreparedOp::OutflowOut; op.a = e.m_in; op.comp = q.comp; }
+      return op;
+    }
+    case EqKind::NodeBalance: {
+      const Node& n = nd_[q.comp];
+      if (n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
+        op.kind = PreparedOp::SeriesNode;
+        op.a = el_[n.in_elem].m_out;
+        op.comp = q.comp;
+      }
+      return op;
+    }
+    case EqKind::PumpQ: {
+      const Elem& e = el_[q.comp];
+      op.k[0] = e.rho;
+      if (var == e.Q) { op.kind = PreparedOp::Divide; op.a = e.m_in; }
+      else if (var == e.m_in) { op.kind = PreparedOp::Multiply; op.a = e.Q; }
+      return op;
+    }
+    case EqKind::ChMach: case EqKind::StSpout: case EqKind::StRatio:
+      return op;
+    case EqKind::PumpHead:
+      if (var == q.v[0]) {
+        const Elem& e = el_[q.comp];
+        op.kind = PreparedOp::PumpHead;
+        op.a = e.acoef;
+        op.b = e.bcoef;
+        op.c = e.Q;
+        op.k[0] = e.spec->pump.C;
+      }
+      return op;
+    default:
+      if (var == q.v[0]) op.kind = PreparedOp::Defined;
+      return op;
+  }
+}
+
+int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
+  const uint8_t* active = c.mode->active.data();
+  const uint8_t* filled = c.mode->filled.data();
+  const uint8_t* wet = c.mode->wet.data();
+  const PlainX X{x, y};
+  auto src = [&](uint8_t s, int i, double k) { return s == 0 ? x[i] : s == 1 ? y[i] : k; };
+  int k = 0;
+  for (; k < n; ++k) {
+    const PreparedOp& o = ops[k];
+    switch (o.kind) {
+      case PreparedOp::Linear: x[o.out] = src(o.a_src, o.a, o.ka) + o.sign * src(o.b_src, o.b, o.kb); continue;
+      case PreparedOp::OrificeDp:
+      case PreparedOp::OrificeFlow: {
+        if (!active[o.comp]) break;
+        const double a = o.b >= 0 ? x[o.b] : o.k[0];
+        if (o.kind == PreparedOp::OrificeFlow) { x[o.out] = orifice::flow_from_dp(x[o.a], a, o.k[1], o.k[2]); continue; }
+        if (a <= 0) return k;
+        x[o.out] = orifice::dp_from_flow(x[o.a], a, o.k[1], o.k[2]);
+        continue;
+      }
+      case PreparedOp::Divide:
+        if (o.comp >= 0 && !active[o.comp]) break;
+        x[o.out] = x[o.a] / o.k[0];
+        continue;
+      case PreparedOp::Multiply:
+        if (o.comp >= 0 && !active[o.comp]) break;
+        x[o.out] = x[o.a] * o.k[0];
+        continue;
+      case PreparedOp::PumpHead: x[o.out] = pump::head(x[o.a], x[o.b], o.k[0], x[o.c]); continue;
+      case PreparedOp::SeriesNode:
+        if (!wet[o.comp]) break;
+        x[o.out] = x[o.a];
+        continue;
+      case PreparedOp::OutflowOut: x[o.out] = filled[o.comp] ? x[o.a] : 0.0; continue;
+      case PreparedOp::Defined: x[o.out] = defined_value<double>(eqs_[o.eq], X, c); continue;
+      case PreparedOp::General: break;
+    }
+    // The mode asks for a form the op does not hold (or it holds none): the unprepared path.
+    if (!solve_closed_form(o.eq, o.out, x, y, c)) return k;
+  }
   return k;
 }
 

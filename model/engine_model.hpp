@@ -46,6 +46,10 @@ struct Eq {
   std::array<int, kMaxEqStates> s{};
   double scale = 1;
   double inv_scale = 1;  // 1 / scale, set once the model is built: residuals multiply by it
+  // Constants of the hottest residuals kept inline (the full residual runs after every step,
+  // and reaching them through the element and its spec costs more than the arithmetic).
+  // Orifice: rho, m_t, fixed area, m_s.
+  std::array<double, 4> k{};
 };
 
 // A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
@@ -62,6 +66,32 @@ struct Mode {
   // that treat the stops as events (the Euler loop projects onto them instead, apply_limits).
   std::vector<int8_t> stop;
   bool operator==(const Mode&) const = default;
+};
+
+// One step "solve equation eq for unknown out" of a nested plan, compiled by
+// EngineModel::prepare: the kind of closed form and every index and constant it reads, so the
+// inner loops of the nested back end run without looking up the equation, its element or its
+// spec, and without comparing unknown indices. Steps whose form depends on the mode read the
+// mode's flag for their component at run time (a plan may outlive a mode in tests).
+struct PreparedOp {
+  enum Kind : uint8_t {
+    Linear,       // x[out] = A + sign * B; A, B each an unknown, a state or a constant (DpDef)
+    OrificeDp,    // active: dp from flow m = x[a], area x[b] (b >= 0) or k[0]; else no closed form
+    OrificeFlow,  // active: flow from dp = x[a], area as above; inactive: 0
+    Divide,       // x[out] = x[a] / k[0]                      (Q = m / rho)
+    Multiply,     // x[out] = x[a] * k[0]                      (m = Q rho, dp = rho H)
+    PumpHead,     // x[out] = a + b Q - C Q^2 with a, b, Q = x[a], x[b], x[c] and C = k[0]
+    SeriesNode,   // wet: x[out] = x[a]; dry: the general form
+    OutflowOut,   // x[out] = filled ? x[a] : 0
+    Defined,      // x[out] = defined_value of the equation
+    General,      // anything else: EngineModel::solve_for
+  };
+  Kind kind = General;
+  uint8_t a_src = 0, b_src = 0;  // Linear: 0 unknown, 1 state, 2 constant (in ka / kb)
+  int eq = -1, out = -1, a = -1, b = -1, c = -1;
+  int comp = -1;  // element or node whose mode flag the step reads
+  double sign = 1, ka = 0, kb = 0;
+  double k[3] = {0, 0, 0};
 };
 
 struct Context {
@@ -138,6 +168,10 @@ class EngineModel {
   // solve_for on eq[k], var[k] in turn up to the first without a closed form; returns how many
   // were solved. The inner loops of the nested back end run through it.
   int solve_sequence(const int* eq, const int* var, int n, double* x, const double* y, const Context& c) const;
+  // The same steps compiled once (per plan) into PreparedOps; solve_prepared then does exactly
+  // what solve_sequence does on them, in the same floating-point operations.
+  PreparedOp prepare(int eq, int var) const;
+  int solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const;
 
   struct HistoryColumn {
     std::string name;

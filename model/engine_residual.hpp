@@ -30,10 +30,11 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
       break;
     }
     case EqKind::Orifice: {  // Eqs. 24-26 with the laminar floor (components/orifice.hpp)
-      const Elem& e = el_[q.comp];
-      if (!md.active[q.comp]) { r = U(e.m_in) * (e.m_s + e.m_t); break; }
-      T a = e.area >= 0 ? U(e.area) : T(e.a_fixed);
-      r = 2.0 * e.rho * a * a * U(e.dp) - orifice::flow_term(U(e.m_in), e.m_t);
+      // v = {m_in, dp[, area]}, k = {rho, m_t, fixed area, m_s}: all inline in q.
+      const double rho = q.k[0], m_t = q.k[1];
+      if (!md.active[q.comp]) { r = U(q.v[0]) * (q.k[3] + m_t); break; }
+      T a = q.nv > 2 ? U(q.v[2]) : T(q.k[2]);
+      r = 2.0 * rho * a * a * U(q.v[1]) - orifice::flow_term(U(q.v[0]), m_t);
       break;
     }
     case EqKind::PumpRise: {
@@ -44,9 +45,9 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
     }
     case EqKind::NodeBalance: {
       const Node& n = nd_[q.comp];
-      if (md.wet[q.comp]) {
-        r = U(el_[n.in_elem].m_out);
-        for (int o : n.out_elems) r = r - U(el_[o].m_in);
+      if (md.wet[q.comp]) {  // v = {p, inflow, outflows...}
+        r = U(q.v[1]);
+        for (int k = 2; k < q.nv; ++k) r = r - U(q.v[k]);
       } else {
         // Dry node: it sits at the pressure of what lies downstream (1 atm before ignition).
         T pt = x.y(n.term_states[0]);
@@ -219,9 +220,11 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
       return p;
     }
     case EqKind::ShaftNet: {  // the stages drive, the pumps load
+      // v = {net, stage torques..., pump torques...}
       T tq(0.0);
-      for (auto& s : st_) tq = tq + U(s.torque);
-      for (auto& e : el_) if (e.torque >= 0) tq = tq - U(e.torque);
+      const int n_st = static_cast<int>(st_.size());
+      for (int k = 1; k <= n_st; ++k) tq = tq + U(q.v[k]);
+      for (int k = n_st + 1; k < q.nv; ++k) tq = tq - U(q.v[k]);
       return tq;
     }
     case EqKind::ShaftRate: return U(TQ_net_) / spec_.shaft.inertia_kg_m2;

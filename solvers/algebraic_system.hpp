@@ -45,6 +45,17 @@ class AlgebraicSystem {
     while (k < n && solve_one(eq[k], var[k], x)) ++k;
     return k;
   }
+  // A fixed sequence that will be solved many times (a nested plan's run of steps) may be
+  // handed over once: prepare_sequence returns a handle for it (or -1). solve_prepared(handle,
+  // first, eq, var, n, x) takes the same arrays again and does what
+  // solve_sequence(eq + first, var + first, n - first, x) does; a system may have compiled the
+  // steps for speed, and must fall back to solve_sequence for a handle it does not know for
+  // these arrays. By default nothing is kept. clear_prepared drops every handle (a new plan).
+  virtual int prepare_sequence(const int* /*eq*/, const int* /*var*/, int /*n*/) { return -1; }
+  virtual int solve_prepared(int /*handle*/, int first, const int* eq, const int* var, int n, double* x) {
+    return solve_sequence(eq + first, var + first, n - first, x);
+  }
+  virtual void clear_prepared() {}
 };
 
 }  // namespace lpesim::solvers

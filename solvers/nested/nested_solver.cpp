@@ -55,6 +55,18 @@ void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
   top_ = compile(plan_.steps);
   body_.clear();
   for (const Loop& L : plan_.loops) body_.push_back(compile(L.body));
+  prepared_for_ = nullptr;
+}
+
+void NestedSolver::prepare(AlgebraicSystem& sys) {
+  sys.clear_prepared();
+  auto blocks = [&](Blocks& bs) {
+    for (Block& b : bs)
+      if (b.loop < 0) b.handle = sys.prepare_sequence(eq_.data() + b.first, var_.data() + b.first, b.count);
+  };
+  blocks(top_);
+  for (Blocks& b : body_) blocks(b);
+  prepared_for_ = &sys;
 }
 
 NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
@@ -94,7 +106,7 @@ bool NestedSolver::run_assigns(const Block& b, AlgebraicSystem& sys, double* x) 
   equation_evals_ += b.count;
   bool ok = true;
   for (int k = 0; k < b.count; ++k) {
-    k += sys.solve_sequence(eq + k, var + k, b.count - k, x);
+    k += sys.solve_prepared(b.handle, k, eq, var, b.count, x);
     if (k < b.count) ok = assign_by_newton(eq[k], var[k], sys, x) && ok;
   }
   return ok;
@@ -163,6 +175,7 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
   lo_ = sys.lower_bounds().data();
   hi_ = sys.upper_bounds().data();
   scale_ = sys.variable_scales().data();
+  if (prepared_for_ != &sys) prepare(sys);
   bool ok = run(top_, sys, x);
   const int n = sys.size();
   r_.resize(n);

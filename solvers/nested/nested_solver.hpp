@@ -43,6 +43,7 @@ class NestedSolver final : public AlgebraicSolver {
   struct Block {
     int first = 0, count = 0;  // assigns eq_[first .. first+count)
     int loop = -1;             // or this loop of the plan
+    int handle = -1;           // its AlgebraicSystem::prepare_sequence handle
   };
   using Blocks = std::vector<Block>;
   Blocks compile(const std::vector<Step>& steps);
@@ -58,6 +59,10 @@ class NestedSolver final : public AlgebraicSolver {
   Blocks top_;
   std::vector<Blocks> body_;  // per loop
   std::vector<int> eq_, var_;
+  // The system the blocks were last prepared on (prepared at the first solve of a plan, since
+  // set_graph sees the system const).
+  const AlgebraicSystem* prepared_for_ = nullptr;
+  void prepare(AlgebraicSystem& sys);
   // The system's bounds and scales, looked up once per solve.
   const double *lo_ = nullptr, *hi_ = nullptr, *scale_ = nullptr;
   std::vector<double> r_;
