@@ -47,9 +47,11 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   const auto& rate = m.state_rate_var();
   const int ns = m.n_states();
   DelayTable delays(m.delay_sources());
-  if (cfg.guess != "extrapolate" && cfg.guess != "previous")
-    throw solvers::OptionError("--guess must be 'previous' or 'extrapolate', got '" + cfg.guess + "'");
-  const bool extrapolate = cfg.guess == "extrapolate";
+  if (cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "quadratic")
+    throw solvers::OptionError("--guess must be 'previous', 'extrapolate' or 'quadratic', got '" + cfg.guess + "'");
+  const bool extrapolate = cfg.guess != "previous";
+  const bool quadratic = cfg.guess == "quadratic";
+  std::vector<double> x_prev2 = x;
   std::vector<double> x_prev = x;
   long last_mode_change = 0;
   model::Mode mode, last_mode;
@@ -70,13 +72,22 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       last_mode = mode;
     }
     sys.set_step(y.data(), t, &mode, delays.values_at(t));
-    if (extrapolate && k >= last_mode_change + 2) {
+    if (quadratic && k >= last_mode_change + 3) {  // through the last three solutions
+      for (size_t i = 0; i < x.size(); ++i) {
+        double xi = x[i];
+        x[i] = 3.0 * (xi - x_prev[i]) + x_prev2[i];
+        x_prev2[i] = x_prev[i];
+        x_prev[i] = xi;
+      }
+    } else if (extrapolate && k >= last_mode_change + 2) {
       for (size_t i = 0; i < x.size(); ++i) {
         double xi = x[i];
         x[i] = 2.0 * xi - x_prev[i];
+        x_prev2[i] = x_prev[i];
         x_prev[i] = xi;
       }
     } else {
+      x_prev2 = x_prev;
       x_prev = x;
     }
     solvers::SolveReport r = solver->solve(sys, x.data());

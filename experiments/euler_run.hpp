@@ -17,8 +17,9 @@ struct RunConfig {
   double dt_s = 1e-4, t_end_s = 5.0, output_interval_s = 1e-3;
   solvers::OptionMap options;
   bool progress = false;  // a progress line on stderr (only when it is a terminal)
-  // Initial guess of each step for every back end: the previous solution ("previous") or its
-  // linear extrapolation from the last two steps ("extrapolate"; not across a mode change).
+  // Initial guess of each step for every back end: the previous solution ("previous"), its
+  // linear extrapolation from the last two steps ("extrapolate") or the quadratic through the
+  // last three ("quadratic"); never across a mode change.
   std::string guess = "extrapolate";
   double max_wall_s = 0;  // > 0: the run fails with a located reason once it has taken this long
   // Called after every solved step (before the states are integrated); returning false ends

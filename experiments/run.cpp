@@ -24,8 +24,6 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     cfg.progress = req.progress;
     cfg.max_wall_s = req.max_wall_s;
     cfg.guess = req.guess;
-    if (cfg.guess != "extrapolate" && cfg.guess != "previous")
-      throw solvers::OptionError("--guess must be 'previous' or 'extrapolate', got '" + cfg.guess + "'");
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
     if (!info) {
       std::string names;
