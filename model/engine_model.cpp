@@ -773,8 +773,96 @@ PreparedOp EngineModel::prepare(int i, int var) const {
       }
       return op;
     default:
-      if (var == q.v[0]) op.kind = PreparedOp::Defined;
+      if (var != q.v[0]) return op;
+      op.kind = PreparedOp::Defined;
+      prepare_definition(q, op);
       return op;
+  }
+}
+
+void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
+  // Each form below is written as defined_value writes it (same operands, same order), so the
+  // op computes bit for bit what defined_value<double> computes; the rest stay Defined.
+  using K = PreparedOp;
+  switch (q.kind) {
+    case EqKind::FillRate: {
+      const Elem& e = el_[q.comp];
+      op.kind = K::FillRate; op.a = e.m_in; op.comp = q.comp; op.k[0] = e.rho * e.spec->volume_m3;
+      return;
+    }
+    case EqKind::ValveArea: {  // a_fixed * U(opening): the product commutes exactly
+      const Elem& e = el_[q.comp];
+      op.kind = K::Multiply; op.a = e.opening; op.comp = -1; op.k[0] = e.a_fixed;
+      return;
+    }
+    case EqKind::PumpA:
+      op.kind = K::KStateSq; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.A;
+      return;
+    case EqKind::PumpB:
+      op.kind = K::KState; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.B;
+      return;
+    case EqKind::PumpPhyd: {
+      const Elem& e = el_[q.comp];
+      op.kind = K::Product; op.a = e.m_in; op.b = e.H;
+      return;
+    }
+    case EqKind::PumpTorque:
+      op.kind = K::DivWeff; op.a = el_[q.comp].power; op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s;
+      return;
+    case EqKind::StTorque:
+      op.kind = K::DivWeff; op.a = st_[q.comp].power; op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s;
+      return;
+    case EqKind::Delayed: {
+      const Chamber& ch = ch_[q.comp];
+      if (ch.spec->delay_s > 0) { op.kind = K::DelayedPast; op.a = 2 * q.comp + q.aux; }
+      else { op.kind = K::Copy; op.a = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in; }
+      return;
+    }
+    case EqKind::ChIn: {
+      const Chamber& ch = ch_[q.comp];
+      op.kind = K::Sum; op.a = ch.m_ox_del; op.b = ch.m_fu_del;
+      return;
+    }
+    case EqKind::ChProp: {
+      const Chamber& ch = ch_[q.comp];
+      op.kind = K::ChProp; op.a = ch.p_state; op.b = ch.of; op.c = q.aux; op.k[0] = ch.corr[q.aux];
+      return;
+    }
+    case EqKind::ChOut: {
+      const Chamber& ch = ch_[q.comp];
+      op.kind = K::ChOut; op.comp = q.comp; op.a = ch.p_state; op.b = ch.cstar; op.c = ch.m_in;
+      op.k[0] = ch.spec->throat_area_m2;
+      return;
+    }
+    case EqKind::ChGasMass: {
+      const Chamber& ch = ch_[q.comp];
+      op.kind = K::ChGasMass; op.a = ch.p_state; op.b = ch.R; op.c = ch.T; op.k[0] = ch.Vc;
+      return;
+    }
+    case EqKind::ChMassRate: {
+      const Chamber& ch = ch_[q.comp];
+      op.kind = K::ChMassRate; op.comp = q.comp; op.a = ch.m_in; op.b = ch.m_out;
+      return;
+    }
+    case EqKind::ChPRate: {
+      const Chamber& ch = ch_[q.comp];
+      op.kind = K::ChPRate; op.a = ch.Gam; op.b = ch.cstar; op.c = ch.mrate;
+      op.k[0] = ch.spec->Lstar_m * ch.spec->throat_area_m2;
+      return;
+    }
+    case EqKind::TurbU:  // (0.5 * D) * w, as written
+      op.kind = K::KState; op.a = w_state_; op.k[0] = 0.5 * spec_.turbine.mean_diameter_m;
+      return;
+    case EqKind::StPower: {
+      const Stage& s = st_[q.comp];
+      op.kind = K::Product3; op.a = s.chamber >= 0 ? ch_[s.chamber].m_out : m3_; op.b = s.W; op.c = s.eta;
+      return;
+    }
+    case EqKind::ShaftRate:
+      op.kind = K::Divide; op.a = TQ_net_; op.comp = -1; op.k[0] = spec_.shaft.inertia_kg_m2;
+      return;
+    default:
+      return;
   }
 }
 
@@ -782,6 +870,7 @@ int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const d
   const uint8_t* active = c.mode->active.data();
   const uint8_t* filled = c.mode->filled.data();
   const uint8_t* wet = c.mode->wet.data();
+  const uint8_t* lit = c.mode->lit.data();
   const PlainX X{x, y};
   auto src = [&](uint8_t s, int i, double k) { return s == 0 ? x[i] : s == 1 ? y[i] : k; };
   int k = 0;
@@ -812,6 +901,26 @@ int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const d
         x[o.out] = x[o.a];
         continue;
       case PreparedOp::OutflowOut: x[o.out] = filled[o.comp] ? x[o.a] : 0.0; continue;
+      case PreparedOp::Product: x[o.out] = x[o.a] * x[o.b]; continue;
+      case PreparedOp::Product3: x[o.out] = x[o.a] * x[o.b] * x[o.c]; continue;
+      case PreparedOp::Sum: x[o.out] = x[o.a] + x[o.b]; continue;
+      case PreparedOp::KState: x[o.out] = o.k[0] * y[o.a]; continue;
+      case PreparedOp::KStateSq: { const double w = y[o.a]; x[o.out] = o.k[0] * w * w; continue; }
+      case PreparedOp::Copy: x[o.out] = x[o.a]; continue;
+      case PreparedOp::DelayedPast: x[o.out] = c.delayed[o.a]; continue;
+      case PreparedOp::DivWeff: x[o.out] = x[o.a] / smooth_max(y[o.b], o.k[0], 1.0); continue;
+      case PreparedOp::FillRate:
+        x[o.out] = active[o.comp] && !filled[o.comp] ? x[o.a] / o.k[0] : 0.0;
+        continue;
+      case PreparedOp::ChProp: x[o.out] = o.k[0] * table_.lookup(o.c, y[o.a], x[o.b]); continue;
+      case PreparedOp::ChOut: x[o.out] = lit[o.comp] ? y[o.a] * o.k[0] / x[o.b] : x[o.c]; continue;
+      case PreparedOp::ChGasMass: x[o.out] = y[o.a] * o.k[0] / (x[o.b] * x[o.c]); continue;
+      case PreparedOp::ChMassRate: x[o.out] = lit[o.comp] ? x[o.a] - x[o.b] : 0.0; continue;
+      case PreparedOp::ChPRate: {
+        const double g = x[o.a] * x[o.b];
+        x[o.out] = g * g / o.k[0] * x[o.c];
+        continue;
+      }
       case PreparedOp::Defined: x[o.out] = defined_value<double>(eqs_[o.eq], X, c); continue;
       case PreparedOp::General: break;
     }

@@ -83,6 +83,21 @@ struct PreparedOp {
     PumpHead,     // x[out] = a + b Q - C Q^2 with a, b, Q = x[a], x[b], x[c] and C = k[0]
     SeriesNode,   // wet: x[out] = x[a]; dry: the general form
     OutflowOut,   // x[out] = filled ? x[a] : 0
+    // The hottest definitions, each in the same floating-point operations as defined_value:
+    Product,      // x[out] = x[a] * x[b]                      (P_hyd = m H)
+    Product3,     // x[out] = x[a] * x[b] * x[c]               (stage power)
+    Sum,          // x[out] = x[a] + x[b]                      (chamber inflow)
+    KState,       // x[out] = k[0] * y[a]                      (pump B, turbine u)
+    KStateSq,     // x[out] = k[0] * y[a] * y[a]               (pump A)
+    Copy,         // x[out] = x[a]                             (undelayed injector flow)
+    DelayedPast,  // x[out] = c.delayed[a]
+    DivWeff,      // x[out] = x[a] / smooth_max(y[b], k[0], 1) (torques)
+    FillRate,     // x[out] = active && !filled ? x[a] / k[0] : 0
+    ChProp,       // x[out] = k[0] * table column c at (y[a], x[b])
+    ChOut,        // lit: x[out] = y[a] * k[0] / x[b]; unlit: x[c]
+    ChGasMass,    // x[out] = y[a] * k[0] / (x[b] * x[c])
+    ChMassRate,   // lit: x[out] = x[a] - x[b]; unlit: 0
+    ChPRate,      // g = x[a] x[b]: x[out] = g g / k[0] * x[c]
     Defined,      // x[out] = defined_value of the equation
     General,      // anything else: EngineModel::solve_for
   };
@@ -195,6 +210,7 @@ class EngineModel {
   // f of an equation that defines its first unknown, U(v[0]) = f (see engine_residual.hpp).
   template <class T, class X>
   T defined_value(const Eq& q, const X& x, const Context& c) const;
+  void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare
   [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;
   [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;
 
