@@ -866,7 +866,7 @@ void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
   }
 }
 
-int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
+[[gnu::flatten]] int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
   const uint8_t* active = c.mode->active.data();
   const uint8_t* filled = c.mode->filled.data();
   const uint8_t* wet = c.mode->wet.data();
