@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include "solvers/algebraic_solver.hpp"
 
@@ -134,7 +132,6 @@ void EngineDae::on_event(double t, double* w) {
       else ++reinit_failures_;
     }
   }
-  if (getenv("LPESIM_DEBUG_EVENTS")) { for (size_t e = 0; e < mode_.filled.size(); ++e) if (mode_.filled[e] != before.filled[e] || mode_.stop[e] != before.stop[e]) fprintf(stderr, "t=%.6f %s filled=%d stop=%d\n", t, m_.spec().elements[e].name.c_str(), mode_.filled[e], mode_.stop[e]); }
 }
 
 void EngineDae::on_output(double t, const double* w) {
