@@ -9,7 +9,7 @@ namespace lpesim::experiments {
 
 class DelayTable {
  public:
-  explicit DelayTable(std::vector<model::DelaySource> src) : src_(std::move(src)), hist_(src_.size()), out_(src_.size() + 4, 0.0) {}
+  explicit DelayTable(std::vector<model::DelaySource> src) : src_(std::move(src)), hist_(src_.size()), out_(src_.size(), 0.0) {}
   void record(double t, const double* x) {
     for (size_t i = 0; i < src_.size(); ++i)
       if (src_[i].tau > 0) hist_[i].push_back({t, x[src_[i].var]});

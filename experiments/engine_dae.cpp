@@ -9,7 +9,7 @@ namespace lpesim::experiments {
 
 EngineDae::EngineDae(const model::EngineModel& m, History& h, double t_end, bool nested_reinit)
     : m_(m), h_(h), sys_(m), ns_(m.n_states()), nx_(m.n_unknowns()),
-      delayed_(2 * m.spec().chambers.size() + 2, 0.0), r_(m.n_unknowns()), nested_reinit_(nested_reinit) {
+      delayed_(m.delay_sources().size(), 0.0), r_(m.n_unknowns()), nested_reinit_(nested_reinit) {
   for (auto& s : m.states()) scales_.push_back(s.scale);
   for (auto& v : m.unknowns()) scales_.push_back(v.scale);
   for (double b : m.breakpoints())

@@ -70,7 +70,7 @@ void run_step(benchmark::State& st, const std::string& name, const StepCase& c) 
   const auto& m = engine();
   const auto* info = solvers::find_backend(name);
   experiments::EngineStepSystem sys(m);
-  std::vector<double> delayed(2 * m.spec().chambers.size() + 2, 0.0);
+  std::vector<double> delayed(m.delay_sources().size(), 0.0);
   sys.set_step(c.y.data(), c.t, &c.mode, delayed.data());
   std::unique_ptr<solvers::AlgebraicSolver> solver;
   if (info->kind == solvers::BackendKind::Nested) {
