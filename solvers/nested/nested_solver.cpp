@@ -14,7 +14,7 @@ std::vector<OptionDoc> NestedOptions::docs() {
           {"secant", "false", "derivative of each loop: forward difference (false, Newton-Raphson) or secant"},
           {"fd_relative_step", "1e-7", "relative step of the forward-difference derivative"},
           {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (later iterations take a fresh forward difference)"},
-          {"predict_nested", "true", "a nested loop starts from its last solution moved by its measured sensitivity to the pressure at its start"}};
+          {"predict", "true", "each loop starts from its solution extrapolated over the last steps (quadratic in time), a nested loop moved by its measured sensitivity to the pressure at its start; false: from the caller's guess"}};
 }
 
 NestedOptions NestedOptions::from(const OptionMap& m) {
@@ -26,7 +26,7 @@ NestedOptions NestedOptions::from(const OptionMap& m) {
   o.secant = m.get_bool("secant", o.secant);
   o.fd_relative_step = m.get_double("fd_relative_step", o.fd_relative_step);
   o.reuse_derivative = m.get_bool("reuse_derivative", o.reuse_derivative);
-  o.predict_nested = m.get_bool("predict_nested", o.predict_nested);
+  o.predict = m.get_bool("predict", o.predict);
   if (o.tolerance <= 0 || o.loop_tolerance <= 0 || o.max_iterations < 1 || o.fd_relative_step <= 0)
     throw OptionError("nested: tolerances, max_iterations and fd_relative_step must be positive");
   return o;
@@ -129,21 +129,53 @@ bool NestedSolver::run_loop(int loop, AlgebraicSystem& sys, double* x) {
     return sys.residual_one(L.closing_eq, x);
   };
   LoopMemory& mem = memory_[loop];
-  double theta0 = x[L.var];
   const double in = L.in_var >= 0 ? x[L.in_var] : 0.0;
-  if (opt_.predict_nested && L.in_var >= 0 && mem.have_sensitivity)
-    theta0 = mem.last_theta + mem.sensitivity * (in - mem.last_in);
+  const bool nested = L.in_var >= 0;
+  double theta0 = x[L.var];
+  if (mem.have_last && mem.last_step != step_) {
+    // First solve of this loop in this time step: its last solve of the previous step (made
+    // at the parent's converged iterate) becomes the newest point of its trajectory.
+    for (int k = LoopMemory::kTraj - 1; k > 0; --k) mem.traj[k] = mem.traj[k - 1];
+    mem.traj[0] = {mem.last_root, mem.last_in};
+    mem.n_traj = std::min(mem.n_traj + 1, LoopMemory::kTraj);
+    if (opt_.predict && mem.n_traj >= 2) {
+      // Where the solution is heading: the trajectory extrapolated in time (quadratic through
+      // the last three steps, linear through two), then, for a nested loop, moved by its
+      // sensitivity to how far its inlet pressure is from where that was heading.
+      const auto& q = mem.traj;
+      auto extrapolate = [&](double LoopMemory::Point::*f) {
+        return mem.n_traj >= 3 ? 3 * (q[0].*f - q[1].*f) + q[2].*f : 2 * q[0].*f - q[1].*f;
+      };
+      theta0 = extrapolate(&LoopMemory::Point::theta);
+      if (nested && mem.have_sensitivity) theta0 += mem.sensitivity * (in - extrapolate(&LoopMemory::Point::in));
+    }
+  } else if (opt_.predict && nested && mem.have_sensitivity) {
+    // Again in the same step, for a new iterate of its parent: only the inlet pressure moved.
+    theta0 = mem.last_root + mem.sensitivity * (in - mem.last_in);
+  }
   ScalarResult r = solve_scalar(f, theta0, lo_[L.var], hi_[L.var], scale_[L.var], loop_options_,
                                 opt_.reuse_derivative ? &mem.slope : nullptr);
-  if (r.converged && L.in_var >= 0) {
+  if (r.converged) {
+    // The root as well as the accepted iterate shows it: one more (unevaluated) Newton step
+    // with the loop's slope. Accepted iterates scatter within the tolerance, and extrapolating
+    // through them would amplify that scatter into the next step's first residual.
+    double root = r.x;
+    if (mem.slope.valid && r.x > lo_[L.var] && r.x < hi_[L.var]) {
+      const double c = r.x - r.f / mem.slope.slope;
+      if (std::isfinite(c) && std::abs(c - r.x) <= 1e-6 * std::max(std::abs(r.x), scale_[L.var])) root = c;
+    }
+    // The sensitivity to the inlet pressure from two solves of the same step (across steps
+    // the states moved too); across steps only until a same-step pair has been seen.
     const double d_in = in - mem.last_in;
-    if (mem.have_last && std::abs(d_in) > 1e-12 * (std::abs(in) + 1.0)) {
-      mem.sensitivity = (r.x - mem.last_theta) / d_in;
+    if (nested && mem.have_last && (mem.last_step == step_ || !mem.have_sensitivity) &&
+        std::abs(d_in) > 1e-12 * (std::abs(in) + 1.0)) {
+      mem.sensitivity = (root - mem.last_root) / d_in;
       mem.have_sensitivity = std::isfinite(mem.sensitivity);
     }
     mem.last_in = in;
-    mem.last_theta = r.x;
+    mem.last_root = root;
     mem.have_last = true;
+    mem.last_step = step_;
   }
   iterations_ += r.iterations;
   LoopStats& st = stats_[loop];
@@ -171,6 +203,7 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
   }
   equation_evals_ = 0;
   iterations_ = 0;
+  ++step_;
   failure_.clear();
   lo_ = sys.lower_bounds().data();
   hi_ = sys.upper_bounds().data();

@@ -20,7 +20,7 @@ struct NestedOptions {
   bool secant = false;            // derivative: forward difference (false) or secant (true)
   double fd_relative_step = 1e-7;
   bool reuse_derivative = true;   // start each loop with its slope from the previous solve
-  bool predict_nested = true;     // start a nested loop from its sensitivity to its inlet pressure
+  bool predict = true;            // start each loop from its extrapolated trajectory
   static std::vector<OptionDoc> docs();
   static NestedOptions from(const OptionMap& m);
 };
@@ -71,8 +71,13 @@ class NestedSolver final : public AlgebraicSolver {
   // its parent; predicting its start from that sensitivity saves most of its iterations).
   struct LoopMemory {
     SlopeMemory slope;
-    double last_in = 0, last_theta = 0, sensitivity = 0;
+    double last_in = 0, last_root = 0, sensitivity = 0;
     bool have_last = false, have_sensitivity = false;
+    long last_step = -1;  // the solve (time step) of last_root
+    struct Point { double theta = 0, in = 0; };
+    static constexpr int kTraj = 3;
+    Point traj[kTraj];    // its final roots of the last steps, newest first
+    int n_traj = 0;
   };
  public:
   // Totals per loop since the plan was built: solves, iterations, body evaluations.
@@ -86,6 +91,7 @@ class NestedSolver final : public AlgebraicSolver {
   std::vector<LoopMemory> memory_;
   // Counters of the solve in progress.
   long equation_evals_ = 0;
+  long step_ = 0;  // solves since the plan was built
   int iterations_ = 0;
   std::string failure_;
 };
