@@ -107,6 +107,7 @@ double EngineStepSystem::derivative_one(int eq, int var, const double* x) {
 int EngineStepSystem::prepare_sequence(const int* eq, const int* var, int n) {
   seq_.push_back({eq, var, n, static_cast<int>(ops_.size())});
   for (int k = 0; k < n; ++k) ops_.push_back(m_.prepare(eq[k], var[k]));
+  model::EngineModel::link_lookups(ops_.data() + seq_.back().first_op, n);
   return static_cast<int>(seq_.size()) - 1;
 }
 

@@ -5,6 +5,7 @@ add_library(lpesim_model
   engine_input.cpp
   sizing.cpp
   engine_model.cpp
+  prepared_ops.cpp
   engine_loader.cpp
 )
 target_include_directories(lpesim_model PUBLIC ${PROJECT_SOURCE_DIR})

@@ -37,6 +37,20 @@ class CombustionTable {
     T a1 = at(i + 1, j) + (at(i + 1, j + 1) - at(i + 1, j)) * to;
     return a0 + (a1 - a0) * tp;
   }
+  // Every column at once, one cell search: out[c] is bit for bit lookup(c, p, of).
+  void lookup_all(double p, double of, double out[4]) const {
+    int i; int j; double wp; double wo;
+    pg_.locate(p, i, wp);
+    og_.locate(of, j, wo);
+    const double* v00 = val_.data() + 4 * (i * nof() + j);
+    const double* v10 = v00 + 4 * nof();
+    const double tp = clamped_weight(p, i, p_, wp), to = clamped_weight(of, j, of_, wo);
+    for (int c = 0; c < 4; ++c) {
+      const double a0 = v00[c] + (v00[c + 4] - v00[c]) * to;
+      const double a1 = v10[c] + (v10[c + 4] - v10[c]) * to;
+      out[c] = a0 + (a1 - a0) * tp;
+    }
+  }
   GasProperties at(double p, double of) const {
     return {lookup(0, p, of), lookup(1, p, of), lookup(2, p, of), lookup(3, p, of)};
   }

@@ -7,18 +7,9 @@
 #include <stdexcept>
 
 #include "model/engine_input.hpp"
+#include "model/plain_x.hpp"
 
 namespace lpesim::model {
-namespace {
-
-struct PlainX {
-  const double* x;
-  const double* yv;
-  double u(int i) const { return x[i]; }
-  double y(int k) const { return yv[k]; }
-};
-
-}  // namespace
 
 EngineModel::EngineModel(EngineSpec sized_spec, CombustionTable table)
     : spec_(std::move(sized_spec)), table_(std::move(table)) {
@@ -416,6 +407,7 @@ void EngineModel::build() {
     throw std::logic_error("model is not square: " + std::to_string(eqs_.size()) + " equations, " +
                            std::to_string(vars_.size()) + " unknowns");
   for (auto& q : eqs_) q.inv_scale = 1.0 / q.scale;
+  prepare_residuals();
   for (int i : order_) {
     const Elem& e = el_[i];
     mode_steps_.push_back({i, e.node_from, e.node_to, e.fill_state, nd_[e.node_to].chamber >= 0});
@@ -566,13 +558,6 @@ double EngineModel::residual(int i, const double* x, const double* y, const Cont
   return residual<double>(eqs_[i], PlainX{x, y}, c);
 }
 
-// Flattened: the switch of every kind is inlined into this one loop (it runs after every step).
-[[gnu::flatten]] void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
-  PlainX X{x, y};
-  const int n = static_cast<int>(eqs_.size());
-  for (int i = 0; i < n; ++i) r[i] = residual<double>(eqs_[i], X, c);
-}
-
 namespace {
 double pressure_value(const PRef& p, const double* x, const double* y) {
   return p.var >= 0 ? x[p.var] : p.state >= 0 ? y[p.state] : p.value;
@@ -686,247 +671,6 @@ int EngineModel::solve_sequence(const int* eq, const int* var, int n, double* x,
                                 const Context& c) const {
   int k = 0;
   while (k < n && solve_closed_form(eq[k], var[k], x, y, c)) ++k;
-  return k;
-}
-
-PreparedOp EngineModel::prepare(int i, int var) const {
-  // Mirrors solve_closed_form case by case: the same test picks the same formula, so a prepared
-  // step computes bit for bit what solve_for computes. What depends on the mode is not decided
-  // here (see PreparedOp): those steps check their flag when they run.
-  const Eq& q = eqs_[i];
-  PreparedOp op;
-  op.eq = i;
-  op.out = var;
-  auto ref = [](const PRef& p, uint8_t& src, int& idx, double& k) {
-    if (p.var >= 0) { src = 0; idx = p.var; }
-    else if (p.state >= 0) { src = 1; idx = p.state; }
-    else { src = 2; k = p.value; }
-  };
-  auto linear = [&](const PRef& A, const PRef& B, double sign) {
-    op.kind = PreparedOp::Linear;
-    ref(A, op.a_src, op.a, op.ka);
-    ref(B, op.b_src, op.b, op.kb);
-    op.sign = sign;
-  };
-  switch (q.kind) {
-    case EqKind::DpDef: {
-      const Elem& e = el_[q.comp];
-      const bool pump = e.pump_rise;
-      PRef dp;
-      dp.var = e.dp;
-      if (var == e.p_out.var) linear(e.p_in, dp, pump ? 1.0 : -1.0);
-      else if (var == e.dp) pump ? linear(e.p_out, e.p_in, -1.0) : linear(e.p_in, e.p_out, -1.0);
-      else if (var == e.p_in.var) linear(e.p_out, dp, pump ? -1.0 : 1.0);
-      return op;
-    }
-    case EqKind::Orifice: {
-      const Elem& e = el_[q.comp];
-      if (var != e.dp && var != e.m_in) return op;
-      op.kind = var == e.dp ? PreparedOp::OrificeDp : PreparedOp::OrificeFlow;
-      op.a = var == e.dp ? e.m_in : e.dp;
-      op.b = e.area;
-      op.comp = q.comp;
-      op.k[0] = e.a_fixed;
-      op.k[1] = e.rho;
-      op.k[2] = e.m_t;
-      return op;
-    }
-    case EqKind::PumpRise: {  // only while active; the inactive form is left to solve_for
-      const Elem& e = el_[q.comp];
-      op.comp = q.comp;
-      op.k[0] = e.rho;
-      if (var == e.dp) { op.kind = PreparedOp::Multiply; op.a = e.H; }
-      else if (var == e.H) { op.kind = PreparedOp::Divide; op.a = e.dp; }
-      return op;
-    }
-    case EqKind::Outflow: {
-      const Elem& e = el_[q.comp];
-      if (var == e.m_out) { op.kind = PreparedOp::OutflowOut; op.a = e.m_in; op.comp = q.comp; }
-      return op;
-    }
-    case EqKind::NodeBalance: {
-      const Node& n = nd_[q.comp];
-      if (n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
-        op.kind = PreparedOp::SeriesNode;
-        op.a = el_[n.in_elem].m_out;
-        op.comp = q.comp;
-      }
-      return op;
-    }
-    case EqKind::PumpQ: {
-      const Elem& e = el_[q.comp];
-      op.k[0] = e.rho;
-      if (var == e.Q) { op.kind = PreparedOp::Divide; op.a = e.m_in; }
-      else if (var == e.m_in) { op.kind = PreparedOp::Multiply; op.a = e.Q; }
-      return op;
-    }
-    case EqKind::ChMach: case EqKind::StSpout: case EqKind::StRatio:
-      return op;
-    case EqKind::PumpHead:
-      if (var == q.v[0]) {
-        const Elem& e = el_[q.comp];
-        op.kind = PreparedOp::PumpHead;
-        op.a = e.acoef;
-        op.b = e.bcoef;
-        op.c = e.Q;
-        op.k[0] = e.spec->pump.C;
-      }
-      return op;
-    default:
-      if (var != q.v[0]) return op;
-      op.kind = PreparedOp::Defined;
-      prepare_definition(q, op);
-      return op;
-  }
-}
-
-void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
-  // Each form below is written as defined_value writes it (same operands, same order), so the
-  // op computes bit for bit what defined_value<double> computes; the rest stay Defined.
-  using K = PreparedOp;
-  switch (q.kind) {
-    case EqKind::FillRate: {
-      const Elem& e = el_[q.comp];
-      op.kind = K::FillRate; op.a = e.m_in; op.comp = q.comp; op.k[0] = e.rho * e.spec->volume_m3;
-      return;
-    }
-    case EqKind::ValveArea: {  // a_fixed * U(opening): the product commutes exactly
-      const Elem& e = el_[q.comp];
-      op.kind = K::Multiply; op.a = e.opening; op.comp = -1; op.k[0] = e.a_fixed;
-      return;
-    }
-    case EqKind::PumpA:
-      op.kind = K::KStateSq; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.A;
-      return;
-    case EqKind::PumpB:
-      op.kind = K::KState; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.B;
-      return;
-    case EqKind::PumpPhyd: {
-      const Elem& e = el_[q.comp];
-      op.kind = K::Product; op.a = e.m_in; op.b = e.H;
-      return;
-    }
-    case EqKind::PumpTorque:
-      op.kind = K::DivWeff; op.a = el_[q.comp].power; op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s;
-      return;
-    case EqKind::StTorque:
-      op.kind = K::DivWeff; op.a = st_[q.comp].power; op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s;
-      return;
-    case EqKind::Delayed: {
-      const Chamber& ch = ch_[q.comp];
-      if (ch.spec->delay_s > 0) { op.kind = K::DelayedPast; op.a = 2 * q.comp + q.aux; }
-      else { op.kind = K::Copy; op.a = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in; }
-      return;
-    }
-    case EqKind::ChIn: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::Sum; op.a = ch.m_ox_del; op.b = ch.m_fu_del;
-      return;
-    }
-    case EqKind::ChProp: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChProp; op.a = ch.p_state; op.b = ch.of; op.c = q.aux; op.k[0] = ch.corr[q.aux];
-      return;
-    }
-    case EqKind::ChOut: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChOut; op.comp = q.comp; op.a = ch.p_state; op.b = ch.cstar; op.c = ch.m_in;
-      op.k[0] = ch.spec->throat_area_m2;
-      return;
-    }
-    case EqKind::ChGasMass: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChGasMass; op.a = ch.p_state; op.b = ch.R; op.c = ch.T; op.k[0] = ch.Vc;
-      return;
-    }
-    case EqKind::ChMassRate: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChMassRate; op.comp = q.comp; op.a = ch.m_in; op.b = ch.m_out;
-      return;
-    }
-    case EqKind::ChPRate: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChPRate; op.a = ch.Gam; op.b = ch.cstar; op.c = ch.mrate;
-      op.k[0] = ch.spec->Lstar_m * ch.spec->throat_area_m2;
-      return;
-    }
-    case EqKind::TurbU:  // (0.5 * D) * w, as written
-      op.kind = K::KState; op.a = w_state_; op.k[0] = 0.5 * spec_.turbine.mean_diameter_m;
-      return;
-    case EqKind::StPower: {
-      const Stage& s = st_[q.comp];
-      op.kind = K::Product3; op.a = s.chamber >= 0 ? ch_[s.chamber].m_out : m3_; op.b = s.W; op.c = s.eta;
-      return;
-    }
-    case EqKind::ShaftRate:
-      op.kind = K::Divide; op.a = TQ_net_; op.comp = -1; op.k[0] = spec_.shaft.inertia_kg_m2;
-      return;
-    default:
-      return;
-  }
-}
-
-[[gnu::flatten]] int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
-  const uint8_t* active = c.mode->active.data();
-  const uint8_t* filled = c.mode->filled.data();
-  const uint8_t* wet = c.mode->wet.data();
-  const uint8_t* lit = c.mode->lit.data();
-  const PlainX X{x, y};
-  auto src = [&](uint8_t s, int i, double k) { return s == 0 ? x[i] : s == 1 ? y[i] : k; };
-  int k = 0;
-  for (; k < n; ++k) {
-    const PreparedOp& o = ops[k];
-    switch (o.kind) {
-      case PreparedOp::Linear: x[o.out] = src(o.a_src, o.a, o.ka) + o.sign * src(o.b_src, o.b, o.kb); continue;
-      case PreparedOp::OrificeDp:
-      case PreparedOp::OrificeFlow: {
-        if (!active[o.comp]) break;
-        const double a = o.b >= 0 ? x[o.b] : o.k[0];
-        if (o.kind == PreparedOp::OrificeFlow) { x[o.out] = orifice::flow_from_dp(x[o.a], a, o.k[1], o.k[2]); continue; }
-        if (a <= 0) return k;
-        x[o.out] = orifice::dp_from_flow(x[o.a], a, o.k[1], o.k[2]);
-        continue;
-      }
-      case PreparedOp::Divide:
-        if (o.comp >= 0 && !active[o.comp]) break;
-        x[o.out] = x[o.a] / o.k[0];
-        continue;
-      case PreparedOp::Multiply:
-        if (o.comp >= 0 && !active[o.comp]) break;
-        x[o.out] = x[o.a] * o.k[0];
-        continue;
-      case PreparedOp::PumpHead: x[o.out] = pump::head(x[o.a], x[o.b], o.k[0], x[o.c]); continue;
-      case PreparedOp::SeriesNode:
-        if (!wet[o.comp]) break;
-        x[o.out] = x[o.a];
-        continue;
-      case PreparedOp::OutflowOut: x[o.out] = filled[o.comp] ? x[o.a] : 0.0; continue;
-      case PreparedOp::Product: x[o.out] = x[o.a] * x[o.b]; continue;
-      case PreparedOp::Product3: x[o.out] = x[o.a] * x[o.b] * x[o.c]; continue;
-      case PreparedOp::Sum: x[o.out] = x[o.a] + x[o.b]; continue;
-      case PreparedOp::KState: x[o.out] = o.k[0] * y[o.a]; continue;
-      case PreparedOp::KStateSq: { const double w = y[o.a]; x[o.out] = o.k[0] * w * w; continue; }
-      case PreparedOp::Copy: x[o.out] = x[o.a]; continue;
-      case PreparedOp::DelayedPast: x[o.out] = c.delayed[o.a]; continue;
-      case PreparedOp::DivWeff: x[o.out] = x[o.a] / smooth_max(y[o.b], o.k[0], 1.0); continue;
-      case PreparedOp::FillRate:
-        x[o.out] = active[o.comp] && !filled[o.comp] ? x[o.a] / o.k[0] : 0.0;
-        continue;
-      case PreparedOp::ChProp: x[o.out] = o.k[0] * table_.lookup(o.c, y[o.a], x[o.b]); continue;
-      case PreparedOp::ChOut: x[o.out] = lit[o.comp] ? y[o.a] * o.k[0] / x[o.b] : x[o.c]; continue;
-      case PreparedOp::ChGasMass: x[o.out] = y[o.a] * o.k[0] / (x[o.b] * x[o.c]); continue;
-      case PreparedOp::ChMassRate: x[o.out] = lit[o.comp] ? x[o.a] - x[o.b] : 0.0; continue;
-      case PreparedOp::ChPRate: {
-        const double g = x[o.a] * x[o.b];
-        x[o.out] = g * g / o.k[0] * x[o.c];
-        continue;
-      }
-      case PreparedOp::Defined: x[o.out] = defined_value<double>(eqs_[o.eq], X, c); continue;
-      case PreparedOp::General: break;
-    }
-    // The mode asks for a form the op does not hold (or it holds none): the unprepared path.
-    if (!solve_closed_form(o.eq, o.out, x, y, c)) return k;
-  }
   return k;
 }
 

@@ -100,14 +100,33 @@ struct PreparedOp {
     ChPRate,      // g = x[a] x[b]: x[out] = g g / k[0] * x[c]
     Defined,      // x[out] = defined_value of the equation
     General,      // anything else: EngineModel::solve_for
+    // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
+    ROrifice,     // active: (2 rho a^2 x[b] - x[a] (|x[a]| + m_t)) rs, area as OrificeDp; else x[a] (ka + m_t) rs
+    RNodeWet,     // wet: (x[a] - x[b] - x[c]) rs, c < 0 for one outflow; dry: the general form
+    KindCount
   };
   Kind kind = General;
-  uint8_t a_src = 0, b_src = 0;  // Linear: 0 unknown, 1 state, 2 constant (in ka / kb)
+  // Linear: 0 unknown, 1 state, 2 constant (in ka / kb). ChProp: 1 the first of a chamber's
+  // run of lookups (it interpolates every column at once), 2 a later one of that run.
+  uint8_t a_src = 0, b_src = 0;
   int eq = -1, out = -1, a = -1, b = -1, c = -1;
   int comp = -1;  // element or node whose mode flag the step reads
   double sign = 1, ka = 0, kb = 0;
   double k[3] = {0, 0, 0};
+  // In EngineModel::residuals: the residual is (x[out] - value) / scale for rs = 1/scale, and
+  // (value - x[out]) / scale for rs = -1/scale (as the equation writes it, bit for bit).
+  double rs = 1;
 };
+
+// The kinds that assign an unknown, for dispatch by kind (prepared_ops.cpp).
+#define LPESIM_ASSIGN_KINDS(X)                                                                             \
+  X(Linear) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
+  X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
+  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Defined)
+#define LPESIM_COUNT_KIND(K) +1
+static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 3 == PreparedOp::KindCount,
+              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General, ROrifice, RNodeWet)");
+#undef LPESIM_COUNT_KIND
 
 struct Context {
   const Mode* mode = nullptr;
@@ -187,6 +206,9 @@ class EngineModel {
   // what solve_sequence does on them, in the same floating-point operations.
   PreparedOp prepare(int eq, int var) const;
   int solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const;
+  // Marks runs of one chamber's table lookups so that each run locates its cell once (what a
+  // prepared sequence computes is unchanged, bit for bit).
+  static void link_lookups(PreparedOp* ops, int n);
 
   struct HistoryColumn {
     std::string name;
@@ -211,6 +233,20 @@ class EngineModel {
   template <class T, class X>
   T defined_value(const Eq& q, const X& x, const Context& c) const;
   void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare
+  // What one pass over prepared ops reads of the mode, and its last run of table lookups.
+  struct OpScratch {
+    const uint8_t *active, *filled, *wet, *lit;
+    double props[4];
+    bool have_props = false;
+    explicit OpScratch(const Mode& m)
+        : active(m.active.data()), filled(m.filled.data()), wet(m.wet.data()), lit(m.lit.data()) {}
+  };
+  template <PreparedOp::Kind K>
+  bool op_value(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s, double& v) const;
+  template <PreparedOp::Kind K>
+  void residual_group(const PreparedOp* o, const PreparedOp* end, const double* x, const double* y, const Context& c,
+                      OpScratch& s, double* r) const;
+  void prepare_residuals();  // res_ops_, res_groups_
   [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;
   [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;
 
@@ -218,6 +254,14 @@ class EngineModel {
   CombustionTable table_;
   std::vector<Variable> vars_, states_;
   std::vector<Eq> eqs_;
+  // Equation i's residual as a prepared op (residuals() runs these after every step); the
+  // templated residual<double> is the reference they reproduce bit for bit.
+  std::vector<PreparedOp> res_ops_;
+  struct OpGroup {
+    PreparedOp::Kind kind;
+    int begin, end;  // res_ops_[begin, end) are of this kind
+  };
+  std::vector<OpGroup> res_groups_;
   std::vector<std::string> eq_names_;
   std::vector<int> rate_var_;
   std::vector<uint8_t> network_eq_;
