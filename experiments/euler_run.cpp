@@ -83,7 +83,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       for (size_t i = 0; i < x.size(); ++i) {
         double xi = x[i];
         x[i] = 2.0 * xi - x_prev[i];
-        x_prev2[i] = x_prev[i];
+        if (quadratic) x_prev2[i] = x_prev[i];
         x_prev[i] = xi;
       }
     } else {

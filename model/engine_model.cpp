@@ -316,7 +316,7 @@ void EngineModel::build() {
       c.Isp = add_var(nm + ".isp_m_s", "m/s", 2500.0);
       add_eq(EqKind::ChMach, ii, {c.Me, c.k}, {}, cs.area_ratio, nm + ": nozzle area-Mach relation");
       add_eq(EqKind::ChPe, ii, {c.pe, c.Me, c.k}, {c.p_state}, vars_[c.pe].scale, nm + ": nozzle exit pressure");
-      add_eq(EqKind::ChCf, ii, {c.Cf, c.k, c.pe}, {c.p_state}, 1.0, nm + ": thrust coefficient");
+      add_eq(EqKind::ChCf, ii, {c.Cf, c.k, c.pe, c.Gam, c.Me}, {c.p_state}, 1.0, nm + ": thrust coefficient");
       add_eq(EqKind::ChThrust, ii, {c.F, c.Cf}, {c.p_state}, vars_[c.F].scale, nm + ": thrust F = Cf p A_t");
       add_eq(EqKind::ChIsp, ii, {c.Isp, c.F, c.m_out}, {}, 2500.0, nm + ": specific impulse");
     }

@@ -98,11 +98,15 @@ struct PreparedOp {
     ChGasMass,    // x[out] = y[a] * k[0] / (x[b] * x[c])
     ChMassRate,   // lit: x[out] = x[a] - x[b]; unlit: 0
     ChPRate,      // g = x[a] x[b]: x[out] = g g / k[0] * x[c]
+    Spout,        // x[out] = spouting velocity of the work x[a]  (turbine stage C)
+    Ratio,        // x[out] = x[a] / x[b], none if x[b] = 0       (stage u/C)
     Defined,      // x[out] = defined_value of the equation
     General,      // anything else: EngineModel::solve_for
     // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
     ROrifice,     // active: (2 rho a^2 x[b] - x[a] (|x[a]| + m_t)) rs, area as OrificeDp; else x[a] (ka + m_t) rs
     RNodeWet,     // wet: (x[a] - x[b] - x[c]) rs, c < 0 for one outflow; dry: the general form
+    RSpout,       // (x[a]^2 - (2 smooth_max(x[b], 0, 1) + 1)) rs      (C^2 = 2 W)
+    RRatio,       // (x[a] x[b] - x[c]) rs                            (u/C multiplied out)
     KindCount
   };
   Kind kind = General;
@@ -122,10 +126,10 @@ struct PreparedOp {
 #define LPESIM_ASSIGN_KINDS(X)                                                                             \
   X(Linear) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
   X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
-  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Defined)
+  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Spout) X(Ratio) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
-static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 3 == PreparedOp::KindCount,
-              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General, ROrifice, RNodeWet)");
+static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == PreparedOp::KindCount,
+              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General and the R kinds)");
 #undef LPESIM_COUNT_KIND
 
 struct Context {

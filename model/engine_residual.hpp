@@ -182,7 +182,8 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
     case EqKind::ChCf: {
       const Chamber& ch = ch_[q.comp];
       T p = x.y(ch.p_state);
-      return gas::thrust_coefficient(U(ch.k), T(U(ch.pe) / p), ch.spec->area_ratio, T(spec_.p_amb_Pa / p));
+      return gas::thrust_coefficient(U(ch.k), U(ch.Gam), U(ch.Me), T(U(ch.pe) / p), ch.spec->area_ratio,
+                                     T(spec_.p_amb_Pa / p));
     }
     case EqKind::ChThrust: {  // F = Cf p1 A_t; no separated-flow model, so no negative thrust
       const Chamber& ch = ch_[q.comp];

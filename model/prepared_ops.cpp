@@ -81,7 +81,17 @@ PreparedOp EngineModel::prepare(int i, int var) const {
       else if (var == e.m_in) { op.kind = PreparedOp::Multiply; op.a = e.Q; }
       return op;
     }
-    case EqKind::ChMach: case EqKind::StSpout: case EqKind::StRatio:
+    case EqKind::StSpout: {
+      const Stage& st = st_[q.comp];
+      if (var == st.C) { op.kind = PreparedOp::Spout; op.a = st.W; }
+      return op;
+    }
+    case EqKind::StRatio: {
+      const Stage& st = st_[q.comp];
+      if (var == st.ratio) { op.kind = PreparedOp::Ratio; op.a = u_; op.b = st.C; }
+      return op;
+    }
+    case EqKind::ChMach:
       return op;
     case EqKind::PumpHead:
       if (var == q.v[0]) {
@@ -257,6 +267,11 @@ template <PreparedOp::Kind K>
   } else if constexpr (K == P::ChPRate) {
     const double g = x[o.a] * x[o.b];
     v = g * g / o.k[0] * x[o.c];
+  } else if constexpr (K == P::Spout) {
+    v = gas::spouting_velocity(x[o.a]);
+  } else if constexpr (K == P::Ratio) {
+    if (x[o.b] == 0.0) return false;
+    v = x[o.a] / x[o.b];
   } else if constexpr (K == P::Defined) {
     v = defined_value<double>(eqs_[o.eq], PlainX{x, y}, c);
   } else {
@@ -302,6 +317,12 @@ template <PreparedOp::Kind K>
         ri = (2.0 * o->k[0] * a * a * x[o->b] - orifice::flow_term(x[o->a], o->k[1])) * o->rs;
       }
       continue;
+    } else if constexpr (K == P::RSpout) {  // as residual(): C^2 = 2 W + 1
+      ri = (x[o->a] * x[o->a] - (2.0 * smooth_max(x[o->b], 0.0, 1.0) + 1.0)) * o->rs;
+      continue;
+    } else if constexpr (K == P::RRatio) {
+      ri = (x[o->a] * x[o->b] - x[o->c]) * o->rs;
+      continue;
     } else if constexpr (K == P::RNodeWet) {
       if (s.wet[o->comp]) {
         double v = x[o->a];
@@ -332,6 +353,8 @@ template <PreparedOp::Kind K>
       LPESIM_CASE(General)
       LPESIM_CASE(ROrifice)
       LPESIM_CASE(RNodeWet)
+      LPESIM_CASE(RSpout)
+      LPESIM_CASE(RRatio)
 #undef LPESIM_CASE
       case PreparedOp::KindCount: break;
     }
@@ -386,7 +409,20 @@ void EngineModel::prepare_residuals() {
           op.rs = q.inv_scale;
         }
         break;
-      case EqKind::ChMach: case EqKind::StSpout: case EqKind::StRatio:
+      case EqKind::StSpout:
+        op.kind = PreparedOp::RSpout;
+        op.a = st_[q.comp].C;
+        op.b = st_[q.comp].W;
+        op.rs = q.inv_scale;
+        break;
+      case EqKind::StRatio:
+        op.kind = PreparedOp::RRatio;
+        op.a = st_[q.comp].ratio;
+        op.b = st_[q.comp].C;
+        op.c = u_;
+        op.rs = q.inv_scale;
+        break;
+      case EqKind::ChMach:
         break;  // written out in residual: the general form
       default:  // a definition: (U(v0) - f) / s
         op = prepare(i, q.v[0]);

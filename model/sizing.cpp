@@ -163,7 +163,7 @@ void size_engine(EngineSpec& s, const CombustionTable& table) {
       double cf_target = c.design_thrust_N / (c.design_pressure_Pa * c.throat_area_m2);
       auto cf = [&](double eps) {
         double M = gas::supersonic_mach(eps, k);
-        return gas::thrust_coefficient(k, gas::exit_pressure_ratio(M, k), eps, pa) - cf_target;
+        return gas::thrust_coefficient(k, gas::Gamma(k), M, gas::exit_pressure_ratio(M, k), eps, pa) - cf_target;
       };
       // Cf rises with eps until the exit pressure equals ambient; search below that optimum.
       double hi = 1.5;

@@ -8,32 +8,36 @@
 
 namespace lpesim::solvers {
 
-// Every back end calls this after every evaluation, so it runs two lanes at a time where SSE2
-// is there: MAXPD(a, m) is exactly "a > m ? a : m" per lane, so a NaN never wins a lane and is
-// looked for separately (a NaN residual is never "small": the norm is then NaN).
+// Every back end calls this after every evaluation, so it runs four values at a time where
+// SSE2 is there: MAXPD(a, m) is exactly "a > m ? a : m" per lane, so a NaN never wins a lane;
+// the sum of the |r_i| is NaN exactly when one is (they are not negative, so no inf - inf), and
+// a NaN residual is never "small": the norm is then NaN.
 double max_norm(const double* r, int n) {
-  double m = 0.0;
-  bool nan = false;
+  double m = 0.0, sum = 0.0;
   int i = 0;
 #if defined(__SSE2__)
   const __m128d sign = _mm_set1_pd(-0.0);
-  __m128d mv = _mm_setzero_pd(), bad = _mm_setzero_pd();
-  for (; i + 2 <= n; i += 2) {
+  __m128d m0 = _mm_setzero_pd(), m1 = m0, s0 = m0, s1 = m0;
+  for (; i + 4 <= n; i += 4) {
     const __m128d a = _mm_andnot_pd(sign, _mm_loadu_pd(r + i));
-    bad = _mm_or_pd(bad, _mm_cmpunord_pd(a, a));
-    mv = _mm_max_pd(a, mv);
+    const __m128d b = _mm_andnot_pd(sign, _mm_loadu_pd(r + i + 2));
+    m0 = _mm_max_pd(a, m0);
+    m1 = _mm_max_pd(b, m1);
+    s0 = _mm_add_pd(s0, a);
+    s1 = _mm_add_pd(s1, b);
   }
-  double lanes[2];
-  _mm_storeu_pd(lanes, mv);
+  double lanes[2], sums[2];
+  _mm_storeu_pd(lanes, _mm_max_pd(m0, m1));
+  _mm_storeu_pd(sums, _mm_add_pd(s0, s1));
   m = lanes[0] > lanes[1] ? lanes[0] : lanes[1];
-  nan = _mm_movemask_pd(bad) != 0;
+  sum = sums[0] + sums[1];
 #endif
   for (; i < n; ++i) {
     const double a = std::abs(r[i]);
-    nan = nan || a != a;
+    sum += a;
     if (a > m) m = a;
   }
-  return nan ? std::numeric_limits<double>::quiet_NaN() : m;
+  return std::isnan(sum) ? std::numeric_limits<double>::quiet_NaN() : m;
 }
 
 }  // namespace lpesim::solvers

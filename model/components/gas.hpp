@@ -47,13 +47,15 @@ T exit_pressure_ratio(const T& M, const T& k) {
   return pow(1.0 + 0.5 * (k - 1.0) * M * M, -k / (k - 1.0));
 }
 
-// Thrust coefficient with the pressure term: Cf = Gamma sqrt(2k/(k-1) (1 - pe_pc^((k-1)/k))) + (pe_pc - pa_pc) eps.
+// Thrust coefficient with the pressure term, Cf = Gamma sqrt(2k/(k-1) (1 - (pe/pc)^((k-1)/k)))
+// + (pe/pc - pa/pc) eps, with the isentropic (pe/pc)^((k-1)/k) = 1 / (1 + (k-1)/2 M^2) at the
+// exit Mach number M (no power function: this runs in every residual) and Gamma = Gamma(k).
 template <class T>
-T thrust_coefficient(const T& k, const T& pe_pc, double eps, const T& pa_pc) {
-  using std::pow; using std::sqrt;
-  return Gamma(k) * sqrt(2.0 * k / (k - 1.0) * (1.0 - pow(pe_pc, (k - 1.0) / k))) + (pe_pc - pa_pc) * eps;
+T thrust_coefficient(const T& k, const T& Gam, const T& M, const T& pe_pc, double eps, const T& pa_pc) {
+  using std::sqrt;
+  T a = 0.5 * (k - 1.0) * M * M;
+  return Gam * sqrt(2.0 * k / (k - 1.0) * (a / (1.0 + a))) + (pe_pc - pa_pc) * eps;
 }
-
 // Supersonic exit Mach number of a nozzle of area ratio eps (plain Newton, for sizing and guesses).
 inline double supersonic_mach(double eps, double k) {
   double M = 2.0 + std::log(eps);

@@ -49,6 +49,7 @@ void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
   plan_ = build_plan(g, sys);
   have_plan_ = true;
   memory_.assign(plan_.loops.size(), LoopMemory{});
+  assign_slope_.clear();
   stats_.assign(plan_.loops.size(), LoopStats{});
   eq_.clear();
   var_.clear();
@@ -84,14 +85,24 @@ NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
   return out;
 }
 
-// No closed form: a single-variable Newton on this one equation with its exact derivative.
+// No closed form: a single-variable Newton on this one equation with its exact derivative
+// (the first step with the derivative of its last solve, as the loops do).
 bool NestedSolver::assign_by_newton(int eq, int var, AlgebraicSystem& sys, double* x) {
+  if (assign_slope_.size() != static_cast<size_t>(sys.size())) assign_slope_.assign(sys.size(), SlopeMemory{});
+  SlopeMemory& mem = assign_slope_[eq];
   for (int k = 0; k < opt_.max_iterations; ++k) {
     double r = sys.residual_one(eq, x);
     ++equation_evals_;
     if (std::abs(r) <= opt_.loop_tolerance) return true;
-    double d = sys.derivative_one(eq, var, x);
-    ++equation_evals_;
+    double d;
+    if (k == 0 && opt_.reuse_derivative && mem.valid) {
+      d = mem.slope;
+    } else {
+      d = sys.derivative_one(eq, var, x);
+      ++equation_evals_;
+      mem.slope = d;
+      mem.valid = std::isfinite(d) && d != 0.0;
+    }
     if (d == 0.0 || !std::isfinite(d) || !std::isfinite(r)) break;
     x[var] = std::clamp(x[var] - r / d, lo_[var], hi_[var]);
   }

@@ -89,6 +89,7 @@ class NestedSolver final : public AlgebraicSolver {
  private:
   std::vector<LoopStats> stats_;
   std::vector<LoopMemory> memory_;
+  std::vector<SlopeMemory> assign_slope_;  // per equation solved by assign_by_newton
   // Counters of the solve in progress.
   long equation_evals_ = 0;
   long step_ = 0;  // solves since the plan was built
