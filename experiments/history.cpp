@@ -1,5 +1,6 @@
 #include "experiments/history.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -19,12 +20,19 @@ void History::write_csv(const std::string& path) const {
   if (!out) throw std::runtime_error(path + ": cannot write");
   for (size_t c = 0; c < columns.size(); ++c) out << (c ? "," : "") << columns[c];
   out << "\n";
-  char buf[32];
+  // std::to_chars writes what "%.9g" writes (in the C locale, whatever the process's), several
+  // times faster than snprintf: the main job's history has some 200 000 numbers.
   const size_t nc = columns.size();
+  std::string text;
+  text.reserve(data.size() * 16);
+  char buf[40];
   for (size_t i = 0; i < data.size(); ++i) {
-    std::snprintf(buf, sizeof buf, "%.9g", data[i]);
-    out << buf << ((i + 1) % nc ? "," : "\n");
+    const auto res = std::to_chars(buf, buf + sizeof buf, data[i], std::chars_format::general, 9);
+    text.append(buf, res.ptr);
+    text.push_back((i + 1) % nc ? ',' : '\n');
   }
+  out << text;
+  if (!out) throw std::runtime_error(path + ": write failed");
 }
 
 namespace {

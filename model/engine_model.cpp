@@ -554,7 +554,7 @@ std::vector<double> EngineModel::design_unknowns() const {
   return x;
 }
 
-double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
+double EngineModel::reference_residual(int i, const double* x, const double* y, const Context& c) const {
   return residual<double>(eqs_[i], PlainX{x, y}, c);
 }
 

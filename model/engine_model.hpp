@@ -76,6 +76,7 @@ struct Mode {
 struct PreparedOp {
   enum Kind : uint8_t {
     Linear,       // x[out] = A + sign * B; A, B each an unknown, a state or a constant (DpDef)
+    LinearUU,     // Linear with A = x[a], B = x[b] (most drops and pressures)
     OrificeDp,    // active: dp from flow m = x[a], area x[b] (b >= 0) or k[0]; else no closed form
     OrificeFlow,  // active: flow from dp = x[a], area as above; inactive: 0
     Divide,       // x[out] = x[a] / k[0]                      (Q = m / rho)
@@ -124,7 +125,7 @@ struct PreparedOp {
 
 // The kinds that assign an unknown, for dispatch by kind (prepared_ops.cpp).
 #define LPESIM_ASSIGN_KINDS(X)                                                                             \
-  X(Linear) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
+  X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
   X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
   X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Spout) X(Ratio) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
@@ -199,8 +200,11 @@ class EngineModel {
   template <class T, class X>
   T residual(const Eq& q, const X& x, const Context& c) const;
 
+  // Residual i, and all of them, through prepared ops (prepared_ops.cpp), bit for bit the
+  // templated residual<double>, which reference_residual evaluates.
   double residual(int i, const double* x, const double* y, const Context& c) const;
   void residuals(const double* x, const double* y, const Context& c, double* r) const;
+  double reference_residual(int i, const double* x, const double* y, const Context& c) const;
   // Solves equation i for unknown var in closed form where the model has one; false otherwise.
   bool solve_for(int i, int var, double* x, const double* y, const Context& c) const;
   // solve_for on eq[k], var[k] in turn up to the first without a closed form; returns how many
@@ -248,8 +252,7 @@ class EngineModel {
   template <PreparedOp::Kind K>
   bool op_value(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s, double& v) const;
   template <PreparedOp::Kind K>
-  void residual_group(const PreparedOp* o, const PreparedOp* end, const double* x, const double* y, const Context& c,
-                      OpScratch& s, double* r) const;
+  double residual_of(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s) const;
   void prepare_residuals();  // res_ops_, res_groups_
   [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;
   [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;
@@ -266,6 +269,7 @@ class EngineModel {
     int begin, end;  // res_ops_[begin, end) are of this kind
   };
   std::vector<OpGroup> res_groups_;
+  std::vector<int> res_pos_;  // equation i's op is res_ops_[res_pos_[i]]
   std::vector<std::string> eq_names_;
   std::vector<int> rate_var_;
   std::vector<uint8_t> network_eq_;

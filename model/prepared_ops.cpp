@@ -28,6 +28,7 @@ PreparedOp EngineModel::prepare(int i, int var) const {
     ref(A, op.a_src, op.a, op.ka);
     ref(B, op.b_src, op.b, op.kb);
     op.sign = sign;
+    if (op.a_src == 0 && op.b_src == 0) op.kind = PreparedOp::LinearUU;
   };
   switch (q.kind) {
     case EqKind::DpDef: {
@@ -204,7 +205,9 @@ template <PreparedOp::Kind K>
 [[gnu::always_inline]] inline bool EngineModel::op_value(const PreparedOp& o, const double* x, const double* y,
                                                          const Context& c, OpScratch& s, double& v) const {
   using P = PreparedOp;
-  if constexpr (K == P::Linear) {
+  if constexpr (K == P::LinearUU) {
+    v = x[o.a] + o.sign * x[o.b];
+  } else if constexpr (K == P::Linear) {
     auto src = [&](uint8_t from, int i, double k) { return from == 0 ? x[i] : from == 1 ? y[i] : k; };
     v = src(o.a_src, o.a, o.ka) + o.sign * src(o.b_src, o.b, o.kb);
   } else if constexpr (K == P::OrificeDp || K == P::OrificeFlow) {
@@ -300,65 +303,64 @@ template <PreparedOp::Kind K>
   return k;
 }
 
-// The residuals of a run of ops of kind K, each (x[out] - value) / scale as its rs says; an op
-// without a form for the mode falls back to the templated residual.
+// The residual of an op of kind K, (x[out] - value) / scale as its rs says; an op without a
+// form for the mode falls back to the templated residual.
 template <PreparedOp::Kind K>
-[[gnu::always_inline]] inline void EngineModel::residual_group(const PreparedOp* o, const PreparedOp* end, const double* x,
-                                                               const double* y, const Context& c, OpScratch& s,
-                                                               double* r) const {
+[[gnu::always_inline]] inline double EngineModel::residual_of(const PreparedOp& o, const double* x, const double* y,
+                                                              const Context& c, OpScratch& s) const {
   using P = PreparedOp;
-  for (; o != end; ++o) {
-    double& ri = r[o->eq];
-    if constexpr (K == P::ROrifice) {  // as residual(): Eqs. 24-26 with the laminar floor
-      if (!s.active[o->comp]) {
-        ri = x[o->a] * (o->ka + o->k[1]) * o->rs;
-      } else {
-        const double a = o->c >= 0 ? x[o->c] : o->k[2];
-        ri = (2.0 * o->k[0] * a * a * x[o->b] - orifice::flow_term(x[o->a], o->k[1])) * o->rs;
-      }
-      continue;
-    } else if constexpr (K == P::RSpout) {  // as residual(): C^2 = 2 W + 1
-      ri = (x[o->a] * x[o->a] - (2.0 * smooth_max(x[o->b], 0.0, 1.0) + 1.0)) * o->rs;
-      continue;
-    } else if constexpr (K == P::RRatio) {
-      ri = (x[o->a] * x[o->b] - x[o->c]) * o->rs;
-      continue;
-    } else if constexpr (K == P::RNodeWet) {
-      if (s.wet[o->comp]) {
-        double v = x[o->a];
-        if (o->b >= 0) v = v - x[o->b];
-        if (o->c >= 0) v = v - x[o->c];
-        ri = v * o->rs;
-        continue;
-      }
-    } else {
-      double v;
-      if (op_value<K>(*o, x, y, c, s, v)) {
-        ri = o->rs > 0 ? (x[o->out] - v) * o->rs : (v - x[o->out]) * -o->rs;
-        continue;
-      }
+  if constexpr (K == P::ROrifice) {  // as residual(): Eqs. 24-26 with the laminar floor
+    if (!s.active[o.comp]) return x[o.a] * (o.ka + o.k[1]) * o.rs;
+    const double a = o.c >= 0 ? x[o.c] : o.k[2];
+    return (2.0 * o.k[0] * a * a * x[o.b] - orifice::flow_term(x[o.a], o.k[1])) * o.rs;
+  } else if constexpr (K == P::RSpout) {  // as residual(): C^2 = 2 W + 1
+    return (x[o.a] * x[o.a] - (2.0 * smooth_max(x[o.b], 0.0, 1.0) + 1.0)) * o.rs;
+  } else if constexpr (K == P::RRatio) {
+    return (x[o.a] * x[o.b] - x[o.c]) * o.rs;
+  } else if constexpr (K == P::RNodeWet) {
+    if (s.wet[o.comp]) {
+      double v = x[o.a];
+      if (o.b >= 0) v = v - x[o.b];
+      if (o.c >= 0) v = v - x[o.c];
+      return v * o.rs;
     }
-    ri = residual(o->eq, x, y, c);
+  } else {
+    double v;
+    if (op_value<K>(o, x, y, c, s, v)) return o.rs > 0 ? (x[o.out] - v) * o.rs : (v - x[o.out]) * -o.rs;
   }
+  return reference_residual(o.eq, x, y, c);
 }
+
+#define LPESIM_RESIDUAL_KINDS(X) LPESIM_ASSIGN_KINDS(X) X(General) X(ROrifice) X(RNodeWet) X(RSpout) X(RRatio)
 
 // Group by group (prepare_residuals sorts the ops by kind): one dispatch per kind.
 [[gnu::flatten]] void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
   OpScratch s(*c.mode);
   const PreparedOp* ops = res_ops_.data();
   for (const OpGroup& g : res_groups_) {
+    const PreparedOp *o = ops + g.begin, *end = ops + g.end;
     switch (g.kind) {
-#define LPESIM_CASE(K) case PreparedOp::K: residual_group<PreparedOp::K>(ops + g.begin, ops + g.end, x, y, c, s, r); break;
-      LPESIM_ASSIGN_KINDS(LPESIM_CASE)
-      LPESIM_CASE(General)
-      LPESIM_CASE(ROrifice)
-      LPESIM_CASE(RNodeWet)
-      LPESIM_CASE(RSpout)
-      LPESIM_CASE(RRatio)
+#define LPESIM_CASE(K) \
+  case PreparedOp::K:  \
+    for (; o != end; ++o) r[o->eq] = residual_of<PreparedOp::K>(*o, x, y, c, s); \
+    break;
+      LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
       case PreparedOp::KindCount: break;
     }
   }
+}
+
+[[gnu::flatten]] double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
+  OpScratch s(*c.mode);
+  const PreparedOp& o = res_ops_[res_pos_[i]];
+  switch (o.kind) {
+#define LPESIM_CASE(K) case PreparedOp::K: return residual_of<PreparedOp::K>(o, x, y, c, s);
+    LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
+#undef LPESIM_CASE
+    case PreparedOp::KindCount: break;
+  }
+  return reference_residual(i, x, y, c);
 }
 
 void EngineModel::link_lookups(PreparedOp* ops, int n) {
@@ -434,9 +436,13 @@ void EngineModel::prepare_residuals() {
   }
   // Grouped by kind (each writes its own r[eq], so the order is free): the dispatch then jumps
   // to the same place many times running, which the branch predictor follows.
-  std::stable_sort(res_ops_.begin(), res_ops_.end(),
-                   [](const PreparedOp& a, const PreparedOp& b) { return a.kind < b.kind; });
+  // Within Defined, by the equation's kind, for the same reason (defined_value switches on it).
+  std::stable_sort(res_ops_.begin(), res_ops_.end(), [&](const PreparedOp& a, const PreparedOp& b) {
+    return a.kind != b.kind ? a.kind < b.kind : eqs_[a.eq].kind < eqs_[b.eq].kind;
+  });
   link_lookups(res_ops_.data(), static_cast<int>(res_ops_.size()));
+  res_pos_.assign(res_ops_.size(), 0);
+  for (int j = 0; j < static_cast<int>(res_ops_.size()); ++j) res_pos_[res_ops_[j].eq] = j;
   res_groups_.clear();
   for (int j = 0; j < static_cast<int>(res_ops_.size()); ++j) {
     if (res_groups_.empty() || res_groups_.back().kind != res_ops_[j].kind) res_groups_.push_back({res_ops_[j].kind, j, j});

@@ -1,5 +1,6 @@
-// The full residual runs through prepared ops (EngineModel::residuals, after every step); the
-// templated residual<double> is the reference. They must agree bit for bit, in every mode the
+// The full residual runs through prepared ops (EngineModel::residuals, after every step), and so
+// does a single one (EngineModel::residual, the loops' closing equations); the templated
+// residual<double> is the reference. They must agree bit for bit, in every mode the
 // start-up passes through and off the solution (negative flows, closed valves, dry nodes).
 #include <gtest/gtest.h>
 
@@ -21,8 +22,8 @@ int mismatches(const model::EngineModel& m, const std::vector<double>& y, const 
   m.residuals(x.data(), y.data(), c, r.data());
   int bad = 0;
   for (int i = 0; i < m.n_unknowns(); ++i) {
-    const double ref = m.residual(i, x.data(), y.data(), c);
-    if (std::memcmp(&ref, &r[i], sizeof ref) != 0) {
+    const double ref = m.reference_residual(i, x.data(), y.data(), c), one = m.residual(i, x.data(), y.data(), c);
+    if (std::memcmp(&ref, &r[i], sizeof ref) != 0 || std::memcmp(&ref, &one, sizeof ref) != 0) {
       if (!bad && first) *first = m.equation_names()[i] + ": " + std::to_string(r[i]) + " vs " + std::to_string(ref);
       ++bad;
     }
