@@ -47,14 +47,15 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   const auto& rate = m.state_rate_var();
   const int ns = m.n_states();
   DelayTable delays(m.delay_sources());
-  if (cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "quadratic")
-    throw solvers::OptionError("--guess must be 'previous', 'extrapolate' or 'quadratic', got '" + cfg.guess + "'");
-  const bool extrapolate = cfg.guess != "previous";
-  const bool quadratic = cfg.guess == "quadratic";
+  if (cfg.guess != "auto" && cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "quadratic")
+    throw solvers::OptionError("--guess must be 'auto', 'previous', 'extrapolate' or 'quadratic', got '" + cfg.guess + "'");
+  const std::string guess = cfg.guess != "auto" ? cfg.guess : nested ? "previous" : "extrapolate";
+  const bool extrapolate = guess != "previous";
+  const bool quadratic = guess == "quadratic";
   std::vector<double> x_prev2 = x;
   std::vector<double> x_prev = x;
   long last_mode_change = 0;
-  model::Mode mode, last_mode;
+  model::Mode mode;
   const long n_steps = std::lround(cfg.t_end_s / cfg.dt_s);
   long next_output = 0;
   const long output_every = std::max(1L, std::lround(cfg.output_interval_s / cfg.dt_s));
@@ -64,12 +65,10 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   for (long k = 0; k <= n_steps; ++k) {
     const double t = k * cfg.dt_s;
     m.apply_limits(y.data());  // the paper's variable limits
-    m.update_mode(y.data(), mode);
-    if (k == 0 || !(mode == last_mode)) {
+    if (m.update_mode(y.data(), mode) || k == 0) {
       if (k > 0) ++s.mode_changes;
       last_mode_change = k;
       if (nested) nested->set_graph(sys.flow_graph(mode), sys);
-      last_mode = mode;
     }
     sys.set_step(y.data(), t, &mode, delays.values_at(t));
     if (quadratic && k >= last_mode_change + 3) {  // through the last three solutions

@@ -19,8 +19,10 @@ struct RunConfig {
   bool progress = false;  // a progress line on stderr (only when it is a terminal)
   // Initial guess of each step for every back end: the previous solution ("previous"), its
   // linear extrapolation from the last two steps ("extrapolate") or the quadratic through the
-  // last three ("quadratic"); never across a mode change.
-  std::string guess = "extrapolate";
+  // last three ("quadratic"); never across a mode change. "auto": "previous" for nested, whose
+  // loops predict their own starts (option predict) and whose other unknowns are assigned, so
+  // an extrapolated guess would be overwritten; "extrapolate" for every other back end.
+  std::string guess = "auto";
   double max_wall_s = 0;  // > 0: the run fails with a located reason once it has taken this long
   // Called after every solved step (before the states are integrated); returning false ends
   // the run there (not a failure). For harnesses and benchmarks that need a step's inputs.

@@ -1,6 +1,6 @@
 // lpesim: the command-line program.
 //   lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S] [--out DIR]
-//                          [--solver-option KEY=VALUE]... [--guess previous|extrapolate] [--max-wall S] [--quiet]
+//                          [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic] [--max-wall S] [--quiet]
 //   lpesim solvers
 // Exit codes: 0 done; 1 the simulation failed (summary.json says when and why); 2 bad input.
 #include <cstdio>
@@ -21,7 +21,7 @@ namespace {
 int usage(const std::string& msg) {
   std::cerr << "lpesim: " << msg << "\n"
             << "usage: lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S]\n"
-            << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess previous|extrapolate]\n"
+            << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic]\n"
             << "                  [--max-wall S] [--quiet]\n"
             << "       lpesim solvers\n";
   return 2;

@@ -11,7 +11,7 @@ struct RunRequest {
   std::string engine_file, solver = "nested", out_dir = "results/run";
   double dt_s = 0, t_end_s = 0, output_interval_s = 0;  // 0: from the input file
   double max_wall_s = 0;                                // 0: no limit
-  std::string guess = "extrapolate";                    // initial guess of each Euler step
+  std::string guess = "auto";                           // initial guess of each Euler step
   std::map<std::string, std::string> cli_options;       // override [solver.NAME] of the file
   bool progress = true;
 };

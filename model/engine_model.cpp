@@ -413,6 +413,9 @@ void EngineModel::build() {
     mode_steps_.push_back({i, e.node_from, e.node_to, e.fill_state, nd_[e.node_to].chamber >= 0});
   }
   for (auto& n : nd_) tank_node_.push_back(n.tank >= 0);
+  for (const ModeStep& st : mode_steps_) if (st.fill_state >= 0) fill_states_.push_back(st.fill_state);
+  for (auto& v : states_) { state_lo_.push_back(v.lower); state_hi_.push_back(v.upper); }
+  for (auto& e : el_) if (e.x_state >= 0) diaphragms_.push_back({e.x_state, e.v_state, e.spec->stabilizer.stroke_m});
   network_eq_.assign(eqs_.size(), 0);
   for (auto& ne : net_.elements) {
     for (int q : {ne.flow_eq, ne.dp_eq, ne.outflow_eq}) if (q >= 0) network_eq_[q] = 1;
@@ -443,9 +446,21 @@ Mode EngineModel::mode_from_states(const double* y) const {
   return m;
 }
 
-void EngineModel::update_mode(const double* y, Mode& m) const {
+bool EngineModel::update_mode(const double* y, Mode& m) const {
+  // The mode is a function of which elements are full (tanks are always wet): while no fill
+  // fraction crosses 1 there is nothing to redo. This runs once per time step.
+  const size_t nf = fill_states_.size();
+  bool same = m.full.size() == nf && m.active.size() == el_.size();
+  m.full.resize(nf);
+  for (size_t i = 0; i < nf; ++i) {
+    const uint8_t f = y[fill_states_[i]] >= 1.0;
+    same = same && m.full[i] == f;
+    m.full[i] = f;
+  }
+  if (same) return false;
   // Every entry is written below (order_ holds every element), so a Mode that is reused from
-  // step to step keeps its storage: this runs once per time step.
+  // step to step keeps its storage.
+  const Mode before = m;
   m.active.resize(el_.size());
   m.filled.resize(el_.size());
   m.wet.resize(nd_.size());
@@ -461,15 +476,15 @@ void EngineModel::update_mode(const double* y, Mode& m) const {
     if (!s.to_chamber) wet[s.to] = f;
   }
   for (size_t c = 0; c < ch_.size(); ++c) m.lit[c] = active[ch_[c].ox_inj] && active[ch_[c].fu_inj];
+  return !(m == before);
 }
 
 void EngineModel::apply_limits(double* y) const {
-  for (size_t k = 0; k < states_.size(); ++k) y[k] = std::clamp(y[k], states_[k].lower, states_[k].upper);
+  for (size_t k = 0; k < state_lo_.size(); ++k) y[k] = std::clamp(y[k], state_lo_[k], state_hi_[k]);
   // A diaphragm at its stop does not keep moving into it.
-  for (auto& e : el_) {
-    if (e.x_state < 0) continue;
-    double x = y[e.x_state], v = y[e.v_state], stroke = e.spec->stabilizer.stroke_m;
-    if ((x <= 0.0 && v < 0.0) || (x >= stroke && v > 0.0)) y[e.v_state] = 0.0;
+  for (const Diaphragm& d : diaphragms_) {
+    const double x = y[d.x_state], v = y[d.v_state];
+    if ((x <= 0.0 && v < 0.0) || (x >= d.stroke && v > 0.0)) y[d.v_state] = 0.0;
   }
 }
 

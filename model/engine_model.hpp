@@ -65,7 +65,11 @@ struct Mode {
   // Per element: a diaphragm held at its open (+1) or closed (-1) stop. Set by integrators
   // that treat the stops as events (the Euler loop projects onto them instead, apply_limits).
   std::vector<int8_t> stop;
-  bool operator==(const Mode&) const = default;
+  // What update_mode computed the rest from: which elements with a fill fraction are full.
+  std::vector<uint8_t> full;
+  bool operator==(const Mode& o) const {
+    return active == o.active && filled == o.filled && wet == o.wet && lit == o.lit && stop == o.stop;
+  }
 };
 
 // One step "solve equation eq for unknown out" of a nested plan, compiled by
@@ -184,7 +188,8 @@ class EngineModel {
   int find_state(const std::string& name) const;
 
   Mode mode_from_states(const double* y) const;
-  void update_mode(const double* y, Mode& m) const;  // same, reusing m's storage
+  // The same, reusing m's storage; true if m changed (false also when m was already current).
+  bool update_mode(const double* y, Mode& m) const;
   // The paper's variable limits, imposed on the states before each step.
   void apply_limits(double* y) const;
   std::vector<double> initial_states() const;
@@ -319,6 +324,14 @@ class EngineModel {
   };
   std::vector<ModeStep> mode_steps_;
   std::vector<uint8_t> tank_node_;  // per node: a tank, so always wet
+  std::vector<int> fill_states_;    // the fill-fraction states, in mode_steps_ order
+  // apply_limits' data, contiguous: state bounds, and each stabilizer's diaphragm.
+  std::vector<double> state_lo_, state_hi_;
+  struct Diaphragm {
+    int x_state, v_state;
+    double stroke;
+  };
+  std::vector<Diaphragm> diaphragms_;
   int w_state_ = -1, u_ = -1, m3_ = -1, p3_ = -1, P_turb_ = -1, TQ_net_ = -1, w_rate_ = -1, of_e_ = -1, isp_e_ = -1;
   double cstar3_ = 0;
   std::vector<int> tank_elems_ox_, tank_elems_fu_;
