@@ -85,7 +85,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
         if (quadratic) x_prev2[i] = x_prev[i];
         x_prev[i] = xi;
       }
-    } else {
+    } else if (extrapolate) {  // too soon after a mode change: only remember
       x_prev2 = x_prev;
       x_prev = x;
     }
