@@ -111,19 +111,32 @@ void EngineDae::events(double t, const double* w, double* g) {
 
 void EngineDae::on_event(double t, double* w) {
   double* x = w + ns_;
-  model::Mode before = mode_;
+  const model::Mode before = mode_;
   for (auto& f : fills_)
     if (w[f.state] >= 1.0 - 1e-9) w[f.state] = 1.0;
-  for (auto& d : diaphragms_) {
-    int8_t& s = mode_.stop[d.elem];
-    const double F = x[d.Fs] - x[d.Fp] - x[d.Fd];
-    if (s && s * F < 0) s = 0;
-    if (!s && w[d.x] <= 1e-12 * d.stroke && F <= 0) { s = -1; w[d.x] = 0; w[d.v] = 0; }
-    if (!s && w[d.x] >= d.stroke * (1 - 1e-12) && F >= 0) { s = +1; w[d.x] = d.stroke; w[d.v] = 0; }
-  }
-  m_.update_mode(w, mode_);
-  if (!(mode_ == before)) {
-    ++mode_changes_;
+  // The re-initialised unknowns move the diaphragm forces, so a stop may have to be released
+  // (or taken) at once: were it left held with its force already reversed, the release root
+  // would start negative and no sign change would ever be seen. Until the mode settles.
+  // A held stop is released once its net force no longer pushes into it: at the release root
+  // that force is zero to rounding (so "reversed" means <= a hair above zero), and a diaphragm
+  // released by this event is not taken again by it.
+  std::vector<uint8_t> released(diaphragms_.size(), 0);
+  for (int pass = 0; pass < 4; ++pass) {
+    const model::Mode prev = mode_;
+    for (size_t i = 0; i < diaphragms_.size(); ++i) {
+      const auto& d = diaphragms_[i];
+      int8_t& s = mode_.stop[d.elem];
+      const double F = x[d.Fs] - x[d.Fp] - x[d.Fd];
+      if (s) {
+        if (s * F <= 1e-9 * (std::abs(x[d.Fp]) + 1.0)) { s = 0; released[i] = 1; }
+        continue;
+      }
+      if (released[i]) continue;
+      if (w[d.x] <= 1e-12 * d.stroke && F <= 0) { s = -1; w[d.x] = 0; w[d.v] = 0; }
+      if (w[d.x] >= d.stroke * (1 - 1e-12) && F >= 0) { s = +1; w[d.x] = d.stroke; w[d.v] = 0; }
+    }
+    m_.update_mode(w, mode_);
+    if (mode_ == prev) break;
     if (nested_reinit_) {
       std::vector<double> guess(x, x + nx_);
       step_context(t, w);
@@ -132,6 +145,7 @@ void EngineDae::on_event(double t, double* w) {
       else ++reinit_failures_;
     }
   }
+  if (!(mode_ == before)) ++mode_changes_;
 }
 
 void EngineDae::on_output(double t, const double* w) {

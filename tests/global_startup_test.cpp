@@ -47,6 +47,29 @@ TEST(GlobalStartup, IdaReachesNestedSteadyState) {
   expect_same_end(h, nested_run(), 0.01);
 }
 
+// The stabilizer's diaphragm slams to its open stop while the lines fill and must come off it
+// once its net force reverses (a root at which that force is zero to rounding): held there,
+// SV8 stops regulating and the engine settles 0.1 % high. At two tolerances, since which
+// side of zero the located root lands on depends on rounding.
+TEST(GlobalStartup, IdaReleasesTheStabilizerFromItsStopAndRegulates) {
+  const auto& m = reference_model();
+  double stroke = 0;
+  for (const auto& e : m.spec().elements)
+    if (e.name == "sv8") stroke = e.stabilizer.stroke_m;
+  ASSERT_GT(stroke, 0);
+  for (const char* rtol : {"1e-6", "1e-8"}) {
+    experiments::RunConfig cfg;
+    cfg.solver = "ida";
+    cfg.options.set("rtol", rtol);
+    experiments::History h;
+    auto s = experiments::run_ida(m, cfg, h);
+    ASSERT_FALSE(s.failed) << rtol << ": " << s.failure_reason;
+    const int last = h.rows() - 1;
+    EXPECT_LT(h.at(last, "sv8.x_m"), 0.9 * stroke) << "rtol " << rtol;
+    expect_same_end(h, nested_run(), 2e-4);
+  }
+}
+
 TEST(GlobalStartup, NewtonWithFullStepsReachesNestedSteadyState) {
   experiments::RunConfig cfg;
   cfg.solver = "newton";
