@@ -1,8 +1,11 @@
 // Speed of the model and of the nested back end (Google Benchmark; quote medians):
 //   one residual evaluation of the whole model, its exact Jacobian, one nested step at the
 //   design point, and the whole nominal 5 s start-up at dt = 1e-4 s.
-// Run: build/lpesim_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Run: bash scripts/bench.sh (pinned to one core, 10 repetitions; writes results/benchmarks.txt)
 #include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <vector>
 
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
@@ -78,7 +81,11 @@ void BM_StartupNested(benchmark::State& st) {
     benchmark::DoNotOptimize(h.data.data());
   }
 }
-BENCHMARK(BM_StartupNested)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+// The machine is shared: besides the median, the fastest repetition (what the code takes when
+// nothing else runs on its core).
+BENCHMARK(BM_StartupNested)->Unit(benchmark::kMillisecond)->MinTime(2.0)->ComputeStatistics("min", [](const std::vector<double>& v) {
+  return *std::min_element(v.begin(), v.end());
+});
 
 }  // namespace
 
