@@ -59,6 +59,9 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   const long n_steps = std::lround(cfg.t_end_s / cfg.dt_s);
   long next_output = 0;
   const long output_every = std::max(1L, std::lround(cfg.output_interval_s / cfg.dt_s));
+  // Every row's storage at once: growing it row by row re-allocates and re-faults fresh pages,
+  // which costs more than the simulation's output itself (and is slow in sandboxed kernels).
+  h.data.reserve(static_cast<size_t>(n_steps / output_every + 2) * (cols.size() + 1));
   const bool show = cfg.progress && isatty(STDERR_FILENO);
   long next_progress = 0;
 
