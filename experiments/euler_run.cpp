@@ -29,6 +29,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   if (info->kind == solvers::BackendKind::Nested) {
     auto n = std::make_unique<solvers::nested::NestedSolver>(solvers::nested::NestedOptions::from(cfg.options));
     nested = n.get();
+    nested->set_timing(false);  // the run is timed as a whole (wall_time_s of the summary)
     solver = std::move(n);
   } else {
     solver = info->make(cfg.options);

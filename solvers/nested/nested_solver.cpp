@@ -206,7 +206,7 @@ bool NestedSolver::run_loop(int loop, AlgebraicSystem& sys, double* x) {
 }
 
 SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
-  auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = timing_ ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
   SolveReport rep;
   if (!have_plan_) {
     rep.reason = "nested: no plan (set_graph was not called)";
@@ -238,7 +238,7 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
     rep.reason = "loops converged but the full residual is " + std::to_string(rep.residual_norm) + " at '" +
                  sys.equation_name(worst) + "'";
   }
-  rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (timing_) rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }
 

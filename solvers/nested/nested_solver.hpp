@@ -34,6 +34,9 @@ class NestedSolver final : public AlgebraicSolver {
   // The network and its current fill state; the plan is rebuilt from it (loop ends move).
   void set_graph(const FlowGraph& g, const AlgebraicSystem& sys);
   const Plan& plan() const { return plan_; }
+  // Whether each solve reads the clock for its report's wall_time_s (two reads, some 4 % of a
+  // step here); a caller that times the whole run turns it off.
+  void set_timing(bool on) { timing_ = on; }
   SolveReport solve(AlgebraicSystem& system, double* x) override;
 
  private:
@@ -95,6 +98,7 @@ class NestedSolver final : public AlgebraicSolver {
   long step_ = 0;  // solves since the plan was built
   int iterations_ = 0;
   std::string failure_;
+  bool timing_ = true;
 };
 
 }  // namespace lpesim::solvers::nested
