@@ -1,9 +1,11 @@
 #include "experiments/euler_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <unistd.h>
 
@@ -19,6 +21,48 @@ std::vector<std::string> history_column_names(const model::EngineModel& m) {
   for (auto& h : m.history_columns()) c.push_back(h.name);
   return c;
 }
+
+namespace {
+
+// The nested loops' work over a run: one entry per distinct loop (a loop's description names
+// its elements and its end, so the same loop in another fill state is another entry), summed
+// over the plans the run went through; written to summary.json under "backend".
+class LoopTally {
+ public:
+  void add(const solvers::nested::NestedSolver& n) {
+    const auto& st = n.loop_stats();
+    for (size_t i = 0; i < st.size(); ++i) {
+      const std::string& d = n.plan().loops[i].description;
+      auto it = std::find_if(e_.begin(), e_.end(), [&](const Entry& e) { return e.description == d; });
+      if (it == e_.end()) it = e_.insert(e_.end(), Entry{d, n.plan().loops[i].depth});
+      it->solves += st[i].solves;
+      it->iterations += st[i].iterations;
+      it->evaluations += st[i].evaluations;
+    }
+    ++plans_;
+  }
+  std::string json() const {
+    std::ostringstream o;
+    o << "\"plans\": " << plans_ << ", \"loops\": [";
+    for (size_t i = 0; i < e_.size(); ++i)
+      o << (i ? ", " : "") << "{\"loop\": \"" << json_escape(e_[i].description) << "\", \"depth\": " << e_[i].depth
+        << ", \"solves\": " << e_[i].solves << ", \"iterations\": " << e_[i].iterations
+        << ", \"evaluations\": " << e_[i].evaluations << "}";
+    o << "]";
+    return o.str();
+  }
+
+ private:
+  struct Entry {
+    std::string description;
+    int depth = 0;
+    long solves = 0, iterations = 0, evaluations = 0;
+  };
+  std::vector<Entry> e_;
+  int plans_ = 0;
+};
+
+}  // namespace
 
 RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History& h) {
   const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
@@ -65,6 +109,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   h.data.reserve(static_cast<size_t>(n_steps / output_every + 2) * (cols.size() + 1));
   const bool show = cfg.progress && isatty(STDERR_FILENO);
   long next_progress = 0;
+  LoopTally tally;
 
   for (long k = 0; k <= n_steps; ++k) {
     const double t = k * cfg.dt_s;
@@ -72,7 +117,10 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     if (m.update_mode(y.data(), mode) || k == 0) {
       if (k > 0) ++s.mode_changes;
       last_mode_change = k;
-      if (nested) nested->set_graph(sys.flow_graph(mode), sys);
+      if (nested) {
+        if (k > 0) tally.add(*nested);
+        nested->set_graph(sys.flow_graph(mode), sys);
+      }
     }
     sys.set_step(y.data(), t, &mode, delays.values_at(t));
     if (quadratic && k >= last_mode_change + 3) {  // through the last three solutions
@@ -133,6 +181,10 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     }
   }
   if (show) std::fprintf(stderr, "\r%60s\r", "");
+  if (nested) {
+    tally.add(*nested);
+    s.extra_json = tally.json();
+  }
   s.converged = !s.failed;
   s.t_end_s = s.failed ? s.failure_t_s : cfg.t_end_s;
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -35,8 +35,7 @@ void History::write_csv(const std::string& path) const {
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 
-namespace {
-std::string esc(const std::string& s) {
+std::string json_escape(const std::string& s) {
   std::string o;
   for (char c : s) {
     if (c == '"' || c == '\\') o += '\\';
@@ -45,6 +44,8 @@ std::string esc(const std::string& s) {
   }
   return o;
 }
+
+namespace {
 std::string num(double v) {
   if (!std::isfinite(v)) return "null";
   char b[32];
@@ -56,7 +57,7 @@ std::string num(double v) {
 std::string RunSummary::to_json() const {
   std::ostringstream o;
   o << "{\n"
-    << "  \"solver\": \"" << esc(solver) << "\",\n"
+    << "  \"solver\": \"" << json_escape(solver) << "\",\n"
     << "  \"converged\": " << (converged ? "true" : "false") << ",\n"
     << "  \"t_end_s\": " << num(t_end_s) << ",\n"
     << "  \"steps\": " << steps << ",\n"
@@ -73,7 +74,7 @@ std::string RunSummary::to_json() const {
   if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";
   if (failed)
     o << "  \"failure\": {\"t_s\": " << num(failure_t_s) << ", \"step\": " << failure_step << ", \"reason\": \""
-      << esc(failure_reason) << "\", \"max_scaled_residual\": " << num(failure_residual) << "}\n";
+      << json_escape(failure_reason) << "\", \"max_scaled_residual\": " << num(failure_residual) << "}\n";
   else
     o << "  \"failure\": null\n";
   o << "}\n";

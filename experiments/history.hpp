@@ -30,4 +30,7 @@ struct RunSummary {
   std::string to_json() const;
 };
 
+// s with quotes, backslashes and newlines escaped, for a JSON string.
+std::string json_escape(const std::string& s);
+
 }  // namespace lpesim::experiments

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <regex>
 
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
@@ -176,4 +177,25 @@ TEST(Startup, LooksLikeARealStart) {
   EXPECT_NEAR(h.at(last, "mdot_fu_pump_kg_s"), h.at(last, "mdot_fu_cc_kg_s") + h.at(last, "mdot_fu_gg_kg_s"), 1e-6);
   EXPECT_NEAR(h.at(last, "power_turbine_W"), h.at(last, "power_ox_pump_W") + h.at(last, "power_fu_pump_W"),
               1e-3 * h.at(last, "power_turbine_W"));
+}
+
+// summary.json's "backend" of a nested run: the work of every loop, summed over the plans the
+// run went through, adding up to the run's nonlinear iterations; and, with each loop started
+// from its predicted trajectory, the 5 s start-up takes fewer loop iterations than steps.
+TEST(Startup, RecordsTheWorkOfEveryLoop) {
+  experiments::RunSummary s;
+  nominal_startup(&s);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  ASSERT_NE(s.extra_json.find("\"loops\": [{\"loop\": \"loop on "), std::string::npos) << s.extra_json;
+  long sum = 0;
+  int loops = 0;
+  const std::regex it("\"iterations\": ([0-9]+)");
+  for (auto m = std::sregex_iterator(s.extra_json.begin(), s.extra_json.end(), it); m != std::sregex_iterator(); ++m) {
+    sum += std::stol((*m)[1]);
+    ++loops;
+  }
+  EXPECT_GE(loops, 6);
+  EXPECT_EQ(sum, s.nonlinear_iterations);
+  EXPECT_NE(s.extra_json.find("\"plans\": " + std::to_string(s.mode_changes + 1)), std::string::npos) << s.extra_json;
+  EXPECT_LT(s.nonlinear_iterations, s.steps);
 }
