@@ -199,3 +199,23 @@ TEST(Startup, RecordsTheWorkOfEveryLoop) {
   EXPECT_NE(s.extra_json.find("\"plans\": " + std::to_string(s.mode_changes + 1)), std::string::npos) << s.extra_json;
   EXPECT_LT(s.nonlinear_iterations, s.steps);
 }
+
+// The paper's plain loops (no trajectory prediction, a fresh forward-difference derivative in
+// every iteration, the previous step's values as the guess) solve the same system: the same
+// end state, many more iterations.
+TEST(Startup, PlainNewtonRaphsonLoopsReachTheSameEndState) {
+  experiments::RunConfig cfg;
+  cfg.options.set("predict", "false");
+  cfg.options.set("reuse_derivative", "false");
+  cfg.guess = "previous";
+  experiments::History h;
+  auto s = experiments::run_euler(lpesim::testing::reference_model(), cfg, h);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  EXPECT_LE(s.max_scaled_residual, 1e-8);
+  experiments::RunSummary d;
+  const auto& ref = nominal_startup(&d);
+  const int a = h.rows() - 1, b = ref.rows() - 1;
+  for (const char* col : {"omega_rad_s", "p_cc_Pa", "p_gg_Pa", "p_ox_pump_out_Pa", "power_turbine_W"})
+    EXPECT_NEAR(h.at(a, col), ref.at(b, col), 1e-6 * std::abs(ref.at(b, col))) << col;
+  EXPECT_GT(s.nonlinear_iterations, 10 * d.nonlinear_iterations);
+}
