@@ -14,7 +14,7 @@ std::vector<OptionDoc> NestedOptions::docs() {
           {"secant", "false", "derivative of each loop: forward difference (false, Newton-Raphson) or secant"},
           {"fd_relative_step", "1e-7", "relative step of the forward-difference derivative"},
           {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (later iterations take a fresh forward difference)"},
-          {"predict", "true", "each loop starts from its solution extrapolated over the last steps (quadratic in time), a nested loop moved by its measured sensitivity to the pressure at its start; false: from the caller's guess"}};
+          {"predict", "true", "each loop starts from its solution extrapolated over the last steps (quadratic in time; it takes successive solves for steps of one size, as the Euler loop makes them, and a new plan starts afresh), a nested loop moved by its measured sensitivity to the pressure at its start; false: from the caller's guess"}};
 }
 
 NestedOptions NestedOptions::from(const OptionMap& m) {
