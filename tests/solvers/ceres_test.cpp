@@ -73,29 +73,13 @@ TEST_P(CeresBackend, InconsistentLinear) {
 
 TEST_P(CeresBackend, WarmStartAtRootCostsOneResidual) {
   auto solver = make();
-  auto s = rosenbrock();
-  std::vector<double> x = {1.0, 1.0};
-  SolveReport rep = solver->solve(s, x.data());
-  note(*solver, rep);
-  EXPECT_TRUE(rep.converged) << rep.brief();
-  EXPECT_EQ(rep.iterations, 0);
-  EXPECT_EQ(rep.residual_evaluations, 1);
-  EXPECT_EQ(rep.jacobian_evaluations, 0);
+  expect_warm_start_at_root_costs_one_residual(*solver);
 }
 
 TEST_P(CeresBackend, ReusedAcrossSystemsAndSteps) {
   auto solver = make();
-  auto a = rosenbrock();
-  auto b = broyden_tridiagonal(10);
-  std::vector<double> xb0(10, -1.0);
-  std::vector<double> rootb = reference_root(b, xb0);
-  expect_root(*solver, a, {-1.2, 1.0}, {1.0, 1.0});
-  expect_root(*solver, b, xb0, rootb);
-  expect_root(*solver, a, {-1.2, 1.0}, {1.0, 1.0});
   // A time-step-like warm start: a small perturbation of the root takes few iterations.
-  std::vector<double> x = rootb;
-  for (double& v : x) v *= 1.001;
-  SolveReport rep = expect_root(*solver, b, x, rootb);
+  SolveReport rep = expect_reuse_across_systems(*solver);
   EXPECT_LE(rep.iterations, 4) << rep.brief();
 }
 

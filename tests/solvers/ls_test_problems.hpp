@@ -295,4 +295,31 @@ inline SolveReport expect_no_root(AlgebraicSolver& solver, LambdaSystem& s, std:
   return rep;
 }
 
+// Started at Rosenbrock's root, a solve takes no iteration: one residual, no Jacobian.
+inline void expect_warm_start_at_root_costs_one_residual(AlgebraicSolver& solver) {
+  auto s = rosenbrock();
+  std::vector<double> x = {1.0, 1.0};
+  SolveReport rep = solver.solve(s, x.data());
+  note(solver, rep);
+  EXPECT_TRUE(rep.converged) << rep.brief();
+  EXPECT_EQ(rep.iterations, 0);
+  EXPECT_EQ(rep.residual_evaluations, 1);
+  EXPECT_EQ(rep.jacobian_evaluations, 0);
+}
+
+// One instance on systems of different sizes in turn, then a time-step-like warm start (the
+// root moved by 0.1 %); returns that last solve's report for the caller's iteration bound.
+inline SolveReport expect_reuse_across_systems(AlgebraicSolver& solver) {
+  auto a = rosenbrock();
+  auto b = broyden_tridiagonal(10);
+  std::vector<double> xb0(10, -1.0);
+  std::vector<double> rootb = reference_root(b, xb0);
+  expect_root(solver, a, {-1.2, 1.0}, {1.0, 1.0});
+  expect_root(solver, b, xb0, rootb);
+  expect_root(solver, a, {-1.2, 1.0}, {1.0, 1.0});
+  std::vector<double> x = rootb;
+  for (double& v : x) v *= 1.001;
+  return expect_root(solver, b, x, rootb);
+}
+
 }  // namespace lpesim::solvers::testing

@@ -2,164 +2,18 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <initializer_list>
-#include <map>
-#include <memory>
-#include <ostream>
-#include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
-#include "solvers/registry.hpp"
-// GCC 12 at -O2 and above reports a false -Wrestrict inside std::string's operator+ (GCC bug
-// 105651) for test_problems.hpp's "x" + std::to_string(i), depending on what else this file
-// inlines.
-#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ == 12
-#pragma GCC diagnostic ignored "-Wrestrict"
-#endif
-#include "test_problems.hpp"
+#include "algebraic_backend_suite.hpp"
 
 using namespace lpesim::solvers;
 using namespace lpesim::solvers::testing;
 
 namespace {
 
-// OptionMap's constructor is ambiguous for a single brace-enclosed pair.
-OptionMap opts(std::initializer_list<std::pair<const std::string, std::string>> kv) {
-  return OptionMap(std::map<std::string, std::string>(kv));
-}
-
-// The start-up's difficulty in three unknowns x = (W [J/kg], C [m/s], P [W/kg]):
-//   r0 = (W - a) / 1e8               the expansion work jumps to a = 250 J/kg (weighted lightly,
-//                                    like a balance scaled by a large design energy)
-//   r1 = (C^2 - 2 W - 1) / s^2       spouting velocity, s = 1400 m/s
-//   r2 = (P - 10 C) / 1e4            a power proportional to C, coupled to the others through C
-// from W = 0, C = 1, P = 10 (the previous step's solution before the gas expands). The root is
-// W = a, C = sqrt(2 a + 1) ~ 22.4. The Newton step from below overshoots C to 251, where r1 is
-// 1e4 times the starting |r|: Armijo on 0.5|r|^2 accepts only small steps, while the
-// simplified Newton corrections (the natural level) still contract.
-class StartUp : public TestSystem {
- public:
-  static constexpr double a = 250.0, s = 1400.0;
-  double w_weight = 1e8;  // r0's divisor
-  StartUp() {
-    set_structure({{0}, {0, 1}, {1, 2}}, {1e6, 1400.0, 1.4e4});
-    start = {0.0, 1.0, 10.0};
-    const double c = std::sqrt(2.0 * a + 1.0);
-    root = {a, c, 10.0 * c};
-  }
-
- protected:
-  void eval_residual(const double* x, double* r) override {
-    r[0] = (x[0] - a) / w_weight;
-    r[1] = (x[1] * x[1] - 2.0 * x[0] - 1.0) / (s * s);
-    r[2] = (x[2] - 10.0 * x[1]) / 1e4;
-  }
-  void eval_jacobian(const double* x, double* v) override {
-    v[0] = 1.0 / w_weight;
-    v[1] = -2.0 / (s * s);
-    v[2] = 2.0 * x[1] / (s * s);
-    v[3] = -10.0 / 1e4;
-    v[4] = 1.0 / 1e4;
-  }
-};
-
-struct Case {
-  std::string label, backend;
-  std::map<std::string, std::string> options;
-  int warm_iterations = 6;  // cap per warm-started step of a slowly moving root
-};
-void PrintTo(const Case& c, std::ostream* os) { *os << c.label; }
-
-std::unique_ptr<AlgebraicSolver> make(const Case& c) {
-  const BackendInfo* b = find_backend(c.backend);
-  if (!b || !b->make) return nullptr;
-  return b->make(OptionMap(c.options));
-}
-
-class NewtonType : public ::testing::TestWithParam<Case> {
- protected:
-  void SetUp() override {
-    solver = make(GetParam());
-    ASSERT_NE(solver, nullptr) << "no algebraic back end named " << GetParam().backend;
-  }
-  std::unique_ptr<AlgebraicSolver> solver;
-};
-
-TEST_P(NewtonType, SolvesRosenbrock) {
-  Rosenbrock p;
-  EXPECT_EQ(solves_to(*solver, p, p.root), "");
-}
-
-TEST_P(NewtonType, SolvesPhysicalChainInScaledUnknowns) {
-  PhysicalChain p;
-  EXPECT_EQ(solves_to(*solver, p, p.root), "");
-}
-
-TEST_P(NewtonType, SolvesBroydenTridiagonalToReferenceRoot) {
-  BroydenTridiagonal ref_problem;
-  std::vector<double> ref = reference_root(ref_problem);
-  ASSERT_FALSE(ref.empty());
-  ASSERT_LE(ref_problem.residual_norm(ref.data()), 1e-12);
-  BroydenTridiagonal p;
-  EXPECT_EQ(solves_to(*solver, p, ref), "");
-}
-
-TEST_P(NewtonType, ReportsNoRealRootAsFailure) {
-  NoRealRoot p;
-  EXPECT_EQ(fails_honestly(*solver, p), "");
-}
-
-// At x0 = 0 the Jacobian of NoRealRoot is singular: a failure to report, not to crash on.
-TEST_P(NewtonType, ReportsSingularJacobianAsFailure) {
-  NoRealRoot p;
-  Outcome o = run(*solver, p, {0.0, 0.0});
-  EXPECT_FALSE(o.report.converged);
-  EXPECT_EQ(report_problems(o, p), "");
-}
-
-TEST_P(NewtonType, ReportsNonFiniteStartPoint) {
-  PhysicalChain p;
-  std::vector<double> x0 = p.start;
-  x0[3] = -1.0;  // sqrt of a negative temperature
-  Outcome o = run(*solver, p, x0);
-  EXPECT_FALSE(o.report.converged);
-  EXPECT_EQ(report_problems(o, p), "");
-  EXPECT_NE(o.report.reason.find("not finite"), std::string::npos) << o.report.reason;
-}
-
-// One instance across systems of different sizes, and warm starts as in a time loop.
-TEST_P(NewtonType, ReusesOneInstanceAcrossSystemsAndWarmStarts) {
-  Rosenbrock a;
-  BroydenTridiagonal b;
-  EXPECT_EQ(solves_to(*solver, a, a.root), "");
-  Outcome ob = run(*solver, b);
-  EXPECT_TRUE(ob.report.converged) << ob.report.reason;
-  EXPECT_EQ(solves_to(*solver, a, a.root), "");
-
-  Outcome again = run(*solver, b, ob.x);
-  EXPECT_TRUE(again.report.converged);
-  EXPECT_EQ(again.report.iterations, 0);
-  EXPECT_EQ(again.report.jacobian_evaluations, 0);
-  EXPECT_EQ(report_problems(again, b), "");
-
-  PhysicalChain c;
-  std::vector<double> x = c.start;
-  for (int step = 0; step <= 200; ++step) {
-    c.p_in = 5.0e6 + 5.0e3 * step;
-    Outcome o = run(*solver, c, x);
-    ASSERT_TRUE(o.report.converged) << "step " << step << ": " << o.report.reason;
-    ASSERT_EQ(report_problems(o, c), "") << "step " << step;
-    if (step > 0) {
-      EXPECT_LE(o.report.iterations, GetParam().warm_iterations) << "step " << step;
-    }
-    x = o.x;
-  }
-}
-
 INSTANTIATE_TEST_SUITE_P(
-    Backends, NewtonType,
+    Newton, AlgebraicBackend,
     ::testing::Values(Case{"newton", "newton", {}}, Case{"newton_armijo", "newton", {{"line_search", "armijo"}}},
                       Case{"newton_none", "newton", {{"line_search", "none"}}},
                       Case{"newton_full_steps", "newton", {{"line_search", "false"}}},
@@ -170,12 +24,6 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"broyden_reuse", "broyden", {{"reuse_jacobian_across_solves", "true"}}},
                       Case{"broyden_few_updates", "broyden", {{"max_updates", "2"}}}),
     [](const ::testing::TestParamInfo<Case>& i) { return i.param.label; });
-
-const BackendInfo& info(const std::string& name) {
-  const BackendInfo* b = find_backend(name);
-  if (!b) throw std::runtime_error("no back end " + name);
-  return *b;
-}
 
 TEST(NewtonBackends, AreRegisteredWithDocumentedOptions) {
   for (const char* name : {"newton", "broyden"}) {

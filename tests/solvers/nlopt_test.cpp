@@ -63,28 +63,12 @@ TEST_P(NloptBackend, InconsistentLinear) {
 
 TEST_P(NloptBackend, WarmStartAtRootCostsOneResidual) {
   auto solver = make();
-  auto s = rosenbrock();
-  std::vector<double> x = {1.0, 1.0};
-  SolveReport rep = solver->solve(s, x.data());
-  note(*solver, rep);
-  EXPECT_TRUE(rep.converged) << rep.brief();
-  EXPECT_EQ(rep.iterations, 0);
-  EXPECT_EQ(rep.residual_evaluations, 1);
-  EXPECT_EQ(rep.jacobian_evaluations, 0);
+  expect_warm_start_at_root_costs_one_residual(*solver);
 }
 
 TEST_P(NloptBackend, ReusedAcrossSystems) {
   auto solver = make();
-  auto a = rosenbrock();
-  auto b = broyden_tridiagonal(10);
-  std::vector<double> xb0(10, -1.0);
-  std::vector<double> rootb = reference_root(b, xb0);
-  expect_root(*solver, a, {-1.2, 1.0}, {1.0, 1.0});
-  expect_root(*solver, b, xb0, rootb);
-  expect_root(*solver, a, {-1.2, 1.0}, {1.0, 1.0});
-  std::vector<double> x = rootb;
-  for (double& v : x) v *= 1.001;
-  expect_root(*solver, b, x, rootb);
+  expect_reuse_across_systems(*solver);
 }
 
 TEST_P(NloptBackend, RespectsBounds) {
