@@ -40,4 +40,15 @@ double max_norm(const double* r, int n) {
   return std::isnan(sum) ? std::numeric_limits<double>::quiet_NaN() : m;
 }
 
+std::string SparsityPattern::problem(int n) const {
+  if (rows != n || cols != n) return "sparsity pattern is not " + std::to_string(n) + " x " + std::to_string(n);
+  if (static_cast<int>(row_ptr.size()) != n + 1 || row_ptr[0] != 0 || row_ptr[n] != nnz())
+    return "sparsity pattern: malformed row_ptr";
+  for (int i = 0; i < n; ++i)
+    if (row_ptr[i + 1] < row_ptr[i]) return "sparsity pattern: decreasing row_ptr";
+  for (int c : col)
+    if (c < 0 || c >= n) return "sparsity pattern: column index out of range";
+  return "";
+}
+
 }  // namespace lpesim::solvers

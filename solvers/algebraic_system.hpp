@@ -13,6 +13,8 @@ struct SparsityPattern {
   int rows = 0, cols = 0;
   std::vector<int> row_ptr, col;
   int nnz() const { return static_cast<int>(col.size()); }
+  // What makes this not a well-formed n x n CSR pattern, or "" (algebraic_solver.cpp).
+  std::string problem(int n) const;
 };
 
 class AlgebraicSystem {

@@ -1,5 +1,6 @@
 #include "solvers/options.hpp"
 
+#include <cmath>
 #include <cstdlib>
 
 namespace lpesim::solvers {
@@ -46,6 +47,30 @@ bool OptionMap::get_bool(const std::string& k, bool def) const {
 std::string OptionMap::get_string(const std::string& k, const std::string& def) const {
   auto it = kv_.find(k);
   return it == kv_.end() ? def : it->second;
+}
+
+double positive_option(const OptionMap& o, const std::string& k, double def) {
+  const double v = o.get_double(k, def);
+  if (!(v > 0.0) || !std::isfinite(v)) throw OptionError("option '" + k + "': must be a positive number");
+  return v;
+}
+
+double nonnegative_option(const OptionMap& o, const std::string& k, double def) {
+  const double v = o.get_double(k, def);
+  if (!(v >= 0.0) || !std::isfinite(v)) throw OptionError("option '" + k + "': must be a non-negative number");
+  return v;
+}
+
+double fraction_option(const OptionMap& o, const std::string& k, double def) {
+  const double v = o.get_double(k, def);
+  if (!(v > 0.0 && v < 1.0)) throw OptionError("option '" + k + "': must be in (0, 1)");
+  return v;
+}
+
+int count_option(const OptionMap& o, const std::string& k, int def, int min) {
+  const int v = o.get_int(k, def);
+  if (v < min) throw OptionError("option '" + k + "': must be an integer >= " + std::to_string(min));
+  return v;
 }
 
 }  // namespace lpesim::solvers

@@ -35,4 +35,10 @@ class OptionMap {
   std::map<std::string, std::string> kv_;
 };
 
+// Readers for values an algorithm cannot do without: each throws OptionError naming the key.
+double positive_option(const OptionMap& o, const std::string& k, double def);     // > 0, finite
+double nonnegative_option(const OptionMap& o, const std::string& k, double def);  // >= 0, finite
+double fraction_option(const OptionMap& o, const std::string& k, double def);     // in (0, 1)
+int count_option(const OptionMap& o, const std::string& k, int def, int min);      // >= min
+
 }  // namespace lpesim::solvers

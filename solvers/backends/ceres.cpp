@@ -228,7 +228,7 @@ BackendInfo ceres_info(bool dogleg) {
     opts.check_known(name, docs);
     CeresConfig c;
     c.name = name;
-    c.tolerance = lsq::checked_positive(opts, "tolerance", 1e-8);
+    c.tolerance = positive_option(opts, "tolerance", 1e-8);
     ceres::Solver::Options& o = c.options;
     o.minimizer_type = ceres::TRUST_REGION;
     o.trust_region_strategy_type = dogleg ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
@@ -237,11 +237,11 @@ BackendInfo ceres_info(bool dogleg) {
       if (!ceres::StringToDoglegType(t, &o.dogleg_type))
         throw OptionError("option 'dogleg_type': '" + t + "' is not traditional_dogleg or subspace_dogleg");
     }
-    o.max_num_iterations = lsq::checked_count(opts, "max_iterations", 50, 1);
-    o.function_tolerance = lsq::checked_nonnegative(opts, "function_tolerance", 1e-14);
-    o.gradient_tolerance = lsq::checked_nonnegative(opts, "gradient_tolerance", 1e-14);
-    o.parameter_tolerance = lsq::checked_nonnegative(opts, "parameter_tolerance", 1e-14);
-    o.initial_trust_region_radius = lsq::checked_positive(opts, "initial_trust_region_radius", 1e4);
+    o.max_num_iterations = count_option(opts, "max_iterations", 50, 1);
+    o.function_tolerance = nonnegative_option(opts, "function_tolerance", 1e-14);
+    o.gradient_tolerance = nonnegative_option(opts, "gradient_tolerance", 1e-14);
+    o.parameter_tolerance = nonnegative_option(opts, "parameter_tolerance", 1e-14);
+    o.initial_trust_region_radius = positive_option(opts, "initial_trust_region_radius", 1e4);
     o.logging_type = ceres::SILENT;
     o.minimizer_progress_to_stdout = false;
     o.num_threads = 1;

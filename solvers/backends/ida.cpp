@@ -66,11 +66,9 @@ struct Settings {
 Settings read_settings(const OptionMap& o) {
   o.check_known("ida", ida_option_docs());
   Settings s{};
-  s.rtol = o.get_double("rtol", 1e-6);
-  s.atol = o.get_double("atol", 1e-8);
-  if (!(s.rtol > 0) || !std::isfinite(s.rtol)) throw OptionError("option 'rtol': must be a positive number");
+  s.rtol = positive_option(o, "rtol", 1e-6);
   // atol = 0 would make the error weight of a component that is exactly 0 infinite (IDA_BAD_EWT).
-  if (!(s.atol > 0) || !std::isfinite(s.atol)) throw OptionError("option 'atol': must be a positive number");
+  s.atol = positive_option(o, "atol", 1e-8);
   std::string ls = o.get_string("linear_solver", "klu");
   if (ls != "klu" && ls != "dense") throw OptionError("option 'linear_solver': expected klu or dense, got '" + ls + "'");
   s.dense = ls == "dense";

@@ -484,8 +484,8 @@ OptionDoc linear_solver_doc() {
 }
 
 void read_common(const OptionMap& o, KinsolConfig& c) {
-  c.tolerance = nwt::positive_option(o, "tolerance", 1e-8);
-  c.max_iterations = nwt::count_option(o, "max_iterations", 50, 1);
+  c.tolerance = positive_option(o, "tolerance", 1e-8);
+  c.max_iterations = count_option(o, "max_iterations", 50, 1);
   const std::string ls = o.get_string("linear_solver", "klu");
   if (ls != "klu" && ls != "dense") throw OptionError("option 'linear_solver': must be klu or dense, not '" + ls + "'");
   c.klu = ls == "klu";
@@ -525,7 +525,7 @@ std::vector<BackendInfo> kinsol_backends() {
                      "linesearch: KIN_LINESEARCH as shipped (backtracking on 0.5|F|^2); none: KIN_NONE, full Newton "
                      "steps (a step to a non-finite residual is still halved by KINSOL)"}},
                    [](const OptionMap& o, KinsolConfig& c) {
-                     c.max_setup_calls = nwt::count_option(o, "max_setup_calls", 10, 1);
+                     c.max_setup_calls = count_option(o, "max_setup_calls", 10, 1);
                      const std::string st = o.get_string("strategy", "linesearch");
                      if (st != "linesearch" && st != "none")
                        throw OptionError("option 'strategy': must be linesearch or none, not '" + st + "'");
@@ -541,8 +541,8 @@ std::vector<BackendInfo> kinsol_backends() {
                     {"anderson_depth", "5", "KINSetMAA: stored iterate differences (capped at the system size; 0 = plain fixed point)"},
                     {"damping", "1.0", "KINSetDamping and KINSetDampingAA: beta in (0, 1], 1 = undamped"}},
                    [](const OptionMap& o, KinsolConfig& c) {
-                     c.anderson_depth = nwt::count_option(o, "anderson_depth", 5, 0);
-                     c.damping = nwt::positive_option(o, "damping", 1.0);
+                     c.anderson_depth = count_option(o, "anderson_depth", 5, 0);
+                     c.damping = positive_option(o, "damping", 1.0);
                      if (c.damping > 1.0) throw OptionError("option 'damping': must be in (0, 1]");
                    },
                    Strategy::FixedPoint));

@@ -140,13 +140,13 @@ std::vector<BackendInfo> minpack_backends() {
   b.make = [docs](const OptionMap& opts) -> std::unique_ptr<AlgebraicSolver> {
     opts.check_known("minpack-hybrj", docs);
     MinpackConfig c;
-    c.tolerance = lsq::checked_positive(opts, "tolerance", 1e-8);
-    c.max_iterations = lsq::checked_count(opts, "max_iterations", 50, 1);
-    c.maxfev = lsq::checked_count(opts, "maxfev", 0, 0);
-    c.xtol = lsq::checked_nonnegative(opts, "xtol", 1e-10);
+    c.tolerance = positive_option(opts, "tolerance", 1e-8);
+    c.max_iterations = count_option(opts, "max_iterations", 50, 1);
+    c.maxfev = count_option(opts, "maxfev", 0, 0);
+    c.xtol = nonnegative_option(opts, "xtol", 1e-10);
     c.mode = opts.get_int("mode", 2);
     if (c.mode != 1 && c.mode != 2) throw OptionError("option 'mode': must be 1 or 2");
-    c.factor = lsq::checked_positive(opts, "factor", 100.0);
+    c.factor = positive_option(opts, "factor", 100.0);
     return std::make_unique<MinpackSolver>(std::move(c));
   };
   return {b};

@@ -634,8 +634,8 @@ LineSearchOptions read_line_search(const OptionMap& o) {
     }
     ls.kind = old ? Globalisation::Armijo : Globalisation::None;
   }
-  ls.armijo = nwt::fraction_option(o, "armijo", 1e-4);
-  ls.min_step = nwt::fraction_option(o, "min_step", 1e-8);
+  ls.armijo = fraction_option(o, "armijo", 1e-4);
+  ls.min_step = fraction_option(o, "min_step", 1e-8);
   return ls;
 }
 
@@ -673,8 +673,8 @@ std::vector<BackendInfo> newton_backends() {
     b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
       o.check_known("newton", docs);
       NewtonConfig c;
-      c.tolerance = nwt::positive_option(o, "tolerance", 1e-8);
-      c.max_iterations = nwt::count_option(o, "max_iterations", 50, 1);
+      c.tolerance = positive_option(o, "tolerance", 1e-8);
+      c.max_iterations = count_option(o, "max_iterations", 50, 1);
       c.ls = read_line_search(o);
       return std::make_unique<NewtonSolver>(c);
     };
@@ -691,12 +691,12 @@ std::vector<BackendInfo> newton_backends() {
     b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
       o.check_known("broyden", docs);
       BroydenConfig c;
-      c.tolerance = nwt::positive_option(o, "tolerance", 1e-8);
-      c.max_iterations = nwt::count_option(o, "max_iterations", 50, 1);
+      c.tolerance = positive_option(o, "tolerance", 1e-8);
+      c.max_iterations = count_option(o, "max_iterations", 50, 1);
       c.ls = read_line_search(o);
       c.jacobian_on_failure = o.get_bool("jacobian_on_failure", true);
       c.reuse_jacobian_across_solves = o.get_bool("reuse_jacobian_across_solves", false);
-      c.max_updates = nwt::count_option(o, "max_updates", 30, 1);
+      c.max_updates = count_option(o, "max_updates", 30, 1);
       return std::make_unique<BroydenSolver>(c);
     };
     v.push_back(std::move(b));

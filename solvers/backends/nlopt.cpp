@@ -199,11 +199,11 @@ BackendInfo nlopt_info(const Variant& v) {
     c.name = name;
     c.algorithm = var.algorithm;
     c.uses_gradient = var.uses_gradient;
-    c.tolerance = lsq::checked_positive(opts, "tolerance", 1e-8);
-    c.max_evaluations = lsq::checked_count(opts, "max_iterations", var.default_max, 1);
-    c.xtol_rel = lsq::checked_nonnegative(opts, "xtol_rel", 1e-12);
-    c.ftol_rel = lsq::checked_nonnegative(opts, "ftol_rel", 1e-14);
-    if (!var.uses_gradient) c.initial_step = lsq::checked_positive(opts, "initial_step", 0.1);
+    c.tolerance = positive_option(opts, "tolerance", 1e-8);
+    c.max_evaluations = count_option(opts, "max_iterations", var.default_max, 1);
+    c.xtol_rel = nonnegative_option(opts, "xtol_rel", 1e-12);
+    c.ftol_rel = nonnegative_option(opts, "ftol_rel", 1e-14);
+    if (!var.uses_gradient) c.initial_step = positive_option(opts, "initial_step", 0.1);
     return std::make_unique<NloptSolver>(std::move(c));
   };
   return b;

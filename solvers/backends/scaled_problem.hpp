@@ -34,24 +34,6 @@ inline OptionDoc tolerance_doc() {
           "(checked by the adapter, whatever the library reports)"};
 }
 
-inline double checked_positive(const OptionMap& opts, const std::string& key, double def) {
-  double v = opts.get_double(key, def);
-  if (!(v > 0.0) || !std::isfinite(v)) throw OptionError("option '" + key + "': must be a positive number");
-  return v;
-}
-
-inline double checked_nonnegative(const OptionMap& opts, const std::string& key, double def) {
-  double v = opts.get_double(key, def);
-  if (!(v >= 0.0) || !std::isfinite(v)) throw OptionError("option '" + key + "': must be a non-negative number");
-  return v;
-}
-
-inline int checked_count(const OptionMap& opts, const std::string& key, int def, int min) {
-  int v = opts.get_int(key, def);
-  if (v < min) throw OptionError("option '" + key + "': must be an integer >= " + std::to_string(min));
-  return v;
-}
-
 class ScaledProblem {
  public:
   enum class Bind { Same, Rebuilt, Invalid };
@@ -198,13 +180,7 @@ class ScaledProblem {
     const SparsityPattern& p = pattern_;
     const int n = n_;
     if (n <= 0) return "empty system";
-    if (p.rows != n || p.cols != n) return "sparsity pattern is not " + std::to_string(n) + " x " + std::to_string(n);
-    if (static_cast<int>(p.row_ptr.size()) != n + 1 || p.row_ptr[0] != 0 || p.row_ptr[n] != p.nnz())
-      return "sparsity pattern: malformed row_ptr";
-    for (int i = 0; i < n; ++i)
-      if (p.row_ptr[i + 1] < p.row_ptr[i]) return "sparsity pattern: decreasing row_ptr";
-    for (int c : p.col)
-      if (c < 0 || c >= n) return "sparsity pattern: column index out of range";
+    if (std::string e = p.problem(n); !e.empty()) return e;
     if (static_cast<int>(scales_.size()) != n) return "variable_scales has the wrong size";
     for (double s : scales_)
       if (!(s > 0.0) || !std::isfinite(s)) return "variable_scales must be positive and finite";

@@ -27,23 +27,6 @@ inline bool all_finite(const double* v, int n) {
   return true;
 }
 
-// Option readers that reject values the algorithms cannot use, naming the key.
-inline double positive_option(const OptionMap& o, const std::string& k, double def) {
-  double v = o.get_double(k, def);
-  if (!(v > 0.0) || !std::isfinite(v)) throw OptionError("option '" + k + "': must be a positive number");
-  return v;
-}
-inline double fraction_option(const OptionMap& o, const std::string& k, double def) {
-  double v = o.get_double(k, def);
-  if (!(v > 0.0 && v < 1.0)) throw OptionError("option '" + k + "': must be in (0, 1)");
-  return v;
-}
-inline int count_option(const OptionMap& o, const std::string& k, int def, int min) {
-  int v = o.get_int(k, def);
-  if (v < min) throw OptionError("option '" + k + "': must be an integer >= " + std::to_string(min));
-  return v;
-}
-
 inline OptionDoc tolerance_doc() {
   return {"tolerance", "1e-8",
           "converged iff the max-norm of the scaled residual at the returned point is <= this "
@@ -148,13 +131,7 @@ class ScaledUnknowns {
     const SparsityPattern& p = pattern_;
     const int n = n_;
     if (n <= 0) return "empty system";
-    if (p.rows != n || p.cols != n) return "sparsity pattern is not " + std::to_string(n) + " x " + std::to_string(n);
-    if (static_cast<int>(p.row_ptr.size()) != n + 1 || p.row_ptr[0] != 0 || p.row_ptr[n] != p.nnz())
-      return "sparsity pattern: malformed row_ptr";
-    for (int i = 0; i < n; ++i)
-      if (p.row_ptr[i + 1] < p.row_ptr[i]) return "sparsity pattern: decreasing row_ptr";
-    for (int c : p.col)
-      if (c < 0 || c >= n) return "sparsity pattern: column index out of range";
+    if (std::string e = p.problem(n); !e.empty()) return e;
     std::vector<int> seen(n, -1);
     for (int i = 0; i < n; ++i)
       for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) {
