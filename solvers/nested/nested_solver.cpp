@@ -49,7 +49,7 @@ void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
   plan_ = build_plan(g, sys);
   have_plan_ = true;
   memory_.assign(plan_.loops.size(), LoopMemory{});
-  assign_slope_.clear();
+  assign_slope_.assign(sys.size(), SlopeMemory{});
   stats_.assign(plan_.loops.size(), LoopStats{});
   eq_.clear();
   var_.clear();
@@ -88,7 +88,6 @@ NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
 // No closed form: a single-variable Newton on this one equation with its exact derivative
 // (the first step with the derivative of its last solve, as the loops do).
 bool NestedSolver::assign_by_newton(int eq, int var, AlgebraicSystem& sys, double* x) {
-  if (assign_slope_.size() != static_cast<size_t>(sys.size())) assign_slope_.assign(sys.size(), SlopeMemory{});
   SlopeMemory& mem = assign_slope_[eq];
   for (int k = 0; k < opt_.max_iterations; ++k) {
     double r = sys.residual_one(eq, x);
