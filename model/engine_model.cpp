@@ -532,7 +532,7 @@ std::vector<double> EngineModel::initial_unknowns() const {
   for (auto& c : ch_) if (c.Me >= 0) x[c.Me] = vars_[c.Me].scale;
   Mode md = mode_from_states(y.data());
   Context c{&md, 0.0, nullptr};
-  std::vector<double> zeros(delays_.size() + 2 * ch_.size(), 0.0);
+  std::vector<double> zeros(delays_.size(), 0.0);
   c.delayed = zeros.data();
   sweep(*this, x.data(), y.data(), c);
   return x;
@@ -559,11 +559,8 @@ std::vector<double> EngineModel::design_unknowns() const {
   for (auto& n : nd_) if (n.p_var >= 0) x[n.p_var] = spec_.design_node_pressure.at(n.name);
   for (auto& c : ch_) if (c.Me >= 0) x[c.Me] = gas::supersonic_mach(c.spec->area_ratio, table_.at(c.spec->design_pressure_Pa, c.spec->design_of).gamma * c.spec->corr_gamma);
   Mode md = mode_from_states(y.data());
-  std::vector<double> delayed(2 * ch_.size(), 0.0);
-  for (size_t ci = 0; ci < ch_.size(); ++ci) {
-    delayed[2 * ci] = el_[ch_[ci].ox_inj].spec->design_flow_kg_s;
-    delayed[2 * ci + 1] = el_[ch_[ci].fu_inj].spec->design_flow_kg_s;
-  }
+  std::vector<double> delayed(delays_.size());  // at steady state the past equals the present
+  for (size_t k = 0; k < delays_.size(); ++k) delayed[k] = x[delays_[k].var];
   Context c{&md, design_time(), delayed.data()};
   sweep(*this, x.data(), y.data(), c);
   return x;

@@ -17,7 +17,7 @@ TEST_P(BackendOnEngine, FindsTheDesignPointOrReportsFailure) {
   const auto* info = solvers::find_backend(GetParam());
   ASSERT_NE(info, nullptr);
   auto solver = info->make(solvers::OptionMap());
-  std::vector<double> y = m.design_states(), exact = m.design_unknowns(), delayed(4, 0.0);
+  std::vector<double> y = m.design_states(), exact = m.design_unknowns(), delayed(m.delay_sources().size(), 0.0);
   model::Mode mode = m.mode_from_states(y.data());
   experiments::EngineStepSystem sys(m);
   sys.set_step(y.data(), m.design_time(), &mode, delayed.data());
@@ -58,7 +58,7 @@ TEST(BackendOnEngine, NewtonTypeBackEndsConvergeAtTheDesignPoint) {
   const auto& m = lpesim::testing::reference_model();
   for (const char* name : {"newton", "kinsol", "minpack-hybrj"}) {
     auto solver = solvers::find_backend(name)->make(solvers::OptionMap());
-    std::vector<double> y = m.design_states(), x = m.design_unknowns(), delayed(4, 0.0);
+    std::vector<double> y = m.design_states(), x = m.design_unknowns(), delayed(m.delay_sources().size(), 0.0);
     model::Mode mode = m.mode_from_states(y.data());
     experiments::EngineStepSystem sys(m);
     sys.set_step(y.data(), m.design_time(), &mode, delayed.data());

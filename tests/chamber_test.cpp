@@ -10,7 +10,7 @@ using namespace lpesim;
 
 TEST(Chamber, PressureStepResponseHasTheTimeConstantOfEq23) {
   const auto& m = lpesim::testing::reference_model();
-  std::vector<double> x = m.design_unknowns(), y = m.design_states(), delayed(4, 0.0);
+  std::vector<double> x = m.design_unknowns(), y = m.design_states(), delayed(m.delay_sources().size(), 0.0);
   model::Mode mode = m.mode_from_states(y.data());
   const int p = m.find_state("cc.p_Pa");
   const int mox = m.find_unknown("cc_ox_inj.mdot_in_kg_s"), mfu = m.find_unknown("cc_fu_inj.mdot_in_kg_s");

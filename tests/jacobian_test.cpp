@@ -13,7 +13,7 @@ using namespace lpesim;
 namespace {
 void check_jacobian(const model::EngineModel& m, std::vector<double> y, std::vector<double> x, double t) {
   experiments::EngineStepSystem sys(m);
-  std::vector<double> delayed(4, 0.0);
+  std::vector<double> delayed(m.delay_sources().size(), 0.0);
   model::Mode mode = m.mode_from_states(y.data());
   sys.set_step(y.data(), t, &mode, delayed.data());
   const auto& sp = sys.sparsity();

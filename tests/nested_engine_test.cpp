@@ -108,7 +108,7 @@ TEST(Filling, AnElementFillsWhenTheMassThatEnteredEqualsItsVolume) {
   // solution and check that it is full exactly when the inflow integral reaches rho V, and
   // that nothing leaves it while it fills (assumption 18).
   const auto& m = reference_model();
-  std::vector<double> y = m.initial_states(), x = m.initial_unknowns(), delayed(4, 0.0);
+  std::vector<double> y = m.initial_states(), x = m.initial_unknowns(), delayed(m.delay_sources().size(), 0.0);
   experiments::EngineStepSystem sys(m);
   solvers::nested::NestedSolver ns;
   model::Mode mode;

@@ -26,7 +26,7 @@ struct DesignStep {
   std::vector<double> y = m.design_states(), x = m.design_unknowns(), r, delayed;
   model::Mode mode = m.mode_from_states(y.data());
   experiments::EngineStepSystem sys{m};
-  DesignStep() : r(m.n_unknowns()), delayed(2 * m.spec().chambers.size(), 0.0) {
+  DesignStep() : r(m.n_unknowns()), delayed(m.delay_sources().size(), 0.0) {
     sys.set_step(y.data(), m.design_time(), &mode, delayed.data());
   }
 };
