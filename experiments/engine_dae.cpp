@@ -12,22 +12,12 @@ EngineDae::EngineDae(const model::EngineModel& m, History& h, double t_end, bool
     : m_(m), h_(h), sys_(m), ns_(m.n_states()), nx_(m.n_unknowns()),
       delayed_(m.delay_sources().size(), 0.0), r_(m.n_unknowns()),
       y0_(y0.empty() ? m.initial_states() : std::move(y0)), x0_(x0.empty() ? m.initial_unknowns() : std::move(x0)),
+      hybrid_(m),
       nested_reinit_(nested_reinit) {
   for (auto& s : m.states()) scales_.push_back(s.scale);
   for (auto& v : m.unknowns()) scales_.push_back(v.scale);
   for (double b : m.breakpoints())
     if (b > t0 && b < t_end) breakpoints_.push_back(b);
-  const auto& els = m.spec().elements;
-  for (size_t e = 0; e < els.size(); ++e) {
-    int st = m.find_state(els[e].name + ".fill");
-    if (st >= 0) fills_.push_back({static_cast<int>(e), st});
-    if (els[e].type == model::ElementType::Stabilizer) {
-      const std::string& n = els[e].name;
-      diaphragms_.push_back({static_cast<int>(e), m.find_state(n + ".x_m"), m.find_state(n + ".v_m_s"),
-                             m.find_unknown(n + ".force_spring_N"), m.find_unknown(n + ".force_pressure_N"),
-                             m.find_unknown(n + ".force_damping_N"), els[e].stabilizer.stroke_m});
-    }
-  }
   // Pattern over w = [y; x]: state rows touch y_k (through y') and their rate unknown;
   // algebraic rows touch the states and unknowns of their equation.
   const auto& sx = sys_.sparsity();
@@ -64,8 +54,7 @@ EngineDae::EngineDae(const model::EngineModel& m, History& h, double t_end, bool
   h_.data.clear();
   const std::vector<double>& y = y0_;
   m.update_mode(y.data(), mode_);
-  for (auto& d : diaphragms_)
-    if (y[d.x] >= d.stroke) mode_.stop[d.elem] = +1;  // the spring holds it open at rest
+  hybrid_.initial_stops(y.data(), mode_);
 }
 
 std::vector<double> EngineDae::initial_w() const {
@@ -99,47 +88,17 @@ void EngineDae::jacobian(double t, const double* w, double cj, double* values) {
   for (size_t k = 0; k < jy_.size(); ++k) values[slot_y_[k]] = jy_[k];
 }
 
-void EngineDae::events(double t, const double* w, double* g) {
-  const double* x = w + ns_;
-  size_t j = 0;
-  for (auto& f : fills_) g[j++] = mode_.filled[f.elem] ? -1.0 : 1.0 - w[f.state];
-  for (auto& d : diaphragms_) {
-    const int8_t s = mode_.stop[d.elem];
-    const double F = x[d.Fs] - x[d.Fp] - x[d.Fd];
-    g[j++] = s ? 1.0 : w[d.x] / d.stroke;             // reaches the closed stop
-    g[j++] = s ? 1.0 : (d.stroke - w[d.x]) / d.stroke; // reaches the open stop
-    g[j++] = s ? s * F / (x[d.Fp] + 1.0) : 1.0;       // held stop released: net force reverses
-  }
-}
+void EngineDae::events(double t, const double* w, double* g) { hybrid_.guards(w, w + ns_, mode_, g); }
 
 void EngineDae::on_event(double t, double* w) {
   double* x = w + ns_;
   const model::Mode before = mode_;
-  for (auto& f : fills_)
-    if (w[f.state] >= 1.0 - 1e-9) w[f.state] = 1.0;
-  // The re-initialised unknowns move the diaphragm forces, so a stop may have to be released
-  // (or taken) at once: were it left held with its force already reversed, the release root
-  // would start negative and no sign change would ever be seen. Until the mode settles.
-  // A held stop is released once its net force no longer pushes into it: at the release root
-  // that force is zero to rounding (so "reversed" means <= a hair above zero), and a diaphragm
-  // released by this event is not taken again by it.
-  std::vector<uint8_t> released(diaphragms_.size(), 0);
+  // The resets of the guards that crossed, then the unknowns of the new mode; these move the
+  // diaphragm forces, so a stop may have to be released (or taken) at once: were it left held
+  // with its force already reversed, its release guard would start negative and never cross.
+  // Until the mode settles, as the Euler loop does.
   for (int pass = 0; pass < 4; ++pass) {
-    const model::Mode prev = mode_;
-    for (size_t i = 0; i < diaphragms_.size(); ++i) {
-      const auto& d = diaphragms_[i];
-      int8_t& s = mode_.stop[d.elem];
-      const double F = x[d.Fs] - x[d.Fp] - x[d.Fd];
-      if (s) {
-        if (s * F <= 1e-9 * (std::abs(x[d.Fp]) + 1.0)) { s = 0; released[i] = 1; }
-        continue;
-      }
-      if (released[i]) continue;
-      if (w[d.x] <= 1e-12 * d.stroke && F <= 0) { s = -1; w[d.x] = 0; w[d.v] = 0; }
-      if (w[d.x] >= d.stroke * (1 - 1e-12) && F >= 0) { s = +1; w[d.x] = d.stroke; w[d.v] = 0; }
-    }
-    m_.update_mode(w, mode_);
-    if (mode_ == prev) break;
+    if (!hybrid_.reset(w, x, mode_)) break;
     if (nested_reinit_) {
       std::vector<double> guess(x, x + nx_);
       step_context(t, w);

@@ -1,13 +1,13 @@
 #pragma once
 // The engine model as one semi-explicit DAE for SUNDIALS IDA: w = [y; x],
 //   F_state = (y' - x[rate]) / scale_y = 0,   F_alg = r(x, y, t) = 0.
-// Discrete changes are events: an element filling up (fill fraction reaches 1, Eq. 27), and
-// the stabilizer diaphragm reaching or leaving a stop (a held stop is a mode in which it rests,
-// left when the net force on it reverses). The Euler loop projects onto the stops instead.
+// Discrete changes are the hybrid model's (model/hybrid.hpp): its guards are IDA's root
+// functions and its resets start each re-initialisation, as in the Euler loop.
 #include <vector>
 
 #include "experiments/engine_system.hpp"
 #include "experiments/history.hpp"
+#include "model/hybrid.hpp"
 #include "solvers/nested/nested_solver.hpp"
 #include "solvers/dae_system.hpp"
 
@@ -32,15 +32,13 @@ class EngineDae final : public solvers::DaeSystem {
   const solvers::SparsityPattern& jacobian_pattern() const override { return pattern_; }
   void jacobian(double t, const double* w, double cj, double* values) override;
   const std::vector<double>& scales() const override { return scales_; }
-  int n_events() const override { return static_cast<int>(fills_.size() + 3 * diaphragms_.size()); }
+  int n_events() const override { return hybrid_.n_guards(); }
   void events(double t, const double* w, double* g) override;
   void on_event(double t, double* w) override;
   std::vector<double> breakpoints() const override { return breakpoints_; }
   void on_output(double t, const double* w) override;
 
  private:
-  struct Fill { int elem, state; };
-  struct Diaphragm { int elem, x, v, Fs, Fp, Fd; double stroke; };
   void step_context(double t, const double* w);
 
   const model::EngineModel& m_;
@@ -52,8 +50,7 @@ class EngineDae final : public solvers::DaeSystem {
   std::vector<double> y0_, x0_;
   solvers::SparsityPattern pattern_;
   std::vector<int> slot_x_, slot_y_, slot_state_diag_, slot_state_rate_;
-  std::vector<Fill> fills_;
-  std::vector<Diaphragm> diaphragms_;
+  model::Hybrid hybrid_;
   std::vector<model::EngineModel::HistoryColumn> cols_;
   bool nested_reinit_;
   solvers::nested::NestedSolver nested_;

@@ -11,6 +11,7 @@
 
 #include "experiments/delay_table.hpp"
 #include "experiments/engine_system.hpp"
+#include "model/hybrid.hpp"
 #include "solvers/nested/nested_solver.hpp"
 #include "solvers/registry.hpp"
 
@@ -118,6 +119,19 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   const bool show = cfg.progress && isatty(STDERR_FILENO);
   long next_progress = 0;
   LoopTally tally;
+  const model::Hybrid hybrid(m);
+  if (cfg.events != "locate" && cfg.events != "step")
+    throw solvers::OptionError("--events must be 'locate' or 'step', got '" + cfg.events + "'");
+  const bool locate = cfg.events == "locate";
+  std::vector<double> y_old(ns), g0(hybrid.n_guards()), g1(hybrid.n_guards());
+  // A reset of the hybrid model inside a step: a new mode, so a new plan for nested.
+  auto mode_changed = [&] {
+    ++s.mode_changes;
+    if (nested) {
+      tally.add(*nested);
+      nested->set_graph(sys.flow_graph(mode), sys);
+    }
+  };
 
   for (long k = 0; k <= n_steps; ++k) {
     const double t = cfg.t_start_s + k * cfg.dt_s;
@@ -151,6 +165,21 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     }
     if (cold_guess) x = cold;
     solvers::SolveReport r = solver->solve(sys, x.data());
+    // The hybrid model's changes (a stop reached or released, an element full) take effect at
+    // the step where their guard crossed: reset, and solve again in the new mode.
+    for (int pass = 0; pass < 4 && r.converged && hybrid.reset(y.data(), x.data(), mode); ++pass) {
+      mode_changed();
+      last_mode_change = k;
+      sys.set_step(y.data(), t, &mode, delays.values_at(t));
+      const solvers::SolveReport again = solver->solve(sys, x.data());
+      r.iterations += again.iterations;
+      r.residual_evaluations += again.residual_evaluations;
+      r.jacobian_evaluations += again.jacobian_evaluations;
+      r.linear_solves += again.linear_solves;
+      r.converged = again.converged;
+      r.residual_norm = again.residual_norm;
+      r.reason = again.reason;
+    }
     if (r.iterations > s.max_step_iterations) {
       s.max_step_iterations = r.iterations;
       s.max_step_iterations_t_s = t;
@@ -187,7 +216,48 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       break;
     }
     delays.record(t, x.data());
+    if (locate) std::copy(y.begin(), y.end(), y_old.begin());
     for (int j = 0; j < ns; ++j) y[j] += cfg.dt_s * x[rate[j]];  // explicit Euler
+    if (locate) {
+      // The first guard that crosses on the Euler line from y_old to y, at fraction theta.
+      hybrid.guards(y_old.data(), x.data(), mode, g0.data());
+      hybrid.guards(y.data(), x.data(), mode, g1.data());
+      double theta = 1.0;
+      for (size_t j = 0; j < g0.size(); ++j)
+        if (g0[j] > 0 && g1[j] <= 0) theta = std::min(theta, g0[j] / (g0[j] - g1[j]));
+      if (theta < 1.0) {
+        for (int j = 0; j < ns; ++j) y[j] = y_old[j] + theta * cfg.dt_s * x[rate[j]];
+        const double te = t + theta * cfg.dt_s;
+        m.apply_limits(y.data());
+        if (hybrid.reset(y.data(), x.data(), mode)) mode_changed();
+        sys.set_step(y.data(), te, &mode, delays.values_at(te));
+        solvers::SolveReport e;
+        for (int pass = 0; pass < 5; ++pass) {
+          if (pass > 0) {
+            if (!hybrid.reset(y.data(), x.data(), mode)) break;
+            mode_changed();
+            sys.set_step(y.data(), te, &mode, delays.values_at(te));
+          }
+          e = solver->solve(sys, x.data());
+          s.nonlinear_iterations += e.iterations;
+          s.residual_evaluations += e.residual_evaluations;
+          s.jacobian_evaluations += e.jacobian_evaluations;
+          s.linear_solves += e.linear_solves;
+          if (!e.converged) break;
+        }
+        if (!e.converged) {
+          s.failed = true;
+          ++s.failed_steps;
+          s.failure_t_s = te;
+          s.failure_step = static_cast<int>(k);
+          s.failure_reason = cfg.solver + " (at an event inside the step): " + e.reason;
+          s.failure_residual = e.residual_norm;
+          break;
+        }
+        for (int j = 0; j < ns; ++j) y[j] += (1.0 - theta) * cfg.dt_s * x[rate[j]];
+        last_mode_change = k + 1;
+      }
+    }
     if (show && k >= next_progress) {
       std::fprintf(stderr, "\r%s: t = %.3f s of %.3f s", cfg.solver.c_str(), t, cfg.t_end_s);
       next_progress = k + n_steps / 100 + 1;

@@ -30,6 +30,12 @@ struct RunConfig {
   // state and rest guess). A study starts steady-state scenarios at the design point this way.
   double t_start_s = 0;
   std::vector<double> y0, x0;
+  // Where a guard of the hybrid model (model/hybrid.hpp: an element full, a stop reached)
+  // crosses inside a step: "locate" splits the step there (the crossing of the Euler line,
+  // exact for these guards, which are linear in the states), resets, solves in the new mode
+  // and takes the rest of the step with its rates; "step" lets the change wait for the end of
+  // the step, as the paper's program does, which delays every event by up to dt.
+  std::string events = "locate";
   double max_wall_s = 0;  // > 0: the run fails with a located reason once it has taken this long
   // Called after every solved step (before the states are integrated); returning false ends
   // the run there (not a failure). For harnesses and benchmarks that need a step's inputs.

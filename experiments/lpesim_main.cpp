@@ -1,7 +1,7 @@
 // lpesim: the command-line program.
 //   lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S] [--out DIR]
 //                          [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]
-//                          [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]
+//                          [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]
 //   lpesim study ... | nls-suite ... | diagnose ... (see usage())
 //   lpesim solvers
 // Exit codes: 0 done; 1 the simulation failed (summary.json says when and why); 2 bad input.
@@ -27,7 +27,7 @@ int usage(const std::string& msg) {
   std::cerr << "lpesim: " << msg << "\n"
             << "usage: lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S]\n"
             << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]\n"
-            << "                  [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]\n"
+            << "                  [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]\n"
             << "       lpesim solvers\n"
             << "       lpesim diagnose ENGINE_FILE --t S [--dt S] [--guess extrapolate|previous] --out DIR\n"
             << "       lpesim study [--quick] [--scenarios a,b,...] [--solvers x,y,...] [--jobs N] [--keep-histories]\n"
@@ -134,6 +134,7 @@ int main(int argc, char** argv) {
       else if (a == "--quiet") req.progress = false;
       else if (a == "--max-wall") req.max_wall_s = parse_positive(a, value());
       else if (a == "--guess") req.guess = value();
+      else if (a == "--events") req.events = value();
       else if (a == "--scenario") req.scenario_file = value();
       else if (a == "--engine-index") req.engine_index = parse_whole(a, value(), 0, 1000000, ">= 0");
       else if (a == "--solver-option") {

@@ -41,6 +41,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     cfg.progress = req.progress;
     cfg.max_wall_s = req.max_wall_s;
     cfg.guess = req.guess == "auto" && scenario && !sc.guess.empty() ? sc.guess : req.guess;
+    cfg.events = req.events;
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
     if (!info) {
       std::string names;

@@ -12,6 +12,7 @@ struct RunRequest {
   double dt_s = 0, t_end_s = 0, output_interval_s = 0;  // 0: from the input file
   double max_wall_s = 0;                                // 0: no limit
   std::string guess = "auto";                           // initial guess of each Euler step
+  std::string events = "locate";                        // Euler: events located inside a step, or "step"
   std::map<std::string, std::string> cli_options;       // override [solver.NAME] of the file
   // A study scenario applied to the engine (scenario.hpp): its start, duration, patches and
   // options; engine_index picks the engine of a Monte Carlo scenario. Command-line values win.

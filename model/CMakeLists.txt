@@ -6,6 +6,7 @@ add_library(lpesim_model
   sizing.cpp
   engine_model.cpp
   prepared_ops.cpp
+  hybrid.cpp
   engine_loader.cpp
 )
 target_include_directories(lpesim_model PUBLIC ${PROJECT_SOURCE_DIR})

@@ -524,12 +524,8 @@ bool EngineModel::update_mode(const double* y, Mode& m) const {
 }
 
 void EngineModel::apply_limits(double* y) const {
+  // The diaphragms' stops are not limits but events of the hybrid model (hybrid.hpp).
   for (size_t k = 0; k < state_lo_.size(); ++k) y[k] = std::clamp(y[k], state_lo_[k], state_hi_[k]);
-  // A diaphragm at its stop does not keep moving into it.
-  for (const Diaphragm& d : diaphragms_) {
-    const double x = y[d.x_state], v = y[d.v_state];
-    if ((x <= 0.0 && v < 0.0) || (x >= d.stroke && v > 0.0)) y[d.v_state] = 0.0;
-  }
 }
 
 std::vector<double> EngineModel::initial_states() const {

@@ -62,8 +62,8 @@ struct Mode {
   std::vector<uint8_t> active, filled;  // per element: liquid at its inlet; liquid through it
   std::vector<uint8_t> wet;             // per node: liquid present (tank, or inflow element filled)
   std::vector<uint8_t> lit;             // per chamber
-  // Per element: a diaphragm held at its open (+1) or closed (-1) stop. Set by integrators
-  // that treat the stops as events (the Euler loop projects onto them instead, apply_limits).
+  // Per element: a diaphragm held at its open (+1) or closed (-1) stop: set by Hybrid::reset
+  // (model/hybrid.hpp), which every integrator runs at its events.
   std::vector<int8_t> stop;
   // What update_mode computed the rest from: which elements with a fill fraction are full.
   std::vector<uint8_t> full;

@@ -1,0 +1,76 @@
+#include "model/hybrid.hpp"
+
+#include <cmath>
+
+namespace lpesim::model {
+
+Hybrid::Hybrid(const EngineModel& m) : m_(m) {
+  const auto& els = m.spec().elements;
+  for (size_t e = 0; e < els.size(); ++e) {
+    const std::string& n = els[e].name;
+    if (int st = m.find_state(n + ".fill"); st >= 0) fills_.push_back({static_cast<int>(e), st});
+    if (els[e].type == ElementType::Stabilizer)
+      stops_.push_back({static_cast<int>(e), m.find_state(n + ".x_m"), m.find_state(n + ".v_m_s"),
+                        m.find_unknown(n + ".force_spring_N"), m.find_unknown(n + ".force_pressure_N"),
+                        m.find_unknown(n + ".force_damping_N"), els[e].stabilizer.stroke_m});
+  }
+}
+
+double Hybrid::push(const DiaphragmStop& d, const double* x, int s) {
+  return s * (x[d.Fs] - x[d.Fp] - x[d.Fd]) / (std::abs(x[d.Fp]) + 1.0);
+}
+
+void Hybrid::guards(const double* y, const double* x, const Mode& m, double* g) const {
+  size_t j = 0;
+  for (const FillGuard& f : fills_) g[j++] = m.filled[f.elem] ? 1.0 : 1.0 - y[f.state];
+  for (const DiaphragmStop& d : stops_) {
+    const int8_t s = m.stop[d.elem];
+    g[j++] = s ? 1.0 : y[d.x_state] / d.stroke;               // reaches the closed stop
+    g[j++] = s ? 1.0 : (d.stroke - y[d.x_state]) / d.stroke;  // reaches the open stop
+    g[j++] = s ? push(d, x, s) - kRelease : 1.0;              // held: the force stops pushing into it
+  }
+}
+
+bool Hybrid::reset(double* y, const double* x, Mode& m) const {
+  bool changed = false;
+  for (const FillGuard& f : fills_)
+    if (!m.filled[f.elem] && y[f.state] >= 1.0 - 1e-9 && y[f.state] != 1.0) {
+      y[f.state] = 1.0;  // a located root lands within its tolerance of full
+      changed = true;
+    }
+  for (const DiaphragmStop& d : stops_) {
+    int8_t& s = m.stop[d.elem];
+    if (s) {
+      if (push(d, x, s) <= kRelease) {
+        s = 0;
+        changed = true;
+      }
+      continue;
+    }
+    double &pos = y[d.x_state], &vel = y[d.v_state];
+    int side = 0;
+    if (pos <= 1e-12 * d.stroke && vel <= 0) side = -1;
+    else if (pos >= d.stroke * (1 - 1e-12) && vel >= 0) side = +1;
+    if (!side) continue;
+    // Inelastic impact: it stops on the stop, and stays there while the force (now without
+    // damping: it is at rest) pushes into it by more than the release threshold.
+    const double stop_pos = side < 0 ? 0.0 : d.stroke;
+    if (pos != stop_pos || vel != 0) changed = true;
+    pos = stop_pos;
+    vel = 0;
+    const double rest_push = side * (x[d.Fs] - x[d.Fp]) / (std::abs(x[d.Fp]) + 1.0);
+    if (rest_push > kRelease) {
+      s = static_cast<int8_t>(side);
+      changed = true;
+    }
+  }
+  if (m_.update_mode(y, m)) changed = true;
+  return changed;
+}
+
+void Hybrid::initial_stops(const double* y, Mode& m) const {
+  for (const DiaphragmStop& d : stops_)
+    if (y[d.x_state] >= d.stroke) m.stop[d.elem] = +1;
+}
+
+}  // namespace lpesim::model

@@ -1,0 +1,63 @@
+#pragma once
+// The engine's hybrid behaviour, defined once: every discrete change of the model as a guard
+// (a function that is positive while the mode holds and crosses zero where it changes), a reset
+// (what the change does to the states) and the mode it leaves (Mode's flags). The Euler loop
+// and IDA use the same definitions: IDA's root functions are guards(), its re-initialisation
+// starts from reset(); the Euler loop calls reset() after each step's solve and solves again
+// when it changed something, so that both integrate the same hybrid system.
+//
+//   fill        guard 1 - f (element not yet full)      reset f = 1; mode: full, so liquid flows
+//                                                        through it (Eq. 27) and the chambers it
+//                                                        feeds light when both propellants arrive
+//   stop impact guard x / s (closed), (s - x) / s (open)  reset: inelastic, v = 0 and x on the stop,
+//                                                        held if the net force pushes into it
+//   stop release guard  pushing force (held stop)      reset none; mode: free, so it moves off
+//
+// Valve schedules and the starter's ignition and burn-out are functions of time (Schedule,
+// StarterSpec::flow_at); their corners are EngineModel::breakpoints(), where IDA stops and
+// restarts. Fixed-step Euler steps over them, as the paper does.
+#include <vector>
+
+#include "model/engine_model.hpp"
+
+namespace lpesim::model {
+
+// A stabilizer's diaphragm (element elem): its position and velocity states, the unknowns of
+// its spring, pressure and damping forces, and its stroke; 0 is its closed stop.
+struct DiaphragmStop {
+  int elem, x_state, v_state, Fs, Fp, Fd;
+  double stroke;
+};
+struct FillGuard {
+  int elem, state;
+};
+
+class Hybrid {
+ public:
+  explicit Hybrid(const EngineModel& m);
+
+  int n_guards() const { return static_cast<int>(fills_.size() + 3 * stops_.size()); }
+  // g[j] > 0 while the mode holds; a guard of an inactive change (an element already full, a
+  // free diaphragm's release, a held one's impacts) is 1.
+  void guards(const double* y, const double* x, const Mode& m, double* g) const;
+  // Applies the reset of every change whose guard has crossed (g <= 0) at (y, x) and settles the
+  // stops' flags in m (update_mode runs on the result): true if y or the mode changed, so that
+  // the algebraic unknowns must be solved again.
+  bool reset(double* y, const double* x, Mode& m) const;
+  // The flags of diaphragms that start on a stop at rest (the spring holds them open).
+  void initial_stops(const double* y, Mode& m) const;
+
+  const std::vector<DiaphragmStop>& stops() const { return stops_; }
+
+ private:
+  // The net force on a diaphragm, and how much of it pushes into the stop s (+1 open, -1 closed)
+  // relative to its pressure force: a held stop is released when this falls to kRelease.
+  static double push(const DiaphragmStop& d, const double* x, int s);
+  static constexpr double kRelease = 1e-9;
+
+  const EngineModel& m_;
+  std::vector<FillGuard> fills_;
+  std::vector<DiaphragmStop> stops_;
+};
+
+}  // namespace lpesim::model

@@ -1,0 +1,138 @@
+// The hybrid model defined once (model/hybrid.hpp): the resets of its guards on hand-made
+// states, and the consequence the definition exists for — nested inside Euler and IDA on the
+// whole DAE integrate the same hybrid system, so their difference falls with dt as Euler's
+// order says, to below 5e-5 (relative to the design values, outside the ignition instants)
+// at dt = 2e-5 s against IDA at rtol 1e-10.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "experiments/euler_run.hpp"
+#include "experiments/ida_run.hpp"
+#include "experiments/study_metrics.hpp"
+#include "model/hybrid.hpp"
+#include "tests/engine_fixture.hpp"
+
+using namespace lpesim;
+using lpesim::testing::reference_model;
+
+namespace {
+
+struct Point {
+  std::vector<double> y, x;
+  model::Mode mode;
+};
+
+// The design point, with the first diaphragm moved by the test.
+Point design_point() {
+  const auto& m = reference_model();
+  Point p{m.design_states(), m.design_unknowns(), {}};
+  m.update_mode(p.y.data(), p.mode);
+  return p;
+}
+
+}  // namespace
+
+TEST(Hybrid, AnImpactOnTheClosedStopIsInelasticAndHoldsWhileTheForcePushesIntoIt) {
+  const auto& m = reference_model();
+  const model::Hybrid h(m);
+  ASSERT_EQ(h.stops().size(), 1u);
+  const model::DiaphragmStop& d = h.stops()[0];
+  Point p = design_point();
+  p.y[d.x_state] = -1e-6;  // just through the stop, still moving in
+  p.y[d.v_state] = -0.05;
+  p.x[d.Fd] = 0;
+  p.x[d.Fs] = 100.0, p.x[d.Fp] = 300.0;  // net force 200 N towards closed
+  EXPECT_TRUE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.y[d.x_state], 0.0);
+  EXPECT_EQ(p.y[d.v_state], 0.0);
+  EXPECT_EQ(p.mode.stop[d.elem], -1);
+  // Held: the impact guards are inactive, the release guard positive while the force pushes.
+  std::vector<double> g(h.n_guards());
+  h.guards(p.y.data(), p.x.data(), p.mode, g.data());
+  EXPECT_GT(*std::min_element(g.begin(), g.end()), 0.0);
+  // The force reverses: released, and it moves off freely.
+  p.x[d.Fs] = 301.0;
+  h.guards(p.y.data(), p.x.data(), p.mode, g.data());
+  EXPECT_LT(*std::min_element(g.begin(), g.end()), 0.0);
+  EXPECT_TRUE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.mode.stop[d.elem], 0);
+  EXPECT_FALSE(h.reset(p.y.data(), p.x.data(), p.mode)) << "a released diaphragm at rest is not taken again";
+}
+
+TEST(Hybrid, AnImpactAgainstAForceThatPullsItOffStopsItButDoesNotHoldIt) {
+  const model::Hybrid h(reference_model());
+  const model::DiaphragmStop& d = h.stops()[0];
+  Point p = design_point();
+  p.y[d.x_state] = -1e-7;
+  p.y[d.v_state] = -0.01;
+  p.x[d.Fd] = -5.0;  // damping: ignored once it is at rest
+  p.x[d.Fs] = 310.0, p.x[d.Fp] = 300.0;
+  EXPECT_TRUE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.y[d.x_state], 0.0);
+  EXPECT_EQ(p.y[d.v_state], 0.0);
+  EXPECT_EQ(p.mode.stop[d.elem], 0);
+  // Moving off the stop (v > 0 at x = 0) is no impact.
+  p.y[d.v_state] = 0.01;
+  EXPECT_FALSE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.y[d.v_state], 0.01);
+}
+
+TEST(Hybrid, AFillThatReachesOneMakesTheElementFullAndChangesTheMode) {
+  const auto& m = reference_model();
+  const model::Hybrid h(m);
+  Point p{m.initial_states(), m.initial_unknowns(), {}};
+  m.update_mode(p.y.data(), p.mode);
+  h.initial_stops(p.y.data(), p.mode);  // at rest the spring holds the diaphragm open
+  const int fill = m.find_state("dv10.fill");
+  ASSERT_GE(fill, 0);
+  p.y[fill] = 1.0 - 1e-12;  // a located root lands within its tolerance of full
+  EXPECT_TRUE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.y[fill], 1.0);
+  std::vector<double> g(h.n_guards());
+  h.guards(p.y.data(), p.x.data(), p.mode, g.data());
+  EXPECT_GT(*std::min_element(g.begin(), g.end()), 0.0) << "after the reset no guard has crossed";
+}
+
+namespace {
+
+experiments::History run(const std::string& solver, double dt, const std::string& rtol = "") {
+  experiments::RunConfig cfg;
+  cfg.solver = solver;
+  cfg.dt_s = dt;
+  if (!rtol.empty()) {
+    cfg.options.set("rtol", rtol);
+    cfg.options.set("atol", "1e-12");
+  }
+  experiments::History h;
+  auto s = solver == "ida" ? experiments::run_ida(reference_model(), cfg, h)
+                           : experiments::run_euler(reference_model(), cfg, h);
+  EXPECT_FALSE(s.failed) << solver << ": " << s.failure_reason;
+  return h;
+}
+
+experiments::Accuracy against(const experiments::History& run, const experiments::History& ref) {
+  return experiments::compare_runs(run, ref, 7.0e6, 1500.0, 101325.0, 0.01, "p_cc_Pa", "omega_rad_s",
+                                   {"p_cc_Pa", "p_gg_Pa"});
+}
+
+}  // namespace
+
+// Before the stops were one definition, IDA let the diaphragm pass through its closed stop
+// (to about -2.25e-4 m at t = 0.47 s) where the Euler loop stopped it, and the two disagreed by
+// about 1.2e-4 in omega whatever dt and rtol. Named Startup* so that the sanitizer build skips it.
+TEST(StartupHybrid, NestedAndIdaConvergeToTheSameTrajectory) {
+  const experiments::History ida = run("ida", 1e-4, "1e-10");
+  double x_min = 1.0;
+  for (int i = 0; i < ida.rows(); ++i) x_min = std::min(x_min, ida.at(i, "sv8.x_m"));
+  EXPECT_GE(x_min, 0.0) << "the diaphragm passed through its closed stop";
+  const experiments::Accuracy coarse = against(run("nested", 1e-4), ida);
+  const experiments::Accuracy fine = against(run("nested", 2e-5), ida);
+  EXPECT_LE(fine.pcc_max_outside, 5e-5);
+  EXPECT_LE(fine.omega_max_outside, 5e-5);
+  // First order: a fifth of the step, a fifth of the difference (within a factor 1.6).
+  EXPECT_GE(coarse.pcc_max_outside / fine.pcc_max_outside, 5.0 / 1.6);
+  EXPECT_GE(coarse.omega_max_outside / fine.omega_max_outside, 5.0 / 1.6);
+  EXPECT_LE(fine.event_dt_max_s, 1e-3);
+}
