@@ -49,7 +49,7 @@ std::string join(const std::vector<std::string>& v) {
 }
 
 // The engine steps the test runs (names as the suite makes them; in the baseline).
-const std::vector<std::string> kEngineSubset = {"engine-t0.0010", "engine-t0.7219-lit-cc", "engine-t1.0000-steady"};
+const std::vector<std::string> kEngineSubset = {"engine-t0.0010", "engine-t0.7217-lit-cc", "engine-t1.0000-steady"};
 
 TEST(Robustness, NoBackEndSolvesFewerCasesThanItsBaseline) {
   const Baseline base = committed_baseline();
