@@ -7,6 +7,7 @@ add_library(lpesim_experiments STATIC
   engine_dae.cpp
   run.cpp
   diagnose.cpp
+  linearize.cpp
   nls_suite.cpp
   nls/mgh_problems.cpp
   nls/engine_cases.cpp

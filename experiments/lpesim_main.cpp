@@ -14,6 +14,7 @@
 
 #include "experiments/study.hpp"
 #include "experiments/diagnose.hpp"
+#include "experiments/linearize.hpp"
 #include "experiments/nls_suite.hpp"
 #include "experiments/run.hpp"
 #include "model/engine_input.hpp"
@@ -29,6 +30,8 @@ int usage(const std::string& msg) {
             << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]\n"
             << "                  [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]\n"
             << "       lpesim solvers\n"
+            << "       lpesim linearize ENGINE_FILE (--steady | --at-time S) --inputs NAME[,NAME...] --outputs COL[,COL...]\n"
+            << "                        [--dt S] [--no-plot] --out DIR\n"
             << "       lpesim diagnose ENGINE_FILE --t S [--dt S] [--guess extrapolate|previous] --out DIR\n"
             << "       lpesim study [--quick] [--scenarios a,b,...] [--solvers x,y,...] [--jobs N] [--keep-histories]\n"
             << "                    [--no-plots] [--engine FILE] [--scenario-dir DIR] [--sweep FILE] --out DIR\n"
@@ -65,6 +68,40 @@ std::vector<std::string> split_list(const std::string& v) {
     }
   }
   return out;
+}
+
+int linearize_main(int argc, char** argv) {
+  experiments::LinearizeRequest req;
+  bool steady = false, at = false;
+  try {
+    for (int i = 2; i < argc; ++i) {
+      std::string a = argv[i];
+      auto value = [&]() -> std::string {
+        if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
+        return argv[++i];
+      };
+      if (a == "--steady") steady = true;
+      else if (a == "--at-time") {
+        at = true;
+        req.at_time_s = parse_positive(a, value());
+      } else if (a == "--inputs") req.inputs = split_list(value());
+      else if (a == "--outputs") req.outputs = split_list(value());
+      else if (a == "--dt") req.dt_s = parse_positive(a, value());
+      else if (a == "--no-plot") req.plot = false;
+      else if (a == "--out") req.out_dir = value();
+      else if (!a.empty() && a[0] == '-') throw std::invalid_argument("unknown option '" + a + "'");
+      else if (req.engine_file.empty()) req.engine_file = a;
+      else throw std::invalid_argument("unexpected argument '" + a + "'");
+    }
+    if (req.engine_file.empty()) throw std::invalid_argument("linearize needs an ENGINE_FILE");
+    if (steady == at) throw std::invalid_argument("linearize needs exactly one of --steady and --at-time S");
+    if (req.out_dir.empty()) throw std::invalid_argument("linearize needs --out DIR");
+    if (req.inputs.empty() || req.outputs.empty()) throw std::invalid_argument("linearize needs --inputs and --outputs");
+  } catch (const std::exception& e) {
+    return usage(e.what());
+  }
+  req.steady = steady;
+  return experiments::linearize_command(req, std::cout, std::cerr);
 }
 
 int study_main(int argc, char** argv) {
@@ -117,6 +154,7 @@ int main(int argc, char** argv) {
   if (cmd == "diagnose") return experiments::diagnose_command({argv + 2, argv + argc}, std::cout, std::cerr);
   if (cmd == "study") return study_main(argc, argv);
   if (cmd == "nls-suite") return experiments::nls_suite_command({argv + 2, argv + argc}, std::cout, std::cerr);
+  if (cmd == "linearize") return linearize_main(argc, argv);
   if (cmd != "run") return usage("unknown command '" + cmd + "'");
   experiments::RunRequest req;
   try {

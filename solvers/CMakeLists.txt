@@ -2,6 +2,7 @@
 file(GLOB LPESIM_BACKEND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/backends/*.cpp)
 add_library(lpesim_solvers
   report.cpp
+  linearize.cpp
   options.cpp
   algebraic_solver.cpp
   registry.cpp
