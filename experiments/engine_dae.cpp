@@ -98,7 +98,8 @@ void EngineDae::on_event(double t, double* w) {
   // with its force already reversed, its release guard would start negative and never cross.
   // Until the mode settles, as the Euler loop does.
   for (int pass = 0; pass < 4; ++pass) {
-    if (!hybrid_.reset(w, x, mode_)) break;
+    const bool full = m_.update_mode(w, mode_);  // a fill root may land exactly on 1
+    if (!hybrid_.reset(w, x, mode_) && !full) break;
     if (nested_reinit_) {
       std::vector<double> guess(x, x + nx_);
       step_context(t, w);

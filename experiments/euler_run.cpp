@@ -220,16 +220,20 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     for (int j = 0; j < ns; ++j) y[j] += cfg.dt_s * x[rate[j]];  // explicit Euler
     if (locate) {
       // The first guard that crosses on the Euler line from y_old to y, at fraction theta.
-      hybrid.guards(y_old.data(), x.data(), mode, g0.data());
+      // (The guards at the start only where one is down at the end: most steps cross none.)
       hybrid.guards(y.data(), x.data(), mode, g1.data());
       double theta = 1.0;
-      for (size_t j = 0; j < g0.size(); ++j)
-        if (g0[j] > 0 && g1[j] <= 0) theta = std::min(theta, g0[j] / (g0[j] - g1[j]));
+      if (*std::min_element(g1.begin(), g1.end()) <= 0) {
+        hybrid.guards(y_old.data(), x.data(), mode, g0.data());
+        for (size_t j = 0; j < g0.size(); ++j)
+          if (g0[j] > 0 && g1[j] <= 0) theta = std::min(theta, g0[j] / (g0[j] - g1[j]));
+      }
       if (theta < 1.0) {
         for (int j = 0; j < ns; ++j) y[j] = y_old[j] + theta * cfg.dt_s * x[rate[j]];
         const double te = t + theta * cfg.dt_s;
         m.apply_limits(y.data());
-        if (hybrid.reset(y.data(), x.data(), mode)) mode_changed();
+        const bool full = m.update_mode(y.data(), mode);  // the fill may land exactly on 1
+        if (hybrid.reset(y.data(), x.data(), mode) || full) mode_changed();
         sys.set_step(y.data(), te, &mode, delays.values_at(te));
         solvers::SolveReport e;
         for (int pass = 0; pass < 5; ++pass) {

@@ -32,11 +32,11 @@ void Hybrid::guards(const double* y, const double* x, const Mode& m, double* g) 
 }
 
 bool Hybrid::reset(double* y, const double* x, Mode& m) const {
-  bool changed = false;
+  bool changed = false, moved = false;
   for (const FillGuard& f : fills_)
     if (!m.filled[f.elem] && y[f.state] >= 1.0 - 1e-9 && y[f.state] != 1.0) {
       y[f.state] = 1.0;  // a located root lands within its tolerance of full
-      changed = true;
+      moved = true;
     }
   for (const DiaphragmStop& d : stops_) {
     int8_t& s = m.stop[d.elem];
@@ -55,7 +55,7 @@ bool Hybrid::reset(double* y, const double* x, Mode& m) const {
     // Inelastic impact: it stops on the stop, and stays there while the force (now without
     // damping: it is at rest) pushes into it by more than the release threshold.
     const double stop_pos = side < 0 ? 0.0 : d.stroke;
-    if (pos != stop_pos || vel != 0) changed = true;
+    if (pos != stop_pos || vel != 0) moved = true;
     pos = stop_pos;
     vel = 0;
     const double rest_push = side * (x[d.Fs] - x[d.Fp]) / (std::abs(x[d.Fp]) + 1.0);
@@ -64,8 +64,9 @@ bool Hybrid::reset(double* y, const double* x, Mode& m) const {
       changed = true;
     }
   }
-  if (m_.update_mode(y, m)) changed = true;
-  return changed;
+  // The rest of the mode follows from the states (update_mode): only moved states can move it.
+  if (moved) m_.update_mode(y, m);
+  return changed || moved;
 }
 
 void Hybrid::initial_stops(const double* y, Mode& m) const {

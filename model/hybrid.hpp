@@ -41,8 +41,8 @@ class Hybrid {
   // free diaphragm's release, a held one's impacts) is 1.
   void guards(const double* y, const double* x, const Mode& m, double* g) const;
   // Applies the reset of every change whose guard has crossed (g <= 0) at (y, x) and settles the
-  // stops' flags in m (update_mode runs on the result): true if y or the mode changed, so that
-  // the algebraic unknowns must be solved again.
+  // stops' flags in m (update_mode runs on what it moved; m must be current for y before):
+  // true if y or the mode changed, so that the algebraic unknowns must be solved again.
   bool reset(double* y, const double* x, Mode& m) const;
   // The flags of diaphragms that start on a stop at rest (the spring holds them open).
   void initial_stops(const double* y, Mode& m) const;
