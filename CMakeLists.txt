@@ -20,25 +20,59 @@ if(LPESIM_WERROR)
     add_compile_options(-Wno-error=restrict -Wno-error=maybe-uninitialized)
   endif()
 endif()
+
+# Tests (GoogleTest) and benchmarks (Google Benchmark) are optional: with -DBUILD_TESTING=OFF
+# neither is looked for; the libraries, the lpesim program and the package need neither.
+include(CTest)
+include(CMakeDependentOption)
+cmake_dependent_option(LPESIM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON "BUILD_TESTING" OFF)
 option(LPESIM_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 
-# Debian 12 packages, never vendored (scripts/setup.sh installs them).
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(Ceres REQUIRED)
-find_package(NLopt REQUIRED)
-find_package(SUNDIALS REQUIRED)
-find_package(tomlplusplus REQUIRED)
-find_package(GTest REQUIRED)
-find_package(benchmark REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)
+include(GNUInstallDirs)
+include(cmake/lpesimDependencies.cmake)
+include(cmake/lpesimLayers.cmake)
 
 add_subdirectory(model)
 add_subdirectory(solvers)
 add_subdirectory(experiments)
+
+# The umbrella: every layer (experiments links the other two PUBLIC).
+add_library(lpesim_lpesim INTERFACE)
+target_link_libraries(lpesim_lpesim INTERFACE lpesim_experiments)
+set_target_properties(lpesim_lpesim PROPERTIES EXPORT_NAME lpesim)
+add_library(lpesim::lpesim ALIAS lpesim_lpesim)
+
 if(LPESIM_FUZZ)
   add_subdirectory(fuzz)
 endif()
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
 
-enable_testing()
-add_subdirectory(tests)
+# Install: headers under include/lpesim/ (the same "model/...", "solvers/...",
+# "experiments/..." paths the sources use), the static libraries, the lpesim program, the
+# reference engine with its data, and the package lpesimConfig.cmake for find_package(lpesim).
+set(LPESIM_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/lpesim")
+set(LPESIM_INSTALL_DATADIR "${CMAKE_INSTALL_DATADIR}/lpesim")
+install(DIRECTORY model DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/lpesim" FILES_MATCHING PATTERN "*.hpp"
+        PATTERN "data" EXCLUDE PATTERN "engines" EXCLUDE)
+install(DIRECTORY solvers DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/lpesim" FILES_MATCHING PATTERN "*.hpp")
+install(DIRECTORY experiments DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/lpesim" FILES_MATCHING PATTERN "*.hpp"
+        PATTERN "benchmarks" EXCLUDE PATTERN "scenarios" EXCLUDE PATTERN "study" EXCLUDE)
+install(TARGETS lpesim_model lpesim_solvers lpesim_experiments lpesim_lpesim EXPORT lpesimTargets
+        ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+        LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+        INCLUDES DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/lpesim")
+install(TARGETS lpesim RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+install(DIRECTORY model/engines model/data DESTINATION "${LPESIM_INSTALL_DATADIR}")
+install(EXPORT lpesimTargets NAMESPACE lpesim:: DESTINATION "${LPESIM_INSTALL_CMAKEDIR}")
+
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/lpesimConfig.cmake.in "${PROJECT_BINARY_DIR}/lpesimConfig.cmake"
+  INSTALL_DESTINATION "${LPESIM_INSTALL_CMAKEDIR}" PATH_VARS LPESIM_INSTALL_DATADIR)
+# 0.x: a minor version may break the API.
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/lpesimConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/lpesimConfig.cmake" "${PROJECT_BINARY_DIR}/lpesimConfigVersion.cmake"
+              cmake/lpesimDependencies.cmake
+        DESTINATION "${LPESIM_INSTALL_CMAKEDIR}")

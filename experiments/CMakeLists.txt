@@ -16,8 +16,14 @@ add_library(lpesim_experiments STATIC
   study_metrics.cpp
   study_process.cpp
 )
-target_include_directories(lpesim_experiments PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(lpesim_experiments PUBLIC lpesim_model lpesim_solvers)
+add_library(lpesim::experiments ALIAS lpesim_experiments)
+set_target_properties(lpesim_experiments PROPERTIES EXPORT_NAME experiments)
+lpesim_layer_include_tree(lpesim_experiments PUBLIC experiments)
+# PUBLIC: the headers of experiments/ include model/ and solvers/ headers. PRIVATE: Ceres' Jet
+# (engine_system.cpp, nls/mgh_problems.cpp) and Eigen's dense LU (diagnose.cpp), in .cpp only.
+target_link_libraries(lpesim_experiments
+  PUBLIC lpesim_model lpesim_solvers
+  PRIVATE Ceres::ceres Eigen3::Eigen)
 
 add_executable(lpesim lpesim_main.cpp)
 target_link_libraries(lpesim PRIVATE lpesim_experiments)
@@ -26,11 +32,14 @@ target_compile_definitions(lpesim_experiments PRIVATE LPESIM_SOURCE_DIR="${PROJE
 set_target_properties(lpesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 # Speed: the model and the nested step and start-up; one step per back end, side by side.
-add_executable(lpesim_bench benchmarks/bench_engine.cpp)
-target_link_libraries(lpesim_bench PRIVATE lpesim_experiments benchmark::benchmark_main)
-add_executable(lpesim_bench_backends benchmarks/bench_backends.cpp)
-target_link_libraries(lpesim_bench_backends PRIVATE lpesim_experiments benchmark::benchmark)
-foreach(b lpesim_bench lpesim_bench_backends)
-  target_compile_definitions(${b} PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  set_target_properties(${b} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-endforeach()
+if(LPESIM_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(lpesim_bench benchmarks/bench_engine.cpp)
+  target_link_libraries(lpesim_bench PRIVATE lpesim_experiments benchmark::benchmark_main)
+  add_executable(lpesim_bench_backends benchmarks/bench_backends.cpp)
+  target_link_libraries(lpesim_bench_backends PRIVATE lpesim_experiments benchmark::benchmark)
+  foreach(b lpesim_bench lpesim_bench_backends)
+    target_compile_definitions(${b} PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    set_target_properties(${b} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+  endforeach()
+endif()

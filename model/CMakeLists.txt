@@ -1,5 +1,5 @@
-# Physics only: knows nothing of solvers.
-add_library(lpesim_model
+# Physics only: knows nothing of solvers (sees model/ alone: cmake/lpesimLayers.cmake).
+add_library(lpesim_model STATIC
   combustion_table.cpp
   engine_spec.cpp
   engine_input.cpp
@@ -8,5 +8,8 @@ add_library(lpesim_model
   prepared_ops.cpp
   engine_loader.cpp
 )
-target_include_directories(lpesim_model PUBLIC ${PROJECT_SOURCE_DIR})
+add_library(lpesim::model ALIAS lpesim_model)
+set_target_properties(lpesim_model PROPERTIES EXPORT_NAME model)
+lpesim_layer_include_tree(lpesim_model PUBLIC model)
+# PUBLIC: model/toml_reader.hpp includes <toml++/toml.h> (experiments/ reads scenarios with it).
 target_link_libraries(lpesim_model PUBLIC tomlplusplus::tomlplusplus)

@@ -1,6 +1,5 @@
-# Numerics only: knows nothing of engines.
-file(GLOB LPESIM_BACKEND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/backends/*.cpp)
-add_library(lpesim_solvers
+# Numerics only: knows nothing of engines (sees solvers/ alone: cmake/lpesimLayers.cmake).
+add_library(lpesim_solvers STATIC
   report.cpp
   options.cpp
   algebraic_solver.cpp
@@ -8,18 +7,25 @@ add_library(lpesim_solvers
   nested/plan.cpp
   nested/nested_solver.cpp
   nested/tearing.cpp
-  ${LPESIM_BACKEND_SOURCES}
+  backends/ceres.cpp
+  backends/homotopy.cpp
+  backends/ida.cpp
+  backends/kinsol.cpp
+  backends/list.cpp
+  backends/minpack.cpp
+  backends/newton.cpp
+  backends/nlopt.cpp
+  backends/ptc.cpp
+  backends/sparse_lu.cpp
 )
-target_include_directories(lpesim_solvers PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(lpesim_solvers PUBLIC
-  Eigen3::Eigen Ceres::ceres NLopt::nlopt PkgConfig::CMINPACK
-  SUNDIALS::kinsol_shared SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
-  SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
-  SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared)
-
-# SuiteSparse's BTF (block triangular form, for the nested back end's plans from the incidence;
-# Debian's libsuitesparse-dev, the package KLU comes from). No pkg-config file there: found by name.
-find_path(BTF_INCLUDE_DIR btf.h PATH_SUFFIXES suitesparse REQUIRED)
-find_library(BTF_LIBRARY btf REQUIRED)
-target_include_directories(lpesim_solvers PRIVATE ${BTF_INCLUDE_DIR})
-target_link_libraries(lpesim_solvers PRIVATE ${BTF_LIBRARY})
+add_library(lpesim::solvers ALIAS lpesim_solvers)
+set_target_properties(lpesim_solvers PROPERTIES EXPORT_NAME solvers)
+lpesim_layer_include_tree(lpesim_solvers PUBLIC solvers)
+# PUBLIC: solvers/backends/sparse_lu.hpp includes Eigen. Every other library is used in .cpp
+# files only (no header of solvers/ includes ceres, nlopt, cminpack, SUNDIALS or btf.h).
+target_link_libraries(lpesim_solvers
+  PUBLIC Eigen3::Eigen
+  PRIVATE Ceres::ceres NLopt::nlopt PkgConfig::CMINPACK SuiteSparse::BTF
+          SUNDIALS::kinsol_shared SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
+          SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
+          SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared)

@@ -1,15 +1,59 @@
+find_package(GTest REQUIRED)
 include(GoogleTest)
-file(GLOB LPESIM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(lpesim_tests ${LPESIM_TEST_SOURCES})
+
+# Engine tests: the whole tree (tests/ sees every layer through lpesim_experiments).
+add_executable(lpesim_tests
+  backends_engine_test.cpp
+  chamber_test.cpp
+  components_test.cpp
+  design_point_test.cpp
+  diagnose_test.cpp
+  global_startup_test.cpp
+  input_test.cpp
+  jacobian_test.cpp
+  mgh_problems_test.cpp
+  nested_engine_test.cpp
+  nested_general_engine_test.cpp
+  residual_ops_test.cpp
+  robustness_test.cpp
+  scenario_test.cpp
+  study_metrics_test.cpp
+  study_test.cpp
+  table_input_test.cpp
+)
+lpesim_layer_include_tree(lpesim_tests PRIVATE tests)
 target_link_libraries(lpesim_tests PRIVATE lpesim_experiments GTest::gtest_main)
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself
 gtest_discover_tests(lpesim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
-# Solver-only tests: small problems with known roots, no engine.
-file(GLOB LPESIM_SOLVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*_test.cpp)
-add_executable(lpesim_solver_tests ${LPESIM_SOLVER_TEST_SOURCES})
+# Solver-only tests: small problems with known roots, no engine (they see solvers/ and tests/
+# alone: an include of model/ does not compile).
+add_executable(lpesim_solver_tests
+  solvers/algebraic_backend_suite_test.cpp
+  solvers/bounds_test.cpp
+  solvers/ceres_test.cpp
+  solvers/homotopy_test.cpp
+  solvers/ida_test.cpp
+  solvers/kinsol_test.cpp
+  solvers/max_norm_test.cpp
+  solvers/minpack_test.cpp
+  solvers/nested_budget_test.cpp
+  solvers/nested_plan_test.cpp
+  solvers/nested_tearing_test.cpp
+  solvers/newton_test.cpp
+  solvers/nlopt_test.cpp
+  solvers/ptc_test.cpp
+  solvers/report_test.cpp
+  solvers/time_varying_system_test.cpp
+)
+lpesim_layer_include_tree(lpesim_solver_tests PRIVATE tests)
 target_link_libraries(lpesim_solver_tests PRIVATE lpesim_solvers GTest::gtest_main)
 target_compile_definitions(lpesim_solver_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(lpesim_solver_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# The arrows: every forbidden include fails to compile, and no include climbs out by "..".
+add_subdirectory(arrows)
+add_test(NAME Arrows.by_text COMMAND ${CMAKE_COMMAND} -DLPESIM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                                     -P ${PROJECT_SOURCE_DIR}/cmake/check_arrows.cmake)
