@@ -57,3 +57,6 @@ gtest_discover_tests(lpesim_solver_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT
 add_subdirectory(arrows)
 add_test(NAME Arrows.by_text COMMAND ${CMAKE_COMMAND} -DLPESIM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
                                      -P ${PROJECT_SOURCE_DIR}/cmake/check_arrows.cmake)
+# Listed sources, kept complete: a .cpp in no CMakeLists.txt fails this test.
+add_test(NAME Sources.all_listed COMMAND ${CMAKE_COMMAND} -DLPESIM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                                         -P ${PROJECT_SOURCE_DIR}/cmake/check_sources.cmake)

@@ -1,0 +1,37 @@
+# Listed sources, kept complete: every .cpp under model/, solvers/, experiments/ and tests/ is
+# named in the CMakeLists.txt of its folder or of a folder above it (by its path from there).
+# The lists replace globs, so a file left out would be silently not built or, for a test, not
+# run. Run as a test:   cmake -DLPESIM_SOURCE_DIR=<source tree> -P cmake/check_sources.cmake
+if(NOT LPESIM_SOURCE_DIR)
+  message(FATAL_ERROR "usage: cmake -DLPESIM_SOURCE_DIR=<source tree> -P check_sources.cmake")
+endif()
+set(unlisted "")
+file(GLOB_RECURSE files RELATIVE "${LPESIM_SOURCE_DIR}"
+     "${LPESIM_SOURCE_DIR}/model/*.cpp" "${LPESIM_SOURCE_DIR}/solvers/*.cpp"
+     "${LPESIM_SOURCE_DIR}/experiments/*.cpp" "${LPESIM_SOURCE_DIR}/tests/*.cpp")
+foreach(f IN LISTS files)
+  get_filename_component(dir "${f}" DIRECTORY)
+  set(listed FALSE)
+  while(NOT listed)
+    if(EXISTS "${LPESIM_SOURCE_DIR}/${dir}/CMakeLists.txt")
+      file(RELATIVE_PATH rel "${LPESIM_SOURCE_DIR}/${dir}" "${LPESIM_SOURCE_DIR}/${f}")
+      string(REGEX REPLACE "([][.+*?^$()|\\\\])" "\\\\\\1" rel_re "${rel}")
+      file(READ "${LPESIM_SOURCE_DIR}/${dir}/CMakeLists.txt" lists)
+      if(lists MATCHES "(^|[ \t\n(\"/])${rel_re}([ \t\n)\"]|$)")
+        set(listed TRUE)
+      endif()
+    endif()
+    if(dir STREQUAL "" OR dir MATCHES "^(model|solvers|experiments|tests)$")
+      break()
+    endif()
+    get_filename_component(dir "${dir}" DIRECTORY)
+  endwhile()
+  if(NOT listed)
+    string(APPEND unlisted "  ${f}\n")
+  endif()
+endforeach()
+if(unlisted)
+  message(FATAL_ERROR "check_sources: in no CMakeLists.txt (add each to its folder's list):\n${unlisted}")
+endif()
+list(LENGTH files n)
+message(STATUS "check_sources: all ${n} .cpp files of model/, solvers/, experiments/, tests/ are listed")
