@@ -38,7 +38,7 @@ add_subdirectory(experiments)
 
 # The umbrella: every layer (experiments links the other two PUBLIC).
 add_library(lpesim_lpesim INTERFACE)
-target_link_libraries(lpesim_lpesim INTERFACE lpesim_experiments)
+target_link_libraries(lpesim_lpesim INTERFACE lpesim::experiments)
 set_target_properties(lpesim_lpesim PROPERTIES EXPORT_NAME lpesim)
 add_library(lpesim::lpesim ALIAS lpesim_lpesim)
 

@@ -22,11 +22,11 @@ lpesim_layer_include_tree(lpesim_experiments PUBLIC experiments)
 # PUBLIC: the headers of experiments/ include model/ and solvers/ headers. PRIVATE: Ceres' Jet
 # (engine_system.cpp, nls/mgh_problems.cpp) and Eigen's dense LU (diagnose.cpp), in .cpp only.
 target_link_libraries(lpesim_experiments
-  PUBLIC lpesim_model lpesim_solvers
+  PUBLIC lpesim::model lpesim::solvers
   PRIVATE Ceres::ceres Eigen3::Eigen)
 
 add_executable(lpesim lpesim_main.cpp)
-target_link_libraries(lpesim PRIVATE lpesim_experiments)
+target_link_libraries(lpesim PRIVATE lpesim::experiments)
 # The study's defaults (engine, scenarios, sweep, plot script) are the source tree's.
 target_compile_definitions(lpesim_experiments PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(lpesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
@@ -35,9 +35,9 @@ set_target_properties(lpesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINAR
 if(LPESIM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(lpesim_bench benchmarks/bench_engine.cpp)
-  target_link_libraries(lpesim_bench PRIVATE lpesim_experiments benchmark::benchmark_main)
+  target_link_libraries(lpesim_bench PRIVATE lpesim::experiments benchmark::benchmark_main)
   add_executable(lpesim_bench_backends benchmarks/bench_backends.cpp)
-  target_link_libraries(lpesim_bench_backends PRIVATE lpesim_experiments benchmark::benchmark)
+  target_link_libraries(lpesim_bench_backends PRIVATE lpesim::experiments benchmark::benchmark)
   foreach(b lpesim_bench lpesim_bench_backends)
     target_compile_definitions(${b} PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     set_target_properties(${b} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

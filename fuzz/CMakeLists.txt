@@ -10,7 +10,7 @@ target_compile_options(lpesim_model PRIVATE -fsanitize=fuzzer-no-link ${LPESIM_F
 set(LPESIM_FUZZ_FLAGS -fsanitize=fuzzer ${LPESIM_FUZZ_SAN})
 foreach(target engine_input_fuzz combustion_table_fuzz)
   add_executable(${target} ${target}.cpp)
-  target_link_libraries(${target} PRIVATE lpesim_model)
+  target_link_libraries(${target} PRIVATE lpesim::model)
   target_compile_options(${target} PRIVATE ${LPESIM_FUZZ_FLAGS})
   target_link_options(${target} PRIVATE ${LPESIM_FUZZ_FLAGS})
   target_compile_definitions(${target} PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -22,7 +22,7 @@ add_executable(lpesim_tests
   table_input_test.cpp
 )
 lpesim_layer_include_tree(lpesim_tests PRIVATE tests)
-target_link_libraries(lpesim_tests PRIVATE lpesim_experiments GTest::gtest_main)
+target_link_libraries(lpesim_tests PRIVATE lpesim::experiments GTest::gtest_main)
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself
@@ -49,7 +49,7 @@ add_executable(lpesim_solver_tests
   solvers/time_varying_system_test.cpp
 )
 lpesim_layer_include_tree(lpesim_solver_tests PRIVATE tests)
-target_link_libraries(lpesim_solver_tests PRIVATE lpesim_solvers GTest::gtest_main)
+target_link_libraries(lpesim_solver_tests PRIVATE lpesim::solvers GTest::gtest_main)
 target_compile_definitions(lpesim_solver_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(lpesim_solver_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 

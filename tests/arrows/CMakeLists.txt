@@ -1,12 +1,12 @@
 # The arrows, proved by the compiler: a source that links one layer and includes a header of a
 # layer it must not see is built (EXCLUDE_FROM_ALL, by the test) and must stop with that header
 # "not found" (cmake/lpesimLayers.cmake). One test per forbidden arrow:
-#   <test name> <layer it links> <allowed header> <forbidden header>
+#   <test name> <layer target it links> <allowed header> <forbidden header>
 set(LPESIM_ARROWS
-  "model_sees_solvers      lpesim_model   model/engine_model.hpp solvers/registry.hpp"
-  "model_sees_experiments  lpesim_model   model/engine_model.hpp experiments/run.hpp"
-  "solvers_see_model       lpesim_solvers solvers/registry.hpp   model/engine_model.hpp"
-  "solvers_see_experiments lpesim_solvers solvers/registry.hpp   experiments/run.hpp")
+  "model_sees_solvers      lpesim::model   model/engine_model.hpp solvers/registry.hpp"
+  "model_sees_experiments  lpesim::model   model/engine_model.hpp experiments/run.hpp"
+  "solvers_see_model       lpesim::solvers solvers/registry.hpp   model/engine_model.hpp"
+  "solvers_see_experiments lpesim::solvers solvers/registry.hpp   experiments/run.hpp")
 foreach(arrow IN LISTS LPESIM_ARROWS)
   string(REGEX REPLACE " +" ";" arrow "${arrow}")
   list(GET arrow 0 name)
