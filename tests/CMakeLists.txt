@@ -9,8 +9,10 @@ add_executable(lpesim_tests
   design_point_test.cpp
   diagnose_test.cpp
   global_startup_test.cpp
+  hybrid_test.cpp
   input_test.cpp
   jacobian_test.cpp
+  linearize_engine_test.cpp
   mgh_problems_test.cpp
   nested_engine_test.cpp
   nested_general_engine_test.cpp
@@ -37,6 +39,7 @@ add_executable(lpesim_solver_tests
   solvers/homotopy_test.cpp
   solvers/ida_test.cpp
   solvers/kinsol_test.cpp
+  solvers/linearize_test.cpp
   solvers/max_norm_test.cpp
   solvers/minpack_test.cpp
   solvers/nested_budget_test.cpp
