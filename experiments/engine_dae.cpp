@@ -143,7 +143,6 @@ void EngineDae::on_event(double t, double* w) {
     if (nested_reinit_) {
       std::vector<double> guess(x, x + nx_);
       step_context(t, w);
-      nested_.set_graph(sys_.flow_graph(mode_), sys_);
       if (nested_.solve(sys_, guess.data()).converged) std::copy(guess.begin(), guess.end(), x);
       else ++reinit_failures_;
     }

@@ -104,23 +104,52 @@ double EngineStepSystem::derivative_one(int eq, int var, const double* x) {
   return m_.residual<Jet1>(m_.equations()[eq], Jet1X{x, y_, var}, ctx_).v[0];
 }
 
-int EngineStepSystem::prepare_sequence(const int* eq, const int* var, int n) {
-  seq_.push_back({eq, var, n, static_cast<int>(ops_.size())});
-  for (int k = 0; k < n; ++k) ops_.push_back(m_.prepare(eq[k], var[k]));
-  model::EngineModel::link_lookups(ops_.data() + seq_.back().first_op, n);
-  return static_cast<int>(seq_.size()) - 1;
+namespace {
+
+// A run of steps as the model's PreparedOps, solved at the system's current step.
+class PreparedSteps final : public solvers::ClosedFormSequence {
+ public:
+  PreparedSteps(const EngineStepSystem& s, std::vector<model::PreparedOp> ops) : s_(s), ops_(std::move(ops)) {}
+  int solve(int first, double* x) override {
+    return s_.model().solve_prepared(ops_.data() + first, static_cast<int>(ops_.size()) - first, x, s_.states(),
+                                     s_.context());
+  }
+
+ private:
+  const EngineStepSystem& s_;
+  std::vector<model::PreparedOp> ops_;
+};
+
+}  // namespace
+
+std::unique_ptr<solvers::ClosedFormSequence> EngineStepSystem::prepare(const int* eq, const int* var, int n) {
+  std::vector<model::PreparedOp> ops;
+  ops.reserve(n);
+  for (int k = 0; k < n; ++k) ops.push_back(m_.prepare(eq[k], var[k]));
+  model::EngineModel::link_lookups(ops.data(), n);
+  return std::make_unique<PreparedSteps>(*this, std::move(ops));
 }
 
-int EngineStepSystem::solve_prepared(int handle, int first, const int* eq, const int* var, int n, double* x) {
-  // A handle from another plan or another user of this system (or none): the plain path.
-  const bool known = handle >= 0 && handle < static_cast<int>(seq_.size()) && seq_[handle].eq == eq &&
-                     seq_[handle].var == var && seq_[handle].n == n;
-  if (!known) return solve_sequence(eq + first, var + first, n - first, x);
-  return m_.solve_prepared(ops_.data() + seq_[handle].first_op + first, n - first, x, y_, ctx_);
+solvers::Capabilities EngineStepSystem::capabilities() {
+  if (!ctx_.mode) return {};  // no step set: nothing to solve for
+  if (structure_ == 0 || !(*ctx_.mode == structure_mode_)) {
+    structure_mode_ = *ctx_.mode;
+    structure_ = solvers::new_structure_number();
+    have_graph_ = false;
+  }
+  return {this, this, structure_};
 }
 
-solvers::nested::FlowGraph EngineStepSystem::flow_graph(const model::Mode& mode) const {
-  solvers::nested::FlowGraph g;
+const solvers::FlowGraph& EngineStepSystem::flow_graph() {
+  if (!have_graph_) {
+    graph_ = flow_graph(structure_mode_);
+    have_graph_ = true;
+  }
+  return graph_;
+}
+
+solvers::FlowGraph EngineStepSystem::flow_graph(const model::Mode& mode) const {
+  solvers::FlowGraph g;
   const auto& net = m_.network();
   for (size_t i = 0; i < net.elements.size(); ++i) {
     const auto& e = net.elements[i];

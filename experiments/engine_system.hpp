@@ -1,17 +1,21 @@
 #pragma once
 // Adapters from the engine model to the solvers' interfaces (the only place that knows both):
 // the algebraic system of one time step (states and time frozen), with exact Jacobians from
-// the model's templated residuals evaluated on ceres::Jet, and the liquid network as the
-// nested back end's FlowGraph.
+// the model's templated residuals evaluated on ceres::Jet; its optional capabilities are the
+// model's closed-form solves (compiled into prepared ops) and the liquid network as a
+// FlowGraph, in the current mode (a new mode is a new Capabilities::structure).
+#include <memory>
 #include <vector>
 
 #include "model/engine_model.hpp"
 #include "solvers/algebraic_system.hpp"
-#include "solvers/nested/plan.hpp"
+#include "solvers/flow_graph.hpp"
 
 namespace lpesim::experiments {
 
-class EngineStepSystem final : public solvers::AlgebraicSystem {
+class EngineStepSystem final : public solvers::AlgebraicSystem,
+                               public solvers::ClosedForms,
+                               public solvers::FlowNetwork {
  public:
   explicit EngineStepSystem(const model::EngineModel& m);
 
@@ -19,6 +23,7 @@ class EngineStepSystem final : public solvers::AlgebraicSystem {
   void set_step(const double* y, double t, const model::Mode* mode, const double* delayed);
   const model::Context& context() const { return ctx_; }
   const double* states() const { return y_; }
+  const model::EngineModel& model() const { return m_; }
 
   int size() const override { return n_; }
   void residual(const double* x, double* r) override { m_.residuals(x, y_, ctx_, r); }
@@ -31,23 +36,19 @@ class EngineStepSystem final : public solvers::AlgebraicSystem {
   std::string equation_name(int i) const override { return m_.equation_names()[i]; }
   double residual_one(int eq, const double* x) override { return m_.residual(eq, x, y_, ctx_); }
   double derivative_one(int eq, int var, const double* x) override;
+  // Both capabilities, once a step is set; the structure changes with the mode's contents.
+  solvers::Capabilities capabilities() override;
+  // ClosedForms: the model's closed forms; a sequence is the model's PreparedOps for its steps.
   bool solve_one(int eq, int var, double* x) override { return m_.solve_for(eq, var, x, y_, ctx_); }
-  int solve_sequence(const int* eq, const int* var, int n, double* x) override {
-    return m_.solve_sequence(eq, var, n, x, y_, ctx_);
-  }
-  // Prepared sequences: the model's PreparedOps, kept here (one system per model user).
-  int prepare_sequence(const int* eq, const int* var, int n) override;
-  int solve_prepared(int handle, int first, const int* eq, const int* var, int n, double* x) override;
-  void clear_prepared() override {
-    ops_.clear();
-    seq_.clear();
-  }
+  std::unique_ptr<solvers::ClosedFormSequence> prepare(const int* eq, const int* var, int n) override;
+  // FlowNetwork: the liquid network in the current mode.
+  const solvers::FlowGraph& flow_graph() override;
 
   // d r / d y (states), in a CSR pattern over state columns: what an implicit integrator needs.
   const solvers::SparsityPattern& state_sparsity() const { return sp_y_; }
   void state_jacobian(const double* x, double* values);
 
-  solvers::nested::FlowGraph flow_graph(const model::Mode& mode) const;
+  solvers::FlowGraph flow_graph(const model::Mode& mode) const;
 
  private:
   const model::EngineModel& m_;
@@ -57,12 +58,11 @@ class EngineStepSystem final : public solvers::AlgebraicSystem {
   solvers::SparsityPattern sp_, sp_y_;
   std::vector<int> slot_, slot_y_;  // CSR position of each equation's k-th unknown / state
   std::vector<double> scale_, lo_, hi_;
-  std::vector<model::PreparedOp> ops_;
-  struct Prepared {
-    const int *eq, *var;  // the arrays it was prepared from: a handle is only used for them
-    int n, first_op;
-  };
-  std::vector<Prepared> seq_;
+  // The mode the structure number stands for, and its flow graph (built when first asked).
+  model::Mode structure_mode_;
+  long structure_ = 0;
+  solvers::FlowGraph graph_;
+  bool have_graph_ = false;
 };
 
 }  // namespace lpesim::experiments

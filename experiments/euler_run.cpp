@@ -5,13 +5,11 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <sstream>
 #include <stdexcept>
 #include <unistd.h>
 
 #include "experiments/delay_table.hpp"
 #include "experiments/engine_system.hpp"
-#include "solvers/nested/nested_solver.hpp"
 #include "solvers/registry.hpp"
 
 namespace lpesim::experiments {
@@ -22,62 +20,13 @@ std::vector<std::string> history_column_names(const model::EngineModel& m) {
   return c;
 }
 
-namespace {
-
-// The nested loops' work over a run: one entry per distinct loop (a loop's description names
-// its elements and its end, so the same loop in another fill state is another entry), summed
-// over the plans the run went through; written to summary.json under "backend".
-class LoopTally {
- public:
-  void add(const solvers::nested::NestedSolver& n) {
-    const auto& st = n.loop_stats();
-    for (size_t i = 0; i < st.size(); ++i) {
-      const std::string& d = n.plan().loops[i].description;
-      auto it = std::find_if(e_.begin(), e_.end(), [&](const Entry& e) { return e.description == d; });
-      if (it == e_.end()) it = e_.insert(e_.end(), Entry{d, n.plan().loops[i].depth});
-      it->solves += st[i].solves;
-      it->iterations += st[i].iterations;
-      it->evaluations += st[i].evaluations;
-    }
-    ++plans_;
-  }
-  std::string json() const {
-    std::ostringstream o;
-    o << "\"plans\": " << plans_ << ", \"loops\": [";
-    for (size_t i = 0; i < e_.size(); ++i)
-      o << (i ? ", " : "") << "{\"loop\": \"" << json_escape(e_[i].description) << "\", \"depth\": " << e_[i].depth
-        << ", \"solves\": " << e_[i].solves << ", \"iterations\": " << e_[i].iterations
-        << ", \"evaluations\": " << e_[i].evaluations << "}";
-    o << "]";
-    return o.str();
-  }
-
- private:
-  struct Entry {
-    std::string description;
-    int depth = 0;
-    long solves = 0, iterations = 0, evaluations = 0;
-  };
-  std::vector<Entry> e_;
-  int plans_ = 0;
-};
-
-}  // namespace
-
 RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History& h) {
   const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
   if (!info || info->kind == solvers::BackendKind::Dae)
     throw std::invalid_argument("'" + cfg.solver + "' is not an algebraic back end for the Euler loop");
-  std::unique_ptr<solvers::AlgebraicSolver> solver;
-  solvers::nested::NestedSolver* nested = nullptr;
-  if (info->kind == solvers::BackendKind::Nested) {
-    auto n = std::make_unique<solvers::nested::NestedSolver>(solvers::nested::NestedOptions::from(cfg.options));
-    nested = n.get();
-    nested->set_timing(false);  // the run is timed as a whole (wall_time_s of the summary)
-    solver = std::move(n);
-  } else {
-    solver = info->make(cfg.options);
-  }
+  std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(cfg.options);
+  solver->set_timing(false);  // the run is timed as a whole (wall_time_s of the summary)
+  const bool nested = info->kind == solvers::BackendKind::Nested;
 
   auto wall0 = std::chrono::steady_clock::now();
   RunSummary s;
@@ -117,18 +66,13 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   h.data.reserve(static_cast<size_t>(n_steps / output_every + 2) * (cols.size() + 1));
   const bool show = cfg.progress && isatty(STDERR_FILENO);
   long next_progress = 0;
-  LoopTally tally;
 
   for (long k = 0; k <= n_steps; ++k) {
     const double t = cfg.t_start_s + k * cfg.dt_s;
     m.apply_limits(y.data());  // the paper's variable limits
     if (m.update_mode(y.data(), mode) || k == 0) {
       if (k > 0) ++s.mode_changes;
-      last_mode_change = k;
-      if (nested) {
-        if (k > 0) tally.add(*nested);
-        nested->set_graph(sys.flow_graph(mode), sys);
-      }
+      last_mode_change = k;  // nested re-plans by itself: the system's structure changed
     }
     sys.set_step(y.data(), t, &mode, delays.values_at(t));
     if (quadratic && k >= last_mode_change + 3) {  // through the last three solutions
@@ -194,10 +138,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     }
   }
   if (show) std::fprintf(stderr, "\r%60s\r", "");
-  if (nested) {
-    tally.add(*nested);
-    s.extra_json = tally.json();
-  }
+  s.extra_json = details_json(solver->run_details());
   s.converged = !s.failed;
   s.t_end_s = s.failed ? s.failure_t_s : cfg.t_end_s;
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
+#include <variant>
 
 namespace lpesim::experiments {
 
@@ -65,6 +67,28 @@ std::string num(double v) {
   return b;
 }
 }  // namespace
+
+std::string details_json(const solvers::Details& d) {
+  std::ostringstream o;
+  for (size_t i = 0; i < d.size(); ++i) {
+    o << (i ? ", " : "") << "\"" << json_escape(d[i].key) << "\": ";
+    std::visit(
+        [&](const auto& v) {
+          using V = std::decay_t<decltype(v)>;
+          if constexpr (std::is_same_v<V, std::string>) o << "\"" << json_escape(v) << "\"";
+          else if constexpr (std::is_same_v<V, bool>) o << (v ? "true" : "false");
+          else if constexpr (std::is_same_v<V, double>) o << num(v);
+          else if constexpr (std::is_same_v<V, long>) o << v;
+          else {
+            o << "[";
+            for (size_t k = 0; k < v.size(); ++k) o << (k ? ", " : "") << "{" << details_json(v[k]) << "}";
+            o << "]";
+          }
+        },
+        d[i].value);
+  }
+  return o.str();
+}
 
 std::string RunSummary::to_json() const {
   std::ostringstream o;

@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "solvers/report.hpp"
+
 namespace lpesim::experiments {
 
 struct History {
@@ -32,6 +34,9 @@ struct RunSummary {
   std::string extra_json;           // back-end specific counters, a JSON object body or empty
   std::string to_json() const;
 };
+
+// A back end's run details as the body of a JSON object (RunSummary::extra_json).
+std::string details_json(const solvers::Details& d);
 
 // s with quotes, backslashes and newlines escaped, for a JSON string.
 std::string json_escape(const std::string& s);

@@ -1,5 +1,6 @@
 #include "solvers/algebraic_solver.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 #if defined(__SSE2__)
@@ -38,6 +39,11 @@ double max_norm(const double* r, int n) {
     if (a > m) m = a;
   }
   return std::isnan(sum) ? std::numeric_limits<double>::quiet_NaN() : m;
+}
+
+long new_structure_number() {
+  static std::atomic<long> next{0};
+  return ++next;
 }
 
 std::string SparsityPattern::problem(int n) const {

@@ -18,6 +18,14 @@ class AlgebraicSolver {
   // x: in, the initial guess (the previous step's solution); out, the returned point.
   // Must not throw on non-convergence: report it.
   virtual SolveReport solve(AlgebraicSystem& system, double* x) = 0;
+  // Figures of all solves since it was made, beyond what each report counts (none by default).
+  virtual Details run_details() const { return {}; }
+  // Whether a solve reads the clock for its report's wall_time_s (a solve of a few microseconds
+  // pays some percent for it); a caller that times the whole run turns it off.
+  void set_timing(bool on) { timing_ = on; }
+
+ protected:
+  bool timing_ = true;
 };
 
 // Convergence test shared by all back ends: max-norm of the scaled residual.

@@ -4,6 +4,7 @@
 // are physical, with typical scales and limits given so that a back end can scale them.
 // Nothing here knows of engines: the experiments layer adapts a model to this interface.
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,53 @@ struct SparsityPattern {
   std::string problem(int n) const;
 };
 
+struct FlowGraph;  // flow_graph.hpp
+
+// Optional capabilities (algebraic_system.hpp's Capabilities): what a system may offer beyond
+// the core, the way a SUNDIALS operation table leaves an entry NULL. Only nested asks for them.
+
+// A fixed run of single-equation steps "solve eq[k] for var[k]", compiled once (a nested plan's
+// run of assignments) and solved at every iterate of the loops around it.
+class ClosedFormSequence {
+ public:
+  virtual ~ClosedFormSequence() = default;
+  // Solves steps first, first + 1, ... in turn at the system's current inputs, stopping at the
+  // first without a closed form: returns how many it solved (from first).
+  virtual int solve(int first, double* x) = 0;
+};
+
+// Closed-form solves of one equation for one of its unknowns.
+class ClosedForms {
+ public:
+  virtual ~ClosedForms() = default;
+  // Solves equation eq for unknown var (writes x[var]) if a closed form is known; else false.
+  virtual bool solve_one(int eq, int var, double* x) = 0;
+  // The steps eq[k], var[k], k < n, compiled (the arrays are copied). The sequence belongs to
+  // this system and is valid while Capabilities::structure stays the same.
+  virtual std::unique_ptr<ClosedFormSequence> prepare(const int* eq, const int* var, int n) = 0;
+};
+
+// The liquid network of the unknowns, for plans that follow the liquid.
+class FlowNetwork {
+ public:
+  virtual ~FlowNetwork() = default;
+  // The graph in the system's current discrete mode (fill states move loop ends).
+  virtual const FlowGraph& flow_graph() = 0;
+};
+
+struct Capabilities {
+  ClosedForms* closed_forms = nullptr;    // nullptr: no closed forms
+  FlowNetwork* flow_network = nullptr;    // nullptr: no flow graph
+  // Names the structure the capabilities describe (the flow graph, the prepared sequences):
+  // it changes whenever that does (a new discrete mode) and no two systems share one (drawn
+  // from new_structure_number()). 0: not known; a user must then assume it changed.
+  long structure = 0;
+};
+
+// A number never handed out before in this process (for Capabilities::structure).
+long new_structure_number();
+
+// The core: what every back end uses.
 class AlgebraicSystem {
  public:
   virtual ~AlgebraicSystem() = default;
@@ -42,32 +90,11 @@ class AlgebraicSystem {
   virtual const std::vector<double>& upper_bounds() const = 0;
   virtual std::string variable_name(int i) const = 0;
   virtual std::string equation_name(int i) const = 0;
-
-  // Single-equation access, for nested single-variable methods.
+  // Single-equation access, for single-variable methods: r_eq(x), and d r_eq / d x_var at x.
   virtual double residual_one(int eq, const double* x) = 0;
-  // d r_eq / d x_var at x.
   virtual double derivative_one(int eq, int var, const double* x) = 0;
-  // Solves equation eq for unknown var in closed form if the model knows one; else false.
-  virtual bool solve_one(int /*eq*/, int /*var*/, double* /*x*/) { return false; }
-  // solve_one for eq[k], var[k], k = 0 .. n-1 in turn, stopping at the first without a closed
-  // form: returns how many were solved (n if all). A nested method calls it for each run of
-  // single-equation steps; a system may override it to save a call per equation.
-  virtual int solve_sequence(const int* eq, const int* var, int n, double* x) {
-    int k = 0;
-    while (k < n && solve_one(eq[k], var[k], x)) ++k;
-    return k;
-  }
-  // A fixed sequence that will be solved many times (a nested plan's run of steps) may be
-  // handed over once: prepare_sequence returns a handle for it (or -1). solve_prepared(handle,
-  // first, eq, var, n, x) takes the same arrays again and does what
-  // solve_sequence(eq + first, var + first, n - first, x) does; a system may have compiled the
-  // steps for speed, and must fall back to solve_sequence for a handle it does not know for
-  // these arrays. By default nothing is kept. clear_prepared drops every handle (a new plan).
-  virtual int prepare_sequence(const int* /*eq*/, const int* /*var*/, int /*n*/) { return -1; }
-  virtual int solve_prepared(int /*handle*/, int first, const int* eq, const int* var, int n, double* x) {
-    return solve_sequence(eq + first, var + first, n - first, x);
-  }
-  virtual void clear_prepared() {}
+  // The optional capabilities this system offers now (none by default).
+  virtual Capabilities capabilities() { return {}; }
 };
 
 }  // namespace lpesim::solvers

@@ -1,8 +1,20 @@
 #pragma once
 // The one report every algebraic back end fills, the same way (after ceres::Solver::Summary).
 #include <string>
+#include <variant>
+#include <vector>
 
 namespace lpesim::solvers {
+
+// A back end's figures of a whole run beyond the common counters (nested: its loops), for the
+// "backend" object of summary.json: named values, a value being a number, a flag, a text or a
+// list of such records.
+struct Detail;
+using Details = std::vector<Detail>;
+struct Detail {
+  std::string key;
+  std::variant<long, double, bool, std::string, std::vector<Details>> value;
+};
 
 struct SolveReport {
   bool converged = false;

@@ -25,7 +25,7 @@ struct Step {
   Step(std::vector<double> y0, std::vector<double> x0, double t) : y(std::move(y0)), x(std::move(x0)) {
     m.update_mode(y.data(), mode);
     sys.set_step(y.data(), t, &mode, delayed.data());
-    ns.set_graph(sys.flow_graph(mode), sys);
+    ns.plan_for(sys);
   }
 };
 
@@ -97,7 +97,6 @@ TEST(NestedSolve, ReportsFailureWhenTheLoopsCannotConverge) {
   o.max_iterations = 1;
   o.loop_tolerance = 1e-300;  // unreachable
   solvers::nested::NestedSolver strict(o);
-  strict.set_graph(st.sys.flow_graph(st.mode), st.sys);
   auto rep = strict.solve(st.sys, st.x.data());
   EXPECT_FALSE(rep.converged);
   EXPECT_NE(rep.reason.find("loop on"), std::string::npos) << rep.reason;
@@ -124,7 +123,6 @@ TEST(Filling, AnElementFillsWhenTheMassThatEnteredEqualsItsVolume) {
     m.apply_limits(y.data());
     m.update_mode(y.data(), mode);
     sys.set_step(y.data(), t, &mode, delayed.data());
-    ns.set_graph(sys.flow_graph(mode), sys);
     auto rep = ns.solve(sys, x.data());
     ASSERT_TRUE(rep.converged) << rep.reason;
     if (mode.filled[0]) { full = true; break; }

@@ -23,7 +23,9 @@ TEST(NestedGeneral, OnTheEngineStepSystemAtTheDesignPoint) {
   std::vector<double> guess = exact;
   for (size_t i = 0; i < guess.size(); ++i) guess[i] *= 1.0 + 0.01 * std::sin(2.0 + i);  // up to 1 % off
 
-  solvers::nested::NestedSolver general;  // order = auto
+  solvers::nested::NestedOptions go;
+  go.follow_graph = false;  // the engine's system offers its flow graph: not followed here
+  solvers::nested::NestedSolver general(go);  // order = auto
   general.plan_from_incidence(sys);
   const auto& s = general.incidence_summary();
   EXPECT_EQ(s.depth, general.depth());
@@ -59,7 +61,6 @@ TEST(NestedGeneral, OnTheEngineStepSystemAtTheDesignPoint) {
   visit(general.plan().steps);
 
   solvers::nested::NestedSolver liquid;
-  liquid.set_graph(sys.flow_graph(mode), sys);
   std::vector<double> xl = guess;
   const auto repl = liquid.solve(sys, xl.data());
 

@@ -72,14 +72,7 @@ void run_step(benchmark::State& st, const std::string& name, const StepCase& c) 
   experiments::EngineStepSystem sys(m);
   std::vector<double> delayed(m.delay_sources().size(), 0.0);
   sys.set_step(c.y.data(), c.t, &c.mode, delayed.data());
-  std::unique_ptr<solvers::AlgebraicSolver> solver;
-  if (info->kind == solvers::BackendKind::Nested) {
-    auto n = std::make_unique<solvers::nested::NestedSolver>();
-    n->set_graph(sys.flow_graph(c.mode), sys);
-    solver = std::move(n);
-  } else {
-    solver = info->make(solvers::OptionMap());
-  }
+  std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(solvers::OptionMap());
   std::vector<double> x;
   solvers::SolveReport rep;
   for (auto _ : st) {

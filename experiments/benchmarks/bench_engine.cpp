@@ -57,7 +57,7 @@ BENCHMARK(BM_JacobianEvaluation);
 void BM_NestedStep(benchmark::State& st) {
   DesignStep d;
   solvers::nested::NestedSolver ns;
-  ns.set_graph(d.sys.flow_graph(d.mode), d.sys);
+  ns.plan_for(d.sys);
   std::vector<double> x0 = d.x, x;
   for (double& v : x0) v *= 1.0 + 1e-6;
   for (auto _ : st) {

@@ -19,7 +19,8 @@ std::vector<OptionDoc> NestedOptions::docs() {
           {"fd_relative_step", "1e-7", "relative step of the forward-difference derivative"},
           {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (later iterations take a fresh forward difference)"},
           {"predict", "true", "each loop starts from its solution extrapolated over the last steps (quadratic in time; it takes successive solves for steps of one size, as the Euler loop makes them, and a new plan starts afresh), a nested loop moved by its measured sensitivity to the pressure at its start (the iterate of its parent loop); false: from the caller's guess"},
-          {"order", "auto", "the loops when the caller sets no flow graph (the engine's Euler loop always sets one and follows the liquid): auto = block triangular form (SuiteSparse BTF: maximum matching + strongly connected components), each block of more than one equation torn by Cellier's heuristic, one loop per tear, a block's loops nested; given = the unknowns of option tears torn first, in that nesting order, the rest ordered as auto would; the plan is built at the first solve and again for a system of another size or pattern"},
+          {"follow_graph", "true", "follow the liquid of the flow graph a system offers (the engine's does); false: plan from the incidence as for a system without a graph"},
+          {"order", "auto", "the loops when no flow graph is followed: auto = block triangular form (SuiteSparse BTF: maximum matching + strongly connected components), each block of more than one equation torn by Cellier's heuristic, one loop per tear, a block's loops nested; given = the unknowns of option tears torn first, in that nesting order, the rest ordered as auto would; the plan is built at the first solve and again for a system of another size or pattern"},
           {"tears", "", "order=given: comma-separated unknowns to tear (names as the system calls them, or indices), outermost loop first"},
           {"print_plan", "false", "print each plan (its loops and what closes them) to stderr when it is built"},
           {"max_evaluations", "10000000", "loop body evaluations allowed per solve; the work of nested loops grows as max_iterations^depth, so a deep plan fails when it has used these up"}};
@@ -35,6 +36,7 @@ NestedOptions NestedOptions::from(const OptionMap& m) {
   o.fd_relative_step = m.get_double("fd_relative_step", o.fd_relative_step);
   o.reuse_derivative = m.get_bool("reuse_derivative", o.reuse_derivative);
   o.predict = m.get_bool("predict", o.predict);
+  o.follow_graph = m.get_bool("follow_graph", o.follow_graph);
   o.print_plan = m.get_bool("print_plan", o.print_plan);
   o.max_evaluations = count_option(m, "max_evaluations", 10000000, 1);
   const std::string order = m.get_string("order", "auto");
@@ -77,15 +79,65 @@ NestedSolver::NestedSolver(NestedOptions o) : opt_(o) {
   loop_options_.fd_relative_step = opt_.fd_relative_step;
 }
 
-void NestedSolver::set_graph(const FlowGraph& g, const AlgebraicSystem& sys) {
-  install(build_plan(g, sys), sys, true);
-}
-
-void NestedSolver::plan_from_incidence(const AlgebraicSystem& sys) {
-  have_plan_ = false;  // until this one is built
+void NestedSolver::plan_from_incidence(AlgebraicSystem& sys) {
+  retire_plan();  // no plan until this one is built
   Plan p = build_plan_from_incidence(sys, opt_.incidence, &summary_);
   planned_pattern_ = sys.sparsity();
-  install(std::move(p), sys, false);
+  install(std::move(p), sys, false, sys.capabilities());
+}
+
+void NestedSolver::plan_for(AlgebraicSystem& sys) { ensure_plan(sys, sys.capabilities()); }
+
+// A structure of 0 is not known to be the one planned for: planned again (graph) or prepared
+// again (incidence) at every solve.
+void NestedSolver::ensure_plan(AlgebraicSystem& sys, const Capabilities& c) {
+  const bool same = c.structure != 0 && c.structure == structure_;
+  if (opt_.follow_graph && c.flow_network) {
+    if (have_plan_ && graph_ && same) return;
+    retire_plan();
+    install(build_plan(c.flow_network->flow_graph(), sys), sys, true, c);
+  } else if (!have_plan_ || graph_ || !planned_for(sys)) {
+    plan_from_incidence(sys);
+  } else if (!same) {
+    prepare(c);
+  }
+}
+
+namespace {
+
+// Adds a plan's per-loop totals to a run's, one entry per distinct loop description.
+template <class Totals>
+void add_loop_totals(Totals& totals, const Plan& plan, const std::vector<NestedSolver::LoopStats>& stats) {
+  for (size_t i = 0; i < stats.size(); ++i) {
+    const Loop& L = plan.loops[i];
+    auto it = std::find_if(totals.begin(), totals.end(), [&](const auto& e) { return e.description == L.description; });
+    if (it == totals.end()) it = totals.insert(totals.end(), typename Totals::value_type{L.description, L.depth, {}});
+    it->stats.solves += stats[i].solves;
+    it->stats.iterations += stats[i].iterations;
+    it->stats.evaluations += stats[i].evaluations;
+  }
+}
+
+}  // namespace
+
+void NestedSolver::retire_plan() {
+  if (!have_plan_) return;
+  add_loop_totals(retired_, plan_, stats_);
+  ++plans_;
+  have_plan_ = false;
+}
+
+Details NestedSolver::run_details() const {
+  std::vector<LoopTotal> totals = retired_;
+  if (have_plan_) add_loop_totals(totals, plan_, stats_);
+  std::vector<Details> loops;
+  for (const LoopTotal& e : totals)
+    loops.push_back({{"loop", e.description},
+                     {"depth", static_cast<long>(e.depth)},
+                     {"solves", e.stats.solves},
+                     {"iterations", e.stats.iterations},
+                     {"evaluations", e.stats.evaluations}});
+  return {{"plans", plans_ + (have_plan_ ? 1 : 0)}, {"loops", std::move(loops)}};
 }
 
 bool NestedSolver::planned_for(const AlgebraicSystem& sys) const {
@@ -94,7 +146,7 @@ bool NestedSolver::planned_for(const AlgebraicSystem& sys) const {
          sp.row_ptr == planned_pattern_.row_ptr && sp.col == planned_pattern_.col;
 }
 
-void NestedSolver::install(Plan p, const AlgebraicSystem& sys, bool graph) {
+void NestedSolver::install(Plan p, AlgebraicSystem& sys, bool graph, const Capabilities& c) {
   plan_ = std::move(p);
   have_plan_ = true;
   graph_ = graph;
@@ -122,18 +174,23 @@ void NestedSolver::install(Plan p, const AlgebraicSystem& sys, bool graph) {
   top_ = compile(plan_.steps);
   body_.clear();
   for (const Loop& L : plan_.loops) body_.push_back(compile(L.body));
-  prepared_for_ = nullptr;
+  prepare(c);
 }
 
-void NestedSolver::prepare(AlgebraicSystem& sys) {
-  sys.clear_prepared();
+void NestedSolver::prepare(const Capabilities& c) {
+  seqs_.clear();
   auto blocks = [&](Blocks& bs) {
-    for (Block& b : bs)
-      if (b.loop < 0) b.handle = sys.prepare_sequence(eq_.data() + b.first, var_.data() + b.first, b.count);
+    for (Block& b : bs) {
+      if (b.loop >= 0) continue;
+      b.seq = -1;
+      if (!c.closed_forms) continue;
+      seqs_.push_back(c.closed_forms->prepare(eq_.data() + b.first, var_.data() + b.first, b.count));
+      b.seq = static_cast<int>(seqs_.size()) - 1;
+    }
   };
   blocks(top_);
   for (Blocks& b : body_) blocks(b);
-  prepared_for_ = &sys;
+  structure_ = c.structure;
 }
 
 NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
@@ -181,8 +238,9 @@ bool NestedSolver::run_assigns(const Block& b, AlgebraicSystem& sys, double* x) 
   const int* var = var_.data() + b.first;
   equation_evals_ += b.count;
   bool ok = true;
+  ClosedFormSequence* seq = b.seq >= 0 ? seqs_[b.seq].get() : nullptr;
   for (int k = 0; k < b.count; ++k) {
-    k += sys.solve_prepared(b.handle, k, eq, var, b.count, x);
+    if (seq) k += seq->solve(k, x);
     if (k < b.count) ok = assign_by_newton(eq[k], var[k], sys, x) && ok;
   }
   return ok;
@@ -281,9 +339,9 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
   const auto t0 = timing_ ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
   SolveReport rep;
   const int n = sys.size();
-  if (!graph_ && (!have_plan_ || !planned_for(sys))) {
+  {
     try {
-      plan_from_incidence(sys);
+      ensure_plan(sys, sys.capabilities());
     } catch (const PlanError& e) {
       // No plan, so no solve: the guess is returned, judged like any other point.
       equation_evals_ = 0;
@@ -304,7 +362,6 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
   lo_ = sys.lower_bounds().data();
   hi_ = sys.upper_bounds().data();
   scale_ = sys.variable_scales().data();
-  if (prepared_for_ != &sys) prepare(sys);
   bool ok = run(top_, sys, x);
   r_.resize(n);
   sys.residual(x, r_.data());

@@ -1,9 +1,12 @@
 #pragma once
 // The paper's back end: nested single-variable Newton-Raphson loops. One solver, two ways of
-// choosing its loops: following the liquid of a flow graph the caller sets (plan.hpp; what the
-// engine uses: loops on the flows, then every remaining equation solved for the unknown it
-// defines), or, for any AlgebraicSystem without a graph, from its incidence structure (block
-// triangular form and tearing, tearing.hpp), built at the first solve. After the plan has run,
+// choosing its loops: following the liquid of the flow graph a system offers (its FlowNetwork
+// capability; plan.hpp; what the engine uses: loops on the flows, then every remaining
+// equation solved for the unknown it defines), or, for any AlgebraicSystem without a graph,
+// from its incidence structure (block triangular form and tearing, tearing.hpp). The plan is
+// built at the first solve and again whenever the system's structure changes (a new
+// Capabilities::structure: another mode, another system; or another pattern); runs of
+// assignments are handed once per structure to the system's ClosedForms, if it has them. After the plan has run,
 // the full residual vector is evaluated: nested is judged by the same system and the same norm
 // as every global back end.
 #include <memory>
@@ -27,6 +30,7 @@ struct NestedOptions {
   bool predict = true;            // start each loop from its extrapolated trajectory
   // The plan when no graph is set (NestedOptions::docs() says what each means).
   IncidenceOptions incidence;     // order auto (BTF + tearing) or given (with tears)
+  bool follow_graph = true;       // follow the system's flow graph where it offers one
   bool print_plan = false;        // describe each plan on stderr when it is built
   // Loop body evaluations allowed per solve: the work of nested loops multiplies with their
   // depth (max_iterations^depth), so a deep plan must end as a failure, not run for hours.
@@ -41,12 +45,14 @@ class NestedSolver final : public AlgebraicSolver {
   static BackendInfo info();
   std::string name() const override { return "nested"; }
 
-  // The network and its current fill state; the plan is rebuilt from it (loop ends move).
-  void set_graph(const FlowGraph& g, const AlgebraicSystem& sys);
-  // The plan from sys's incidence structure (options order, tears), as solve builds it when no
-  // graph was set. Throws PlanError (structurally singular) or OptionError (a tear that is not
-  // an unknown of sys); solve reports the first and lets the second through.
-  void plan_from_incidence(const AlgebraicSystem& sys);
+  // The plan solve would use for sys in its current structure, built now if it is not there
+  // (for a caller that wants to see it before solving). Throws PlanError as plan_from_incidence.
+  void plan_for(AlgebraicSystem& sys);
+  // The plan from sys's incidence structure (options order, tears), as solve builds it when it
+  // follows no graph. Throws PlanError (structurally singular, or a graph that is not a forest)
+  // or OptionError (a tear that is not an unknown of sys); solve reports the first and lets the
+  // second through.
+  void plan_from_incidence(AlgebraicSystem& sys);
   const Plan& plan() const { return plan_; }
   // Nesting depth of the plan (plan_depth), and the single-equation evaluations of the last
   // solve (closing equations of loops, closed-form and Newton single-equation solves).
@@ -54,23 +60,29 @@ class NestedSolver final : public AlgebraicSolver {
   long equation_evaluations() const { return equation_evals_; }
   // The last incidence plan's make-up (blocks, tears).
   const IncidenceSummary& incidence_summary() const { return summary_; }
-  // Whether each solve reads the clock for its report's wall_time_s (two reads, some 4 % of a
-  // step here); a caller that times the whole run turns it off.
-  void set_timing(bool on) { timing_ = on; }
   SolveReport solve(AlgebraicSystem& system, double* x) override;
+  // "plans": how many plans it went through; "loops": per distinct loop (a loop's description
+  // names its elements and its end, so the same loop in another fill state is another entry),
+  // its solves, iterations and body evaluations summed over those plans.
+  Details run_details() const override;
 
  private:
   // The plan's step lists, compiled once per plan: each is a list of blocks, a block being a
-  // run of single-equation steps (their equations and unknowns side by side in eq_, var_, for
-  // AlgebraicSystem::solve_sequence) or one loop.
+  // run of single-equation steps (their equations and unknowns side by side in eq_, var_) or
+  // one loop.
   struct Block {
     int first = 0, count = 0;  // assigns eq_[first .. first+count)
     int loop = -1;             // or this loop of the plan
-    int handle = -1;           // its AlgebraicSystem::prepare_sequence handle
+    int seq = -1;              // its prepared sequence in seqs_ (none: -1)
   };
   using Blocks = std::vector<Block>;
   Blocks compile(const std::vector<Step>& steps);
-  void install(Plan p, const AlgebraicSystem& sys, bool graph);
+  // Makes the plan current (graph: it follows a flow graph) and prepares its sequences.
+  void install(Plan p, AlgebraicSystem& sys, bool graph, const Capabilities& c);
+  // Adds the current plan's loop totals to the run's and drops the plan.
+  void retire_plan();
+  // Makes sure the plan and the prepared sequences are those of sys now; PlanError if none.
+  void ensure_plan(AlgebraicSystem& sys, const Capabilities& c);
   bool planned_for(const AlgebraicSystem& sys) const;
   bool run(const Blocks& blocks, AlgebraicSystem& sys, double* x);
   bool run_assigns(const Block& b, AlgebraicSystem& sys, double* x);
@@ -81,7 +93,7 @@ class NestedSolver final : public AlgebraicSolver {
   ScalarNewtonOptions loop_options_;  // every loop's, from opt_
   Plan plan_;
   bool have_plan_ = false;
-  bool graph_ = false;           // the plan follows a graph (set_graph), not the incidence
+  bool graph_ = false;           // the plan follows a flow graph, not the incidence
   int depth_ = 0;
   char reason_[96];              // "converged; plan depth D, L loops, " for this plan, then room
   int reason_head_ = 0;          // for the evaluations of each solve (solve writes them there)
@@ -90,10 +102,10 @@ class NestedSolver final : public AlgebraicSolver {
   Blocks top_;
   std::vector<Blocks> body_;  // per loop
   std::vector<int> eq_, var_;
-  // The system the blocks were last prepared on (prepared at the first solve of a plan, since
-  // set_graph sees the system const).
-  const AlgebraicSystem* prepared_for_ = nullptr;
-  void prepare(AlgebraicSystem& sys);
+  // The runs of assignments compiled by the system's ClosedForms, for structure_ (0: never).
+  std::vector<std::unique_ptr<ClosedFormSequence>> seqs_;
+  long structure_ = 0;
+  void prepare(const Capabilities& c);
   // The system's bounds and scales, looked up once per solve.
   const double *lo_ = nullptr, *hi_ = nullptr, *scale_ = nullptr;
   std::vector<double> r_;
@@ -119,6 +131,14 @@ class NestedSolver final : public AlgebraicSolver {
 
  private:
   std::vector<LoopStats> stats_;
+  // The loop totals of the plans retired so far (run_details adds the current one's).
+  struct LoopTotal {
+    std::string description;
+    int depth = 0;
+    LoopStats stats;
+  };
+  std::vector<LoopTotal> retired_;
+  long plans_ = 0;
   std::vector<LoopMemory> memory_;
   std::vector<SlopeMemory> assign_slope_;  // per equation solved by assign_by_newton
   // Counters of the solve in progress.
@@ -126,7 +146,6 @@ class NestedSolver final : public AlgebraicSolver {
   long step_ = 0;  // solves since the plan was built
   int iterations_ = 0;
   std::string failure_;
-  bool timing_ = true;
   bool budget_hit_ = false;  // this solve used up max_evaluations
 };
 

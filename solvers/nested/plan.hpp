@@ -10,33 +10,15 @@
 // exit sits at the downstream pressure (assumption 18). Nothing here knows of engines.
 #include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "solvers/algebraic_system.hpp"
+#include "solvers/flow_graph.hpp"
 
 namespace lpesim::solvers::nested {
 
-// A liquid network as seen by this solver (the experiments layer copies a model's into it).
-struct FlowGraph {
-  struct Element {
-    std::string name;
-    int from = -1, to = -1;
-    int m_in = -1, m_out = -1, dp = -1;
-    int flow_eq = -1, dp_eq = -1, outflow_eq = -1;
-    std::vector<std::pair<int, int>> internal;  // (eq, var) from the flow, before flow_eq
-    bool active = false, filled = false;        // liquid at the inlet; liquid through it
-  };
-  struct Node {
-    std::string name;
-    bool boundary = false, source = false, wet = false;
-    int p_var = -1, eq = -1, in_elem = -1;
-    std::vector<int> out_elems;
-  };
-  std::vector<Element> elements;
-  std::vector<Node> nodes;
-  std::vector<std::pair<int, int>> definitions;  // every other equation and the unknown it defines
-};
+// The network a plan follows (flow_graph.hpp).
+using FlowGraph = solvers::FlowGraph;
 
 struct Step {
   enum Kind { Assign, Loop } kind = Assign;

@@ -22,7 +22,7 @@ std::string label(char c, int i) {
 
 // Unknowns per element: m, dp; per internal node: p. Equations per element: the law
 // (dp - K m|m|)/s and the drop definition (p_in - p_out - dp)/s; per internal node the balance.
-class Network final : public AlgebraicSystem {
+class Network final : public AlgebraicSystem, public FlowNetwork {
  public:
   struct El { int from, to; double K; };
   Network(std::vector<double> node_p, std::vector<bool> boundary, std::vector<El> els)
@@ -85,6 +85,8 @@ class Network final : public AlgebraicSystem {
     }
     return g;
   }
+  const FlowGraph& flow_graph() override { return graph_ = graph(); }
+  Capabilities capabilities() override { return {nullptr, this, structure_}; }
   double p_of(int node, const double* x) const { return boundary_[node] ? p_[node] : x[pv_[node]]; }
   double eval(int i, const double* x) const {
     if (i < static_cast<int>(2 * els_.size())) {
@@ -129,6 +131,8 @@ class Network final : public AlgebraicSystem {
   std::vector<std::vector<int>> rows_;
   SparsityPattern sp_;
   std::vector<double> scale_, lo_, hi_;
+  FlowGraph graph_;
+  long structure_ = new_structure_number();
 };
 
 }  // namespace
@@ -139,7 +143,7 @@ TEST(NestedPlan, SolvesANetworkItWasNotWrittenFor) {
   Network net({10, 0, 1, 0, 2, 0, 2, 0}, {true, false, true, false, true, false, true, true},
               {{0, 1, 1.0}, {1, 2, 2.0}, {1, 3, 0.5}, {3, 4, 1.0}, {3, 5, 1.5}, {5, 6, 0.5}, {1, 7, 4.0}});
   nested::NestedSolver ns;
-  ns.set_graph(net.graph(), net);
+  ns.plan_for(net);
   // A root loop closed at n1; the branch through e2 divides again at n3, so it is a loop nested
   // in the root, and e4-e5 a loop nested in that; single elements between known pressures
   // (e1, e6, e3) are solved directly.

@@ -292,15 +292,22 @@ TEST(NestedRegistry, MakeBuildsANestedSolverThatSolvesTestProblems) {
 }
 
 TEST(NestedRegistry, ReplansForASystemOfAnotherPattern) {
-  auto s = find_backend("nested")->make(OptionMap());
-  auto& ns = dynamic_cast<NestedSolver&>(*s);
   Custom r = ring(), d = dense();
+  NestedSolver ns = make();
   EXPECT_EQ(solves(ns, r), "");
   EXPECT_EQ(ns.depth(), 1);
   EXPECT_EQ(solves(ns, d), "");
   EXPECT_EQ(ns.depth(), 2);
   EXPECT_EQ(solves(ns, r), "");
   EXPECT_EQ(ns.depth(), 1);
+  // The same through the common interface, as the registry makes it: three plans, told by its
+  // run details (no down-cast).
+  auto s = find_backend("nested")->make(OptionMap());
+  for (Custom* p : {&r, &d, &r, &r}) EXPECT_EQ(solves(*s, *p), "");
+  const Details det = s->run_details();
+  ASSERT_FALSE(det.empty());
+  EXPECT_EQ(det[0].key, "plans");
+  EXPECT_EQ(std::get<long>(det[0].value), 3);
 }
 
 TEST(NestedRegistry, AStructurallySingularSystemIsReportedNotThrown) {
