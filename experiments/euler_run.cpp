@@ -110,6 +110,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       s.failure_t_s = t;
       s.failure_step = static_cast<int>(k);
       s.failure_reason = cfg.solver + ": " + r.reason;
+      s.failure_termination = solvers::termination_name(r.termination);
       s.failure_residual = r.residual_norm;
       break;
     }
@@ -127,6 +128,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       s.failure_t_s = t;
       s.failure_step = static_cast<int>(k);
       s.failure_reason = cfg.solver + ": wall-time limit of " + std::to_string(cfg.max_wall_s) + " s reached";
+      s.failure_termination = solvers::termination_name(solvers::Termination::WallTime);
       s.failure_residual = r.residual_norm;
       break;
     }

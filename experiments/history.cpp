@@ -112,7 +112,8 @@ std::string RunSummary::to_json() const {
   if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";
   if (failed)
     o << "  \"failure\": {\"t_s\": " << num(failure_t_s) << ", \"step\": " << failure_step << ", \"reason\": \""
-      << json_escape(failure_reason) << "\", \"max_scaled_residual\": " << num(failure_residual) << "}\n";
+      << json_escape(failure_reason) << "\", \"termination\": \"" << failure_termination
+      << "\", \"max_scaled_residual\": " << num(failure_residual) << "}\n";
   else
     o << "  \"failure\": null\n";
   o << "}\n";

@@ -30,6 +30,7 @@ struct RunSummary {
   double failure_t_s = 0;
   int failure_step = 0;
   std::string failure_reason;
+  std::string failure_termination;  // solvers::termination_name of why it failed
   double failure_residual = 0;
   std::string extra_json;           // back-end specific counters, a JSON object body or empty
   std::string to_json() const;

@@ -1,7 +1,6 @@
 #include "experiments/ida_run.hpp"
 
 #include <chrono>
-#include <sstream>
 
 #include "experiments/engine_dae.hpp"
 #include "solvers/backends/ida.hpp"
@@ -21,33 +20,35 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
   for (auto& c : m.spec().chambers)
     if (c.delay_s > 0) {
       s.failed = true;
+      s.failure_termination = solvers::termination_name(solvers::Termination::InvalidInput);
       s.failure_reason = "ida: combustion delays (chamber '" + c.name + "' delay_s > 0) are not supported on the DAE path";
       return s;
     }
   std::vector<double> w = dae.initial_w();
-  solvers::DaeReport r = solvers::integrate_ida(dae, cfg.t_start_s, cfg.t_end_s, cfg.output_interval_s, w, cfg.options);
+  solvers::SolveReport r = solvers::integrate_ida(dae, cfg.t_start_s, cfg.t_end_s, cfg.output_interval_s, w, cfg.options);
   s.steps = r.steps;
-  s.nonlinear_iterations = r.nonlinear_iterations;
+  s.nonlinear_iterations = r.iterations;
   s.residual_evaluations = r.residual_evaluations;
   s.jacobian_evaluations = r.jacobian_evaluations;
   s.max_scaled_residual = dae.max_output_residual();
   s.mode_changes = dae.mode_changes();
-  std::ostringstream extra;
-  extra << "\"error_test_failures\": " << r.error_test_failures
-        << ", \"nonlinear_convergence_failures\": " << r.nonlinear_convergence_failures
-        << ", \"events\": " << r.events << ", \"reinitialisations\": " << r.reinitialisations
-        << ", \"reinit_guess\": \"" << reinit << "\", \"reinit_guess_failures\": " << dae.reinit_failures();
-  s.extra_json = extra.str();
-  if (!r.completed) {
+  s.extra_json = details_json({{"error_test_failures", static_cast<long>(r.error_test_failures)},
+                               {"nonlinear_convergence_failures", static_cast<long>(r.nonlinear_convergence_failures)},
+                               {"events", static_cast<long>(r.events)},
+                               {"reinitialisations", static_cast<long>(r.reinitialisations)},
+                               {"reinit_guess", reinit},
+                               {"reinit_guess_failures", static_cast<long>(dae.reinit_failures())}});
+  if (!r.converged) {
     s.failed = true;
     s.failed_steps = 1;
     s.failure_t_s = r.t_reached;
     s.failure_step = r.steps;
     s.failure_reason = "ida: " + r.reason;
+    s.failure_termination = solvers::termination_name(r.termination);
     s.failure_residual = dae.max_output_residual();
   }
-  s.converged = r.completed;
-  s.t_end_s = r.completed ? cfg.t_end_s : r.t_reached;
+  s.converged = r.converged;
+  s.t_end_s = r.converged ? cfg.t_end_s : r.t_reached;
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return s;
 }

@@ -1,18 +1,46 @@
 #include "solvers/options.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
 namespace lpesim::solvers {
+namespace {
+
+// Levenshtein distance: insertions, deletions and substitutions that turn a into b.
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
 
 void OptionMap::check_known(const std::string& solver, const std::vector<OptionDoc>& docs) const {
   for (auto& [k, v] : kv_) {
     bool ok = false;
     for (auto& d : docs) ok = ok || d.key == k;
     if (!ok) {
-      std::string known;
-      for (auto& d : docs) known += (known.empty() ? "" : ", ") + d.key;
-      throw OptionError("solver '" + solver + "' has no option '" + k + "' (options: " + known + ")");
+      std::string known, nearest;
+      size_t best = std::string::npos;
+      for (auto& d : docs) {
+        known += (known.empty() ? "" : ", ") + d.key;
+        if (const size_t e = edit_distance(k, d.key); e < best) best = e, nearest = d.key;
+      }
+      // A near miss (a typo: at most a third of the name wrong) is named first.
+      const std::string hint = !nearest.empty() && 3 * best <= std::max(k.size(), nearest.size())
+                                   ? "; did you mean '" + nearest + "'?"
+                                   : "";
+      throw OptionError("solver '" + solver + "' has no option '" + k + "'" + hint + " (options: " + known + ")");
     }
   }
 }

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <limits>
 
+#include "solvers/report.hpp"
+
 namespace lpesim::solvers {
 
 struct ScalarNewtonOptions {
@@ -30,6 +32,7 @@ struct ScalarResult {
   int iterations = 0, evaluations = 0;
   bool converged = false;
   const char* reason = "";
+  Termination termination = Termination::NoConvergence;  // why it stopped, if not converged
 };
 
 // x_scale sets the finite-difference step where x is near zero.
@@ -43,9 +46,9 @@ ScalarResult solve_scalar(F&& f, double x0, double lo, double hi, double x_scale
   double neg = std::numeric_limits<double>::quiet_NaN(), pos = neg;  // bracket ends
   double x_prev = neg, f_prev = neg;
   while (true) {
-    if (!std::isfinite(fx)) { r.reason = "residual is not finite"; break; }
-    if (std::abs(fx) <= o.tol) { r.converged = true; r.reason = "converged"; break; }
-    if (r.iterations >= o.max_iterations) { r.reason = "iteration limit"; break; }
+    if (!std::isfinite(fx)) { r.reason = "residual is not finite"; r.termination = Termination::InvalidValue; break; }
+    if (std::abs(fx) <= o.tol) { r.converged = true; r.reason = "converged"; r.termination = Termination::Converged; break; }
+    if (r.iterations >= o.max_iterations) { r.reason = "iteration limit"; r.termination = Termination::MaxIterations; break; }
     ++r.iterations;
     (fx < 0 ? neg : pos) = x;
     const bool bracketed = !std::isnan(neg) && !std::isnan(pos);
@@ -74,10 +77,11 @@ ScalarResult solve_scalar(F&& f, double x0, double lo, double hi, double x_scale
       if (!(xn > a && xn < b) || slow) xn = 0.5 * (a + b);
     } else if (!std::isfinite(xn)) {
       r.reason = "zero or non-finite derivative and no bracket";
+      r.termination = Termination::Stagnation;
       break;
     }
     xn = xn < lo ? lo : (xn > hi ? hi : xn);
-    if (xn == x) { r.reason = "stuck at a variable limit"; break; }
+    if (xn == x) { r.reason = "stuck at a variable limit"; r.termination = Termination::Stagnation; break; }
     x_prev = x;
     f_prev = fx;
     x = xn;

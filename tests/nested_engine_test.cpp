@@ -99,7 +99,8 @@ TEST(NestedSolve, ReportsFailureWhenTheLoopsCannotConverge) {
   solvers::nested::NestedSolver strict(o);
   auto rep = strict.solve(st.sys, st.x.data());
   EXPECT_FALSE(rep.converged);
-  EXPECT_NE(rep.reason.find("loop on"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, solvers::Termination::MaxIterations) << rep.brief();
+  EXPECT_NE(rep.reason.find("loop on"), std::string::npos) << rep.reason;  // which loop: its own words
 }
 
 TEST(Filling, AnElementFillsWhenTheMassThatEnteredEqualsItsVolume) {

@@ -62,13 +62,19 @@ class CeresSolver final : public AlgebraicSolver {
     std::string lib = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " + summary.message;
     if (rep.converged) {
       // Ceres' own words (USER_SUCCESS) say nothing when we stopped it.
-      rep.reason = P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib);
+      rep.conclude(Termination::Converged, P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib));
     } else if (summary.termination_type == ceres::NO_CONVERGENCE) {
-      rep.reason = P_.describe_failure(norm, false, "max_iterations (" +
-                                                        std::to_string(cfg_.options.max_num_iterations) +
-                                                        ") reached; " + lib);
+      rep.conclude(std::isnan(norm) ? Termination::InvalidValue : Termination::MaxIterations,
+                   P_.describe_failure(norm, false, "max_iterations (" + std::to_string(cfg_.options.max_num_iterations) +
+                                                        ") reached; " + lib));
     } else {
-      rep.reason = P_.describe_failure(norm, summary.termination_type == ceres::CONVERGENCE, lib);
+      // CONVERGENCE short of our tolerance: a local minimum of |r|^2; USER_FAILURE: our
+      // evaluation refused a non-finite point; FAILURE: Ceres' own (a linear solver).
+      const auto tt = summary.termination_type;
+      rep.conclude(std::isnan(norm) || tt == ceres::USER_FAILURE ? Termination::InvalidValue
+                   : tt == ceres::CONVERGENCE                    ? Termination::NoConvergence
+                                                                 : Termination::LibraryError,
+                   P_.describe_failure(norm, tt == ceres::CONVERGENCE, lib));
     }
     return note(rep);
   }

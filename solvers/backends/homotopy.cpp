@@ -99,7 +99,7 @@ class HomotopySolver final : public AlgebraicSolver {
     if (bound == ScaledUnknowns::Bind::Invalid) {
       rep.converged = false;
       rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
-      rep.reason = "invalid system: " + P_.error();
+      rep.conclude(Termination::InvalidInput, "invalid system: " + P_.error());
       return rep;
     }
     const int n = P_.n();
@@ -116,8 +116,9 @@ class HomotopySolver final : public AlgebraicSolver {
     double lambda = 0.0, lambda_prev = 0.0, h = c_.initial_step;
     bool have_prev = false;
     std::string why;
+    Termination term = Termination::NoConvergence;
     if (!P_.residual(z_.data(), r0_.data())) {
-      why = "residual not finite at the initial guess";
+      term = Termination::InvalidValue, why = "residual not finite at the initial guess";
     } else if (const double rn0 = max_norm(r0_.data(), n); rn0 <= c_.tolerance) {
       why = "|r|max " + sci(rn0) + " <= tolerance " + sci(c_.tolerance) + " at the initial guess";
     } else {
@@ -125,12 +126,12 @@ class HomotopySolver final : public AlgebraicSolver {
       // The tangent at z0 needs J(z0); later ones reuse the corrector's last factorisation.
       std::string fail;
       if (!factorize_at(z_, fail) || !tangent(fail)) {
-        why = fail + " at lambda = 0 (tangent)";
+        term = Termination::SingularJacobian, why = fail + " at lambda = 0 (tangent)";
       } else {
         std::string last_failure;
         for (;;) {
           if (steps >= c_.max_steps) {
-            why = "max_steps (" + std::to_string(c_.max_steps) + ") reached at lambda = " + lam_str(lambda) +
+            term = Termination::MaxIterations, why = "max_steps (" + std::to_string(c_.max_steps) + ") reached at lambda = " + lam_str(lambda) +
                   (last_failure.empty() ? "" : "; last rejected step: " + last_failure);
             break;
           }
@@ -162,7 +163,7 @@ class HomotopySolver final : public AlgebraicSolver {
             // New tangent from the corrector's last factorisation (none if it took no iteration:
             // keep the old one).
             if (c_.predictor == Predictor::Tangent && used > 0 && !tangent(fail)) {
-              why = fail + " at lambda = " + lam_str(lambda) + " (tangent)";
+              term = Termination::SingularJacobian, why = fail + " at lambda = " + lam_str(lambda) + " (tangent)";
               break;
             }
             if (used <= 2) h = std::min(2.0 * h, 1.0);
@@ -171,7 +172,7 @@ class HomotopySolver final : public AlgebraicSolver {
             last_failure = "lambda " + lam_str(lambda) + " -> " + lam_str(lam) + ": " + cfail;
             h *= 0.5;
             if (h < c_.min_step) {
-              why = "continuation step " + sci(h) + " < min_step " + sci(c_.min_step) + " at lambda = " +
+              term = Termination::Stagnation, why = "continuation step " + sci(h) + " < min_step " + sci(c_.min_step) + " at lambda = " +
                     lam_str(lambda) + " (last rejected step: " + last_failure + ")";
               break;
             }
@@ -183,9 +184,9 @@ class HomotopySolver final : public AlgebraicSolver {
     nwt::finish_report(P_, z_.data(), x, c_.tolerance, t0, rep);
     rep.iterations = it_;
     rep.linear_solves = nsolve_;
-    rep.reason = why + "; " + std::to_string(steps) + " continuation steps (" + std::to_string(accepted) +
-                 " accepted, " + std::to_string(rejected) + " rejected), " + std::to_string(it_) +
-                 " corrector iterations";
+    rep.conclude(term, why + "; " + std::to_string(steps) + " continuation steps (" + std::to_string(accepted) +
+                           " accepted, " + std::to_string(rejected) + " rejected), " + std::to_string(it_) +
+                           " corrector iterations");
     return rep;
   }
 

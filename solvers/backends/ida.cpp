@@ -245,7 +245,7 @@ std::string check_structure(DaeSystem& dae, const std::vector<double>& w) {
 
 class Run {
  public:
-  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, DaeReport& rep)
+  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, SolveReport& rep)
       : dae_(dae), s_(s), t0_(t0), t_end_(t_end), dt_(dt), w_(w), rep_(rep) {}
 
   void execute() {
@@ -270,12 +270,13 @@ class Run {
  private:
   bool prepare() {
     if (!(t_end_ > t0_) || !std::isfinite(t0_) || !std::isfinite(t_end_))
-      return fail("t_end (" + time_text(t_end_) + ") must be finite and after t0 (" + time_text(t0_) + ")");
-    if (std::string e = check_structure(dae_, w_); !e.empty()) return fail(e);
+      return fail("t_end (" + time_text(t_end_) + ") must be finite and after t0 (" + time_text(t0_) + ")",
+                  Termination::InvalidInput);
+    if (std::string e = check_structure(dae_, w_); !e.empty()) return fail(e, Termination::InvalidInput);
     teps_ = 1e-12 * std::max({1.0, std::abs(t0_), std::abs(t_end_)});
     if (dt_ > 0 && std::isfinite(dt_)) {
       const double r = (t_end_ - t0_) / dt_;
-      if (r > 1e9) return fail("output_interval gives more than 1e9 output times");
+      if (r > 1e9) return fail("output_interval gives more than 1e9 output times", Termination::InvalidInput);
       n_out_ = std::max<long long>(1, static_cast<long long>(std::ceil(r - 1e-9)));
     }
     for (double b : dae_.breakpoints())
@@ -284,10 +285,27 @@ class Run {
     return true;
   }
 
-  bool fail(const std::string& why) {
-    rep_.completed = false;
-    rep_.reason = why;
+  bool fail(const std::string& why, Termination t = Termination::LibraryError) {
+    rep_.converged = false;
+    rep_.conclude(t, why);
     return false;
+  }
+
+  // What an IDA error flag means as a termination type.
+  static Termination ida_termination(int flag) {
+    switch (flag) {
+      case IDA_TOO_MUCH_WORK: return Termination::MaxIterations;  // max_steps before the next output
+      case IDA_ERR_FAIL:
+      case IDA_CONV_FAIL:
+      case IDA_TOO_MUCH_ACC: return Termination::Stagnation;      // the step size collapsed
+      case IDA_LSETUP_FAIL:
+      case IDA_LSOLVE_FAIL: return Termination::SingularJacobian;
+      case IDA_RES_FAIL:
+      case IDA_REP_RES_ERR:
+      case IDA_FIRST_RES_FAIL: return Termination::InvalidValue;
+      case IDA_ILL_INPUT: return Termination::InvalidInput;
+      default: return Termination::LibraryError;
+    }
   }
 
   // Turns an IDA error into the report; the state IDA returned (the solution at its last step)
@@ -298,7 +316,7 @@ class Run {
     std::string r = std::string(call) + " failed with " + flag_name(flag) + " at t = " + time_text(t);
     if (!cb_.exception.empty()) r += ": " + cb_.exception;
     else if (!cb_.last_message.empty()) r += ": " + cb_.last_message;
-    return fail(r);
+    return fail(r, ida_termination(flag));
   }
 
   bool check(const char* call, int flag) { return flag >= 0 || fail_ida(call, flag, rep_.t_reached); }
@@ -423,15 +441,16 @@ class Run {
       }
       if (flag == IDA_ROOT_RETURN) {
         if (++rep_.events > s_.max_events)
-          return fail("more than max_events = " + std::to_string(s_.max_events) + " events by t = " + time_text(t));
+          return fail("more than max_events = " + std::to_string(s_.max_events) + " events by t = " + time_text(t),
+                      Termination::MaxIterations);
         if (!restart(t)) return false;
       } else if (tstop_ < t_end_ && std::abs(t - tstop_) <= teps_) {
         if (!restart(t)) return false;
       }
     }
     rep_.t_reached = t;
-    rep_.completed = true;
-    rep_.reason = "reached t_end = " + time_text(t_end_);
+    rep_.converged = true;
+    rep_.conclude(Termination::Converged, "reached t_end = " + time_text(t_end_));
     return true;
   }
 
@@ -446,7 +465,7 @@ class Run {
     IDAGetNumErrTestFails(ida_.mem, &netf);
     IDAGetNumNonlinSolvConvFails(ida_.mem, &ncfn);
     const long now[6] = {nst, nre, nje, nni, netf, ncfn};
-    int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.nonlinear_iterations,
+    int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.iterations,
                    &rep_.error_test_failures, &rep_.nonlinear_convergence_failures};
     for (int i = 0; i < 6; ++i) {
       *dst[i] += static_cast<int>(now[i] - seen_[i]);
@@ -458,7 +477,7 @@ class Run {
   const Settings& s_;
   double t0_, t_end_, dt_;
   std::vector<double>& w_;
-  DaeReport& rep_;
+  SolveReport& rep_;
 
   int n_ = 0;
   double teps_ = 0, tstop_ = 0;
@@ -476,11 +495,11 @@ class Run {
 
 }  // namespace
 
-DaeReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval, std::vector<double>& w,
+SolveReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval, std::vector<double>& w,
                         const OptionMap& options) {
   const auto start = std::chrono::steady_clock::now();
   const Settings s = read_settings(options);
-  DaeReport rep;
+  SolveReport rep;
   {
     Run run(dae, s, t0, t_end, output_interval, w, rep);
     run.execute();

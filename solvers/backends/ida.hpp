@@ -6,18 +6,9 @@
 
 #include "solvers/dae_system.hpp"
 #include "solvers/options.hpp"
+#include "solvers/report.hpp"
 
 namespace lpesim::solvers {
-
-struct DaeReport {
-  bool completed = false;
-  std::string reason;   // "reached t_end", or IDA's return flag name, the time and IDA's last message
-  double t_reached = 0;
-  // Summed over every (re-)initialisation; IDAReInit zeroes IDA's own counters.
-  int steps = 0, residual_evaluations = 0, jacobian_evaluations = 0, nonlinear_iterations = 0,
-      error_test_failures = 0, nonlinear_convergence_failures = 0, events = 0, reinitialisations = 0;
-  double wall_time_s = 0;
-};
 
 // The documented options of the `ida` back end, with their defaults.
 std::vector<OptionDoc> ida_option_docs();
@@ -33,8 +24,10 @@ std::vector<OptionDoc> ida_option_docs();
 // one, when events split it).
 //
 // Throws OptionError for unknown keys or bad values, before anything is integrated. Integration
-// failures (IDA errors, exceptions from the DaeSystem) never throw: completed = false with reason.
-DaeReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval,
+// failures (IDA errors, exceptions from the DaeSystem) never throw: converged = false with the
+// termination type and reason. The report's DAE fields count steps, failures, events and
+// re-initialisations, summed over every (re-)initialisation; t_reached is where it stopped.
+SolveReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval,
                         std::vector<double>& w, const OptionMap& options);
 
 }  // namespace lpesim::solvers

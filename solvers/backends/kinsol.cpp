@@ -103,6 +103,25 @@ double constraint_code(const std::vector<double>& lo, const std::vector<double>&
   return 0.0;
 }
 
+// What a KINSol return flag means as a termination type.
+Termination kin_termination(int flag) {
+  switch (flag) {
+    case KIN_MAXITER_REACHED: return Termination::MaxIterations;
+    case KIN_LINESEARCH_NONCONV:
+    case KIN_LINESEARCH_BCFAIL:
+    case KIN_MXNEWT_5X_EXCEEDED:
+    case KIN_STEP_LT_STPTOL: return Termination::Stagnation;
+    case KIN_LSETUP_FAIL:
+    case KIN_LSOLVE_FAIL:
+    case KIN_LINSOLV_NO_RECOVERY: return Termination::SingularJacobian;
+    case KIN_SYSFUNC_FAIL:
+    case KIN_FIRST_SYSFUNC_ERR:
+    case KIN_REPTD_SYSFUNC_ERR: return Termination::InvalidValue;
+    case KIN_ILL_INPUT: return Termination::InvalidInput;
+    default: return flag >= 0 ? Termination::NoConvergence : Termination::LibraryError;
+  }
+}
+
 // KINGetReturnFlagName, completed: in 6.4 it answers "NONE" for the user-function flags.
 std::string flag_name(long flag) {
   char* s = KINGetReturnFlagName(flag);
@@ -259,19 +278,19 @@ class KinsolSolver final : public AlgebraicSolver {
     SolveReport rep;
     rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
     if (!ctx_) {
-      rep.reason = "SUNContext_Create failed";
+      rep.conclude(Termination::LibraryError, "SUNContext_Create failed");
       return rep;
     }
     auto bound = P_.bind(system);
     if (bound == ScaledUnknowns::Bind::Invalid) {
-      rep.reason = "invalid system: " + P_.error();
+      rep.conclude(Termination::InvalidInput, "invalid system: " + P_.error());
       return rep;
     }
     if (bound == ScaledUnknowns::Bind::Rebuilt || !kmem_) {
       std::string why;
       if (!rebuild(why)) {
         release();
-        rep.reason = "KINSOL set-up failed: " + why;
+        rep.conclude(Termination::LibraryError, "KINSOL set-up failed: " + why);
         return rep;
       }
     }
@@ -285,13 +304,14 @@ class KinsolSolver final : public AlgebraicSolver {
     j0_pending_ = false;
 
     std::string why, moved;
+    Termination term = Termination::NoConvergence;
     long nni = 0;
     if (c_.constraints) {
       // Every solve: the bounds are not part of what bind() compares.
       std::string e = set_constraints(system);
       if (!e.empty()) {
-        rep.reason = "KINSetConstraints failed: " + e;
         nwt::finish_report(P_, z, x, c_.tolerance, t0, rep);
+        rep.conclude(Termination::LibraryError, "KINSetConstraints failed: " + e);
         return rep;
       }
       // KINSOL refuses a guess outside the constraints (KIN_ILL_INPUT): such a component is put
@@ -303,10 +323,10 @@ class KinsolSolver final : public AlgebraicSolver {
     // and would otherwise evaluate a Jacobian for a point that already meets the tolerance.
     // KINSOL's own evaluation of it is then served from the cache.
     if (!P_.residual(z, r_.data())) {
-      why = "residual not finite at the initial guess";
+      term = Termination::InvalidValue, why = "residual not finite at the initial guess";
     } else if (max_norm(r_.data(), n) <= c_.tolerance) {
       why = "initial guess within tolerance: |r|max " + sci(max_norm(r_.data(), n));
-    } else if (c_.strategy == Strategy::FixedPoint && !factorize_j0(z, why)) {
+    } else if (c_.strategy == Strategy::FixedPoint && !factorize_j0(z, why, term)) {
       why += " at the initial guess";
     } else {
       const int strategy = c_.strategy == Strategy::LineSearch   ? KIN_LINESEARCH
@@ -353,11 +373,11 @@ class KinsolSolver final : public AlgebraicSolver {
         why = "|r|max " + sci(norm) + " <= tolerance " + sci(c_.tolerance) + its +
               " (residual tested by the adapter inside G; KIN_FP tests only the step)";
       } else if (fp_stop_ == FpStop::Restart) {
-        why = "max_iterations (" + std::to_string(c_.max_iterations) + ") used up; best |r|max " + sci(norm) + its;
+        term = Termination::MaxIterations, why = "max_iterations (" + std::to_string(c_.max_iterations) + ") used up; best |r|max " + sci(norm) + its;
       } else if (fp_stop_ == FpStop::SolveFailed) {
-        why = "linear solve with J0 failed at fixed-point iterate " + std::to_string(nni);
+        term = Termination::SingularJacobian, why = "linear solve with J0 failed at fixed-point iterate " + std::to_string(nni);
       } else {
-        why = flag_name(flag);
+        term = kin_termination(flag), why = flag_name(flag);
         if (flag < 0 && !last_error_.empty()) why += " (" + last_error_ + ")";
         if (flag < 0 && saw_nonfinite_) why += " (the residual was not finite at a point KINSOL tried)";
         // KIN_PICARD reports a failed setup as KIN_SYSFUNC_FAIL.
@@ -375,7 +395,7 @@ class KinsolSolver final : public AlgebraicSolver {
     nwt::finish_report(P_, z, x, c_.tolerance, t0, rep);
     rep.iterations = static_cast<int>(nni);
     rep.linear_solves = static_cast<int>(c_.strategy == Strategy::FixedPoint ? fp_solves_ : lsc_.solves);
-    rep.reason = why;
+    rep.conclude(term, why);
     return rep;
   }
 
@@ -531,9 +551,9 @@ class KinsolSolver final : public AlgebraicSolver {
     return fscale_;
   }
 
-  bool factorize_j0(const double* z, std::string& why) {
+  bool factorize_j0(const double* z, std::string& why, Termination& term) {
     if (!P_.jacobian(z, jv_.data())) {
-      why = "Jacobian not finite";
+      term = Termination::InvalidValue, why = "Jacobian not finite";
       return false;
     }
     SUNMatZero(J_);
@@ -541,7 +561,7 @@ class KinsolSolver final : public AlgebraicSolver {
     ++lsc_.setups;
     const int flag = c_.klu ? klu_setup(lsc_.klu, inner_, J_) : SUNLinSolSetup(inner_, J_);
     if (flag != SUNLS_SUCCESS) {
-      why = "factorisation of J0 failed (" + setup_failure_words(flag) + ")";
+      term = Termination::SingularJacobian, why = "factorisation of J0 failed (" + setup_failure_words(flag) + ")";
       return false;
     }
     return true;

@@ -67,10 +67,17 @@ class MinpackSolver final : public AlgebraicSolver {
     // Each Jacobian evaluation is QR-factorised; the steps between reuse rank-one-updated factors.
     rep.linear_solves = njev;
     std::string lib = "hybrj info " + std::to_string(info) + ": " + describe(info, maxfev);
-    if (rep.converged)
-      rep.reason = P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib);
-    else
-      rep.reason = P_.describe_failure(norm, false, lib);
+    // hybrj's info: 0 improper input, 2 maxfev calls, 3 xtol too small, 4 and 5 no progress;
+    // negative: ours (kSolved ... kIterationCap).
+    const Termination why_not = std::isnan(norm) || info == kResidualNotFinite || info == kJacobianNotFinite
+                                    ? Termination::InvalidValue
+                                : info == kIterationCap ? Termination::MaxIterations
+                                : info == 0             ? Termination::InvalidInput
+                                : info == 2      ? Termination::MaxEvaluations
+                                : info >= 3      ? Termination::Stagnation
+                                                 : Termination::NoConvergence;
+    rep.conclude(why_not, rep.converged ? P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib)
+                                        : P_.describe_failure(norm, false, lib));
     return rep;
   }
 

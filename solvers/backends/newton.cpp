@@ -111,6 +111,7 @@ struct LineSearchOutcome {
   bool have_dxbar = false;  // natural: dxbar holds -M r at the accepted point
   bool free = false;        // nonmonotone: a free full step of the start, taken without a test
   std::string why;          // on failure
+  Termination term = Termination::Stagnation;
 };
 
 double norm2(const double* v, int n) { return std::sqrt(dot(v, v, n)); }
@@ -155,7 +156,7 @@ LineSearchOutcome backtracking_search(ScaledUnknowns& P, const LineSearchOptions
     if (o.kind == Globalisation::None) {
       out.ok = finite;
       out.lambda = 1.0;
-      if (!finite) out.why = "residual not finite after the full step";
+      if (!finite) out.term = Termination::InvalidValue, out.why = "residual not finite after the full step";
       return out;
     }
     if (free_step && out.backtracks == 0 && finite) {
@@ -186,7 +187,7 @@ LineSearchOutcome backtracking_search(ScaledUnknowns& P, const LineSearchOptions
     if (next < o.min_step) {
       out.ok = false;
       out.lambda = lambda;
-      out.why = (nonmonotone ? "nonmonotone line search failed: no f = 0.5|r|^2 below the reference " + sci(f_ref) +
+      out.term = Termination::Stagnation, out.why = (nonmonotone ? "nonmonotone line search failed: no f = 0.5|r|^2 below the reference " + sci(f_ref) +
                                    " (max over the last " + std::to_string(o.memory + 1) + " accepted; f(z) = " +
                                    sci(f0) + ") less 2 armijo lambda f(z), armijo " + sci(o.armijo)
                              : "line search failed: no sufficient decrease of 0.5|r|^2 (armijo " + sci(o.armijo) + ")") +
@@ -259,7 +260,7 @@ LineSearchOutcome natural_search(ScaledUnknowns& P, const LineSearchOptions& o, 
   const double nd = norm2(dx.data(), n);
   LineSearchOutcome out;
   if (!(nd > 0.0) || !std::isfinite(nd)) {
-    out.why = "natural monotonicity test impossible: |dx| = " + sci(nd);
+    out.term = Termination::Stagnation, out.why = "natural monotonicity test impossible: |dx| = " + sci(nd);
     return out;
   }
   double lambda = 1.0;
@@ -272,7 +273,7 @@ LineSearchOutcome natural_search(ScaledUnknowns& P, const LineSearchOptions& o, 
   }
   if (!(lambda >= o.min_step)) {
     out.lambda = lambda;
-    out.why = "natural monotonicity test failed at lambda = " + sci(lambda) + " (a priori prediction < min_step " +
+    out.term = Termination::Stagnation, out.why = "natural monotonicity test failed at lambda = " + sci(lambda) + " (a priori prediction < min_step " +
               sci(o.min_step) + ")";
     return out;
   }
@@ -321,7 +322,7 @@ LineSearchOutcome natural_search(ScaledUnknowns& P, const LineSearchOptions& o, 
     repeated = true;
     if (!(next >= o.min_step)) {
       out.lambda = lambda;
-      out.why = "natural monotonicity test failed at lambda = " + sci(lambda) + " (" + words + "; next lambda " +
+      out.term = Termination::Stagnation, out.why = "natural monotonicity test failed at lambda = " + sci(lambda) + " (" + words + "; next lambda " +
                 sci(next) + " < min_step " + sci(o.min_step) + ", " + std::to_string(out.backtracks) +
                 " trial points)";
       return out;
@@ -334,7 +335,7 @@ SolveReport invalid_system(const std::string& why) {
   SolveReport rep;
   rep.converged = false;
   rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
-  rep.reason = "invalid system: " + why;
+  rep.conclude(Termination::InvalidInput, "invalid system: " + why);
   return rep;
 }
 
@@ -382,9 +383,10 @@ class NewtonSolver final : public AlgebraicSolver {
     SolveReport rep;
     int it = 0, nsolve = 0;
     std::string why;
+    Termination term = Termination::NoConvergence;
     const bool nonmonotone = c_.ls.kind == Globalisation::Nonmonotone;
     if (!P_.residual(z_.data(), r_.data())) {
-      why = "residual not finite at the initial guess";
+      term = Termination::InvalidValue, why = "residual not finite at the initial guess";
     } else {
       if (nonmonotone) nm_.start(c_.ls, z_, r_);
       for (;;) {
@@ -394,7 +396,7 @@ class NewtonSolver final : public AlgebraicSolver {
           break;
         }
         if (it >= c_.max_iterations) {
-          why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn) +
+          term = Termination::MaxIterations, why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn) +
                 nm_words();
           break;
         }
@@ -403,13 +405,13 @@ class NewtonSolver final : public AlgebraicSolver {
         auto retreat = [&] { return nonmonotone && nm_.watchdog(z_, r_); };
         if (!P_.jacobian(z_.data(), jv_.data())) {
           if (retreat()) continue;
-          why = "Jacobian not finite" + at + nm_words();
+          term = Termination::InvalidValue, why = "Jacobian not finite" + at + nm_words();
           break;
         }
         std::string lu_why;
         if (!lu_.factorize(jv_.data(), lu_why)) {
           if (retreat()) continue;
-          why = "Jacobian factorisation failed" + at + " (" + lu_why + ")" + nm_words();
+          term = Termination::SingularJacobian, why = "Jacobian factorisation failed" + at + " (" + lu_why + ")" + nm_words();
           break;
         }
         for (int i = 0; i < n; ++i) negr_[i] = -r_[i];
@@ -417,7 +419,7 @@ class NewtonSolver final : public AlgebraicSolver {
         ++nsolve;
         if (!nwt::all_finite(d_.data(), n)) {
           if (retreat()) continue;
-          why = "Newton step not finite" + at + " (Jacobian numerically singular)" + nm_words();
+          term = Termination::SingularJacobian, why = "Newton step not finite" + at + " (Jacobian numerically singular)" + nm_words();
           break;
         }
         ++it;
@@ -435,7 +437,7 @@ class NewtonSolver final : public AlgebraicSolver {
         }
         if (!ls.ok) {
           if (retreat()) continue;  // from the best point, without free steps
-          why = ls.why + at + "; |r|max " + sci(rn) + nm_words();
+          term = ls.term, why = ls.why + at + "; |r|max " + sci(rn) + nm_words();
           break;
         }
         std::swap(z_, zt_);
@@ -446,7 +448,7 @@ class NewtonSolver final : public AlgebraicSolver {
     finish(P_, z_, r_, x, c_.tolerance, t0, rep);
     rep.iterations = it;
     rep.linear_solves = nsolve;
-    rep.reason = why;
+    rep.conclude(term, why);
     return rep;
   }
 
@@ -501,9 +503,10 @@ class BroydenSolver final : public AlgebraicSolver {
     bool fresh = false;      // H is J^{-1} at the current point, with no update on top
     bool have_dir = false;   // d_ = -H r_ for the current H and point
     std::string why;
+    Termination term = Termination::NoConvergence;
     const bool nonmonotone = c_.ls.kind == Globalisation::Nonmonotone;
     if (!P_.residual(z_.data(), r_.data())) {
-      why = "residual not finite at the initial guess";
+      term = Termination::InvalidValue, why = "residual not finite at the initial guess";
     } else {
       if (nonmonotone) nm_.start(c_.ls, z_, r_);
       for (;;) {
@@ -513,7 +516,7 @@ class BroydenSolver final : public AlgebraicSolver {
           break;
         }
         if (it >= c_.max_iterations) {
-          why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn) +
+          term = Termination::MaxIterations, why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn) +
                 restart_words(restarts) + nm_words();
           break;
         }
@@ -526,7 +529,7 @@ class BroydenSolver final : public AlgebraicSolver {
           return true;
         };
         if (!have_lu_) {
-          if (!refresh(why)) {
+          if (!refresh(why, term)) {
             if (retreat()) continue;
             why += at + nm_words();
             break;
@@ -546,7 +549,7 @@ class BroydenSolver final : public AlgebraicSolver {
             continue;
           }
           if (retreat()) continue;
-          why = "step not finite" + at + " (Jacobian numerically singular)" + nm_words();
+          term = Termination::SingularJacobian, why = "step not finite" + at + " (Jacobian numerically singular)" + nm_words();
           break;
         }
         LineSearchOutcome ls;
@@ -567,7 +570,7 @@ class BroydenSolver final : public AlgebraicSolver {
             continue;
           }
           if (retreat()) continue;
-          why = ls.why + at + (fresh ? " with a Jacobian just computed" : " (jacobian_on_failure is off)") +
+          term = ls.term, why = ls.why + at + (fresh ? " with a Jacobian just computed" : " (jacobian_on_failure is off)") +
                 "; |r|max " + sci(rn) + restart_words(restarts) + nm_words();
           break;
         }
@@ -611,7 +614,7 @@ class BroydenSolver final : public AlgebraicSolver {
     finish(P_, z_, r_, x, c_.tolerance, t0, rep);
     rep.iterations = it;
     rep.linear_solves = nsolve_;
-    rep.reason = why;
+    rep.conclude(term, why);
     return rep;
   }
 
@@ -620,16 +623,16 @@ class BroydenSolver final : public AlgebraicSolver {
     return restarts ? " (" + std::to_string(restarts) + " Jacobian restarts)" : "";
   }
 
-  bool refresh(std::string& why) {
+  bool refresh(std::string& why, Termination& term) {
     m_ = 0;
     have_lu_ = false;
     if (!P_.jacobian(z_.data(), jv_.data())) {
-      why = "Jacobian not finite";
+      term = Termination::InvalidValue, why = "Jacobian not finite";
       return false;
     }
     std::string lu_why;
     if (!lu_.factorize(jv_.data(), lu_why)) {
-      why = "Jacobian factorisation failed (" + lu_why + ")";
+      term = Termination::SingularJacobian, why = "Jacobian factorisation failed (" + lu_why + ")";
       return false;
     }
     have_lu_ = true;

@@ -50,7 +50,7 @@ class NloptSolver final : public AlgebraicSolver {
       if (!err.empty()) {
         P_.finish(z0, x, rep);
         rep.converged = false;
-        rep.reason = "NLopt set-up failed: " + err;
+        rep.conclude(Termination::LibraryError, "NLopt set-up failed: " + err);
         return rep;
       }
     }
@@ -76,15 +76,21 @@ class NloptSolver final : public AlgebraicSolver {
       if (msg && *msg) lib += ": " + std::string(msg);
     }
     if (rep.converged) {
-      rep.reason = P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib);
+      rep.conclude(Termination::Converged, P_.describe_success(norm, P_.solved() ? "stopped once solved" : lib));
     } else if (capped_ || res == NLOPT_MAXEVAL_REACHED) {
-      rep.reason = P_.describe_failure(
-          norm, false, "max_iterations (" + std::to_string(cfg_.max_evaluations) + " evaluations) reached; " + lib);
+      rep.conclude(std::isnan(norm) ? Termination::InvalidValue : Termination::MaxEvaluations,
+                   P_.describe_failure(norm, false, "max_iterations (" + std::to_string(cfg_.max_evaluations) +
+                                                        " evaluations) reached; " + lib));
     } else {
       // Tolerance stops (and roundoff-limited) mean the minimiser found no more decrease.
       bool stationary = res == NLOPT_SUCCESS || res == NLOPT_FTOL_REACHED || res == NLOPT_XTOL_REACHED ||
                         res == NLOPT_ROUNDOFF_LIMITED;
-      rep.reason = P_.describe_failure(norm, stationary, lib);
+      rep.conclude(std::isnan(norm)               ? Termination::InvalidValue
+                   : stationary                   ? Termination::NoConvergence
+                   : res == NLOPT_MAXTIME_REACHED ? Termination::WallTime
+                   : res == NLOPT_INVALID_ARGS    ? Termination::InvalidInput
+                                                  : Termination::LibraryError,
+                   P_.describe_failure(norm, stationary, lib));
     }
     return rep;
   }

@@ -89,7 +89,7 @@ class PtcSolver final : public AlgebraicSolver {
     if (bound == ScaledUnknowns::Bind::Invalid) {
       rep.converged = false;
       rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
-      rep.reason = "invalid system: " + P_.error();
+      rep.conclude(Termination::InvalidInput, "invalid system: " + P_.error());
       return rep;
     }
     const int n = P_.n();
@@ -104,8 +104,9 @@ class PtcSolver final : public AlgebraicSolver {
     int it = 0, nsolve = 0, rejected = 0;
     double dtau = 0.0, dtau_first = 0.0, dtau_last = 0.0;
     std::string why;
+    Termination term = Termination::NoConvergence;
     if (!P_.residual(z_.data(), r_.data())) {
-      why = "residual not finite at the initial guess";
+      term = Termination::InvalidValue, why = "residual not finite at the initial guess";
     } else {
       double nr = norm2(r_);
       dtau = std::min(c_.dtau_max, c_.auto_dtau0 ? 1.0 / nr : c_.dtau0);  // 1/0 = inf: converged below
@@ -118,12 +119,12 @@ class PtcSolver final : public AlgebraicSolver {
           break;
         }
         if (it >= c_.max_iterations) {
-          why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn);
+          term = Termination::MaxIterations, why = "max_iterations (" + std::to_string(c_.max_iterations) + ") reached with |r|max " + sci(rn);
           break;
         }
         const std::string at = " at iteration " + std::to_string(it + 1);
         if (!P_.jacobian(z_.data(), jv_.data())) {
-          why = "Jacobian not finite" + at;
+          term = Termination::InvalidValue, why = "Jacobian not finite" + at;
           break;
         }
         for (int i = 0; i < n; ++i) negr_[i] = -r_[i];
@@ -155,7 +156,7 @@ class PtcSolver final : public AlgebraicSolver {
           break;
         }
         if (!accepted) {
-          why = trial_why + at + " with dtau = " + sci(dtau) + " after " + std::to_string(kMaxRetries) +
+          term = Termination::Stagnation, why = trial_why + at + " with dtau = " + sci(dtau) + " after " + std::to_string(kMaxRetries) +
                 " reductions of dtau by 10; |r|max " + sci(rn);
           break;
         }
@@ -171,8 +172,8 @@ class PtcSolver final : public AlgebraicSolver {
     nwt::finish_report(P_, z_.data(), x, c_.tolerance, t0, rep);
     rep.iterations = it;
     rep.linear_solves = nsolve;
-    rep.reason = why + " (dtau0 " + sci(dtau_first) + ", last dtau " + sci(dtau_last) +
-                 (rejected ? ", " + std::to_string(rejected) + " rejected trials" : std::string()) + ")";
+    rep.conclude(term, why + " (dtau0 " + sci(dtau_first) + ", last dtau " + sci(dtau_last) +
+                           (rejected ? ", " + std::to_string(rejected) + " rejected trials" : std::string()) + ")");
     return rep;
   }
 

@@ -233,18 +233,18 @@ inline bool begin_solve(ScaledProblem& P, AlgebraicSystem& system, double* x, do
     rep = SolveReport{};
     rep.converged = false;
     rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
-    rep.reason = "invalid system: " + P.error();
+    rep.conclude(Termination::InvalidInput, "invalid system: " + P.error());
     return true;
   }
   z0 = P.start(x, tolerance);
   if (P.solved()) {
     double norm = P.finish(z0, x, rep);
-    rep.reason = "start point already within tolerance: " + P.describe_success(norm, "no iteration");
+    rep.conclude(Termination::NoConvergence, "start point already within tolerance: " + P.describe_success(norm, "no iteration"));
     return true;
   }
   if (!P.start_finite()) {
     P.finish(z0, x, rep);
-    rep.reason = "residual not finite at the start point";
+    rep.conclude(Termination::InvalidValue, "residual not finite at the start point");
     return true;
   }
   return false;

@@ -228,7 +228,10 @@ bool NestedSolver::assign_by_newton(int eq, int var, AlgebraicSystem& sys, doubl
     if (d == 0.0 || !std::isfinite(d) || !std::isfinite(r)) break;
     x[var] = std::clamp(x[var] - r / d, lo_[var], hi_[var]);
   }
-  if (failure_.empty()) failure_ = "no solution of '" + sys.equation_name(eq) + "' for " + sys.variable_name(var);
+  if (failure_.empty()) {
+    failure_ = "no solution of '" + sys.equation_name(eq) + "' for " + sys.variable_name(var);
+    failure_termination_ = Termination::NoConvergence;
+  }
   return false;
 }
 
@@ -321,10 +324,13 @@ bool NestedSolver::run_loop(int loop, AlgebraicSystem& sys, double* x) {
   st.iterations += r.iterations;
   st.evaluations += r.evaluations;
   if (!r.converged) {
-    if (budget_hit_ && failure_.empty())
+    if (budget_hit_ && failure_.empty()) {
       failure_ = "max_evaluations (" + std::to_string(opt_.max_evaluations) +
                  ") loop body evaluations used up in this solve (plan depth " + std::to_string(depth()) + ")";
+      failure_termination_ = Termination::MaxEvaluations;
+    }
     if (failure_.empty()) {
+      failure_termination_ = r.termination;
       char buf[160];
       std::snprintf(buf, sizeof buf, ": %s after %d iterations, closing residual %.3e at %s = %.6g", r.reason,
                     r.iterations, r.f, sys.variable_name(L.var).c_str(), r.x);
@@ -349,7 +355,7 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
       sys.residual(x, r_.data());
       rep.residual_norm = max_norm(r_.data(), n);
       rep.residual_evaluations = 1;
-      rep.reason = std::string("nested: ") + e.what();
+      rep.conclude(Termination::InvalidInput, std::string("nested: ") + e.what());
       if (timing_) rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       return rep;
     }
@@ -377,13 +383,15 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
     char* end = std::to_chars(reason_ + reason_head_, reason_ + reason_head_ + 24, equation_evals_).ptr;
     std::memcpy(end, kTail, sizeof kTail - 1);
     rep.reason.assign(reason_, static_cast<size_t>(end - reason_) + sizeof kTail - 1);
+    rep.termination = Termination::Converged;
   } else if (!failure_.empty()) {
-    rep.reason = failure_;
+    rep.conclude(failure_termination_, failure_);
   } else {
     int worst = 0;
     for (int i = 0; i < n; ++i) if (!(std::abs(r_[i]) <= std::abs(r_[worst]))) worst = i;
-    rep.reason = "loops converged but the full residual is " + std::to_string(rep.residual_norm) + " at '" +
-                 sys.equation_name(worst) + "'";
+    rep.conclude(std::isnan(rep.residual_norm) ? Termination::InvalidValue : Termination::NoConvergence,
+                 "loops converged but the full residual is " + std::to_string(rep.residual_norm) + " at '" +
+                     sys.equation_name(worst) + "'");
   }
   if (timing_) rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;

@@ -146,6 +146,7 @@ class NestedSolver final : public AlgebraicSolver {
   long step_ = 0;  // solves since the plan was built
   int iterations_ = 0;
   std::string failure_;
+  Termination failure_termination_ = Termination::NoConvergence;  // of the first failure_
   bool budget_hit_ = false;  // this solve used up max_evaluations
 };
 

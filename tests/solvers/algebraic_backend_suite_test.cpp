@@ -44,7 +44,7 @@ TEST_P(AlgebraicBackend, ReportsNonFiniteStartPoint) {
   Outcome o = run(*solver, p, x0);
   EXPECT_FALSE(o.report.converged);
   EXPECT_EQ(report_problems(o, p), "");
-  EXPECT_NE(o.report.reason.find("not finite"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::InvalidValue) << o.report.brief();
 }
 
 // One instance across systems of different sizes, and warm starts as in a time loop.

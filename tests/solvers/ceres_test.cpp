@@ -129,7 +129,7 @@ TEST_P(CeresBackend, IterationCap) {
   note(*solver, rep);
   EXPECT_FALSE(rep.converged) << rep.brief();
   EXPECT_LE(rep.iterations, 2);
-  EXPECT_NE(rep.reason.find("max_iterations"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::MaxIterations) << rep.brief();
 }
 
 TEST_P(CeresBackend, InvalidSystemIsReportedNotThrown) {
@@ -140,7 +140,7 @@ TEST_P(CeresBackend, InvalidSystemIsReportedNotThrown) {
   SolveReport rep;
   EXPECT_NO_THROW(rep = solver->solve(s, x.data()));
   EXPECT_FALSE(rep.converged);
-  EXPECT_NE(rep.reason.find("invalid system"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::InvalidInput) << rep.brief();
 }
 
 // use_nonmonotonic_steps reaches Ceres and changes the outcome: in the steep valley (k = 100)
@@ -153,7 +153,7 @@ TEST_P(CeresBackend, NonmonotonicStepsGetAlongASteepValley) {
   SolveReport rep = monotone->solve(s, x.data());
   note(*monotone, rep);
   EXPECT_FALSE(rep.converged) << rep.brief();
-  EXPECT_NE(rep.reason.find("max_iterations (50)"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::MaxIterations) << rep.brief();
 
   auto nonmonotone = make(options_of({{"use_nonmonotonic_steps", "true"}}));
   auto s2 = steep_rosenbrock(100.0);

@@ -166,7 +166,7 @@ TEST(HomotopyBackend, StopsAtATurningPointAndReturnsTheLastPathPoint) {
   Outcome o = run(*info("homotopy").make(OptionMap{}), p);
   EXPECT_FALSE(o.report.converged);
   EXPECT_EQ(report_problems(o, p), "");
-  EXPECT_NE(o.report.reason.find("< min_step"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::Stagnation) << o.report.brief();
   EXPECT_NE(o.report.reason.find("at lambda = 0.2"), std::string::npos) << o.report.reason;
   EXPECT_LT(o.report.residual_norm, p.residual_norm(p.start.data()));
   EXPECT_NEAR(o.x[0], 0.0, 0.05);
@@ -176,7 +176,7 @@ TEST(HomotopyBackend, StepCapIsReported) {
   FalseValleys p;
   Outcome o = run(*info("homotopy").make(opts({{"max_steps", "2"}})), p);
   EXPECT_FALSE(o.report.converged);
-  EXPECT_NE(o.report.reason.find("max_steps (2)"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::MaxIterations) << o.report.brief();
   EXPECT_NE(o.report.reason.find("2 continuation steps"), std::string::npos) << o.report.reason;
   EXPECT_EQ(report_problems(o, p), "");
 }

@@ -154,8 +154,8 @@ class IdaLinearSolver : public ::testing::TestWithParam<std::string> {};
 TEST_P(IdaLinearSolver, AnalyticSolutionFromInconsistentAlgebraicGuess) {
   LinearDae dae;
   std::vector<double> w = {2.0, 0.5, 7.0, -3.0};  // x deliberately wrong
-  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, with_solver(GetParam()));
-  ASSERT_TRUE(r.completed) << r.reason;
+  SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, with_solver(GetParam()));
+  ASSERT_TRUE(r.converged) << r.reason;
   EXPECT_DOUBLE_EQ(r.t_reached, 2.0);
   EXPECT_NEAR(w[0], 2.0 * std::exp(-2.0), 1e-5 * 2.0 * std::exp(-2.0));
   EXPECT_NEAR(w[1], 0.5 + std::sin(2.0), 1e-5 * (0.5 + std::sin(2.0)));
@@ -178,7 +178,7 @@ TEST_P(IdaLinearSolver, AnalyticSolutionFromInconsistentAlgebraicGuess) {
   EXPECT_GT(r.steps, 10);
   EXPECT_GE(r.residual_evaluations, r.steps);
   EXPECT_GT(r.jacobian_evaluations, 0);
-  EXPECT_GT(r.nonlinear_iterations, 0);
+  EXPECT_GT(r.iterations, 0);
   EXPECT_EQ(r.events, 0);
   EXPECT_EQ(r.reinitialisations, 0);
   EXPECT_GE(r.wall_time_s, 0.0);
@@ -187,8 +187,8 @@ TEST_P(IdaLinearSolver, AnalyticSolutionFromInconsistentAlgebraicGuess) {
 TEST_P(IdaLinearSolver, FillingEventReinitialisesAndClamps) {
   FillingDae dae;
   std::vector<double> w = {0.0, 0.0};
-  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.25, w, with_solver(GetParam()));
-  ASSERT_TRUE(r.completed) << r.reason;
+  SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.25, w, with_solver(GetParam()));
+  ASSERT_TRUE(r.converged) << r.reason;
   EXPECT_NEAR(dae.event_time, 1.0, 1e-6);
   EXPECT_FALSE(dae.filling);
   EXPECT_EQ(r.events, 1);
@@ -209,8 +209,8 @@ INSTANTIATE_TEST_SUITE_P(Ida, IdaLinearSolver, ::testing::Values("klu", "dense")
 TEST(Ida, BreakpointStopsExactlyAndRestarts) {
   KinkDae dae;
   std::vector<double> w = {0.0, 0.0};
-  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
-  ASSERT_TRUE(r.completed) << r.reason;
+  SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
+  ASSERT_TRUE(r.converged) << r.reason;
   ASSERT_EQ(dae.event_calls.size(), 1u);
   EXPECT_DOUBLE_EQ(dae.event_calls[0], 1.0);
   EXPECT_EQ(r.events, 0);
@@ -222,8 +222,8 @@ TEST(Ida, BreakpointStopsExactlyAndRestarts) {
 TEST(Ida, OnlyEndPointsWithoutOutputInterval) {
   LinearDae dae;
   std::vector<double> w = {1.0, 0.0, 0.0, 0.0};
-  DaeReport r = integrate_ida(dae, 0.0, 1.0, 0.0, w, OptionMap());
-  ASSERT_TRUE(r.completed) << r.reason;
+  SolveReport r = integrate_ida(dae, 0.0, 1.0, 0.0, w, OptionMap());
+  ASSERT_TRUE(r.converged) << r.reason;
   ASSERT_EQ(dae.out_t.size(), 2u);
   EXPECT_EQ(dae.out_t[0], 0.0);
   EXPECT_EQ(dae.out_t[1], 1.0);
@@ -232,9 +232,9 @@ TEST(Ida, OnlyEndPointsWithoutOutputInterval) {
 TEST(Ida, ImpossibleDaeFailsWithReasonInsteadOfThrowing) {
   ImpossibleDae dae;
   std::vector<double> w = {0.0, 0.5};
-  DaeReport r;
+  SolveReport r;
   ASSERT_NO_THROW(r = integrate_ida(dae, 0.0, 1.0, 0.1, w, OptionMap()));
-  EXPECT_FALSE(r.completed);
+  EXPECT_FALSE(r.converged);
   EXPECT_NE(r.reason.find("IDACalcIC"), std::string::npos) << r.reason;
   EXPECT_NE(r.reason.find("IDA_"), std::string::npos) << r.reason;
   EXPECT_EQ(r.t_reached, 0.0);
@@ -244,24 +244,24 @@ TEST(Ida, ImpossibleDaeFailsWithReasonInsteadOfThrowing) {
 TEST(Ida, NanResidualsStopTheRunWhereTheModelBreaks) {
   BreakingDae dae(false);
   std::vector<double> w = {0.0, 1.0};
-  DaeReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
-  EXPECT_FALSE(r.completed);
+  SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
+  EXPECT_FALSE(r.converged);
   EXPECT_NE(r.reason.find("IDASolve"), std::string::npos) << r.reason;
   EXPECT_GT(r.t_reached, 0.9);
   EXPECT_LE(r.t_reached, 1.0 + 1e-9);
   EXPECT_NEAR(w[0], r.t_reached, 1e-6);
   EXPECT_GT(r.steps, 0);
   // The automatic minimum step ends the run promptly instead of creeping until max_steps.
-  EXPECT_NE(r.reason.find("IDA_REP_RES_ERR"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.termination, Termination::InvalidValue) << r.brief();
   EXPECT_LT(r.steps, 1000);
 }
 
 TEST(Ida, ModelExceptionIsReportedNotPropagated) {
   BreakingDae dae(true);
   std::vector<double> w = {0.0, 1.0};
-  DaeReport r;
+  SolveReport r;
   ASSERT_NO_THROW(r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap()));
-  EXPECT_FALSE(r.completed);
+  EXPECT_FALSE(r.converged);
   EXPECT_NE(r.reason.find("model broke"), std::string::npos) << r.reason;
   EXPECT_LE(r.t_reached, 1.0 + 1e-9);
 }
@@ -269,9 +269,9 @@ TEST(Ida, ModelExceptionIsReportedNotPropagated) {
 TEST(Ida, BadArgumentsFailCleanly) {
   LinearDae dae;
   std::vector<double> short_w = {1.0, 0.0};
-  EXPECT_FALSE(integrate_ida(dae, 0.0, 1.0, 0.1, short_w, OptionMap()).completed);
+  EXPECT_EQ(integrate_ida(dae, 0.0, 1.0, 0.1, short_w, OptionMap()).termination, Termination::InvalidInput);
   std::vector<double> w = {1.0, 0.0, 0.0, 0.0};
-  EXPECT_FALSE(integrate_ida(dae, 1.0, 1.0, 0.1, w, OptionMap()).completed);
+  EXPECT_EQ(integrate_ida(dae, 1.0, 1.0, 0.1, w, OptionMap()).termination, Termination::InvalidInput);
 }
 
 TEST(Ida, OptionValidation) {
@@ -298,18 +298,19 @@ TEST(Ida, OptionValidation) {
   for (const char* key : {"rtol", "atol", "linear_solver", "max_order", "max_steps", "initial_step", "max_step",
                           "min_step", "suppress_alg", "max_events"})
     EXPECT_TRUE(defaults.values().count(key)) << key;
-  DaeReport r = integrate_ida(dae, 0, 1, 0.1, w, defaults);
-  EXPECT_TRUE(r.completed) << r.reason;
+  SolveReport r = integrate_ida(dae, 0, 1, 0.1, w, defaults);
+  EXPECT_TRUE(r.converged) << r.reason;
 
   // Non-default values reach IDA: a tiny step cap makes it take many more steps.
   LinearDae dae2;
   std::vector<double> w2 = {1.0, 0.0, 0.0, 0.0};
-  DaeReport capped = integrate_ida(dae2, 0, 1, 0.1, w2,
+  SolveReport capped = integrate_ida(dae2, 0, 1, 0.1, w2,
                                    OptionMap({{"max_step", "1e-3"}, {"max_order", "2"}, {"suppress_alg", "true"}}));
-  ASSERT_TRUE(capped.completed) << capped.reason;
+  ASSERT_TRUE(capped.converged) << capped.reason;
   EXPECT_GE(capped.steps, 1000);
-  DaeReport starved = integrate_ida(dae2, 0, 1, 0.1, w2, OptionMap({{"max_step", "1e-3"}, {"max_steps", "10"}}));
-  EXPECT_FALSE(starved.completed);
+  SolveReport starved = integrate_ida(dae2, 0, 1, 0.1, w2, OptionMap({{"max_step", "1e-3"}, {"max_steps", "10"}}));
+  EXPECT_FALSE(starved.converged);
+  EXPECT_EQ(starved.termination, Termination::MaxIterations) << starved.brief();
   EXPECT_NE(starved.reason.find("IDA_TOO_MUCH_WORK"), std::string::npos) << starved.reason;
 
   const BackendInfo* reg = find_backend("ida");

@@ -134,7 +134,7 @@ TEST(KinsolBackends, ReasonUsesKinsolFlagNames) {
   auto capped = info("kinsol").make(opts({{"max_iterations", "1"}}));
   Outcome o = run(*capped, p);
   EXPECT_FALSE(o.report.converged);
-  EXPECT_NE(o.report.reason.find("KIN_MAXITER_REACHED"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::MaxIterations) << o.report.brief();
   EXPECT_EQ(report_problems(o, p), "");
 }
 
@@ -146,7 +146,7 @@ TEST(KinsolBackends, FullStepsSolveTheStartUpOvershootWhereTheLineSearchStalls) 
     StartUp p;
     Outcome ls = run(*info("kinsol").make(opts({{"max_setup_calls", msc}})), p);
     EXPECT_FALSE(ls.report.converged) << msc << ": " << ls.report.reason;
-    EXPECT_NE(ls.report.reason.find("KIN_MAXITER_REACHED"), std::string::npos) << ls.report.reason;
+    EXPECT_EQ(ls.report.termination, Termination::MaxIterations) << ls.report.brief();
     EXPECT_EQ(report_problems(ls, p), "") << msc;
   }
   StartUp pe, pm;
@@ -302,7 +302,7 @@ TEST(KinsolBackends, JacobianRowScalingLetsTheLineSearchThroughTheStartUp) {
   StartUp pu;
   Outcome unit = run(*info("kinsol").make(opts({{"max_setup_calls", "1"}})), pu);
   EXPECT_FALSE(unit.report.converged) << unit.report.reason;
-  EXPECT_NE(unit.report.reason.find("KIN_MAXITER_REACHED"), std::string::npos) << unit.report.reason;
+  EXPECT_EQ(unit.report.termination, Termination::MaxIterations) << unit.report.brief();
   for (const char* msc : {"1", "10"}) {
     StartUp p;
     Outcome o = run(*info("kinsol").make(opts({{"f_scale", "jacobian"}, {"max_setup_calls", msc}})), p);

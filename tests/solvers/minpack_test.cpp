@@ -97,7 +97,7 @@ TEST(MinpackHybrj, IterationCap) {
   note(*solver, rep);
   EXPECT_FALSE(rep.converged) << rep.brief();
   EXPECT_LE(rep.iterations, 2);
-  EXPECT_NE(rep.reason.find("max_iterations"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::MaxIterations) << rep.brief();
 }
 
 TEST(MinpackHybrj, MaxfevCap) {
@@ -107,7 +107,7 @@ TEST(MinpackHybrj, MaxfevCap) {
   SolveReport rep = solver->solve(s, x.data());
   note(*solver, rep);
   EXPECT_FALSE(rep.converged) << rep.brief();
-  EXPECT_NE(rep.reason.find("info 2"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::MaxEvaluations) << rep.brief();
 }
 
 TEST(MinpackHybrj, InvalidSystemIsReportedNotThrown) {
@@ -118,7 +118,7 @@ TEST(MinpackHybrj, InvalidSystemIsReportedNotThrown) {
   SolveReport rep;
   EXPECT_NO_THROW(rep = solver->solve(s, x.data()));
   EXPECT_FALSE(rep.converged);
-  EXPECT_NE(rep.reason.find("invalid system"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::InvalidInput) << rep.brief();
 }
 
 TEST(MinpackHybrj, Descriptor) {

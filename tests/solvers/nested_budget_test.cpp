@@ -70,7 +70,7 @@ TEST(NestedBudget, ADeepPlanEndsWhenItsEvaluationsAreUsedUp) {
   SolveReport r = solver->solve(sys, x.data());
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_FALSE(r.converged);
-  EXPECT_NE(r.reason.find("max_evaluations (300)"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.termination, Termination::MaxEvaluations) << r.brief();
   EXPECT_LT(s, 5.0);
 }
 

@@ -317,7 +317,7 @@ TEST(NestedRegistry, AStructurallySingularSystemIsReportedNotThrown) {
   SolveReport rep;
   ASSERT_NO_THROW(rep = ns.solve(p, x.data()));
   EXPECT_FALSE(rep.converged);
-  EXPECT_NE(rep.reason.find("structurally singular"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::InvalidInput) << rep.brief();
   EXPECT_EQ(rep.residual_norm, 1.0);
 }
 

@@ -148,7 +148,7 @@ TEST(NewtonBackends, NaturalDampingBeatsArmijoOnTheStartUpOvershoot) {
     EXPECT_EQ(report_problems(natural, pn), "") << name;
     // Armijo: no convergence within the default 50 iterations.
     EXPECT_FALSE(armijo.report.converged) << name << ": " << armijo.report.reason;
-    EXPECT_NE(armijo.report.reason.find("max_iterations (50)"), std::string::npos) << name << ": " << armijo.report.reason;
+    EXPECT_EQ(armijo.report.termination, Termination::MaxIterations) << armijo.report.brief();
     EXPECT_EQ(report_problems(armijo, pa), "") << name;
     // Full steps overshoot and come back: they converge here too (as on the engine).
     EXPECT_TRUE(full.report.converged) << name << ": " << full.report.reason;
@@ -181,8 +181,7 @@ TEST(NewtonBackends, NaturalReportsTheFailedMonotonicityTest) {
     StartUp p;
     Outcome o = run(*info(name).make(opts({{"min_step", "0.5"}})), p);
     EXPECT_FALSE(o.report.converged) << name;
-    EXPECT_NE(o.report.reason.find("natural monotonicity test failed at lambda = "), std::string::npos)
-        << name << ": " << o.report.reason;
+    EXPECT_EQ(o.report.termination, Termination::Stagnation) << o.report.brief();
     EXPECT_EQ(report_problems(o, p), "") << name;
   }
 }
@@ -225,7 +224,7 @@ TEST(NewtonBackends, IterationCapIsReported) {
   Outcome o = run(*s, p);
   EXPECT_FALSE(o.report.converged);
   EXPECT_EQ(o.report.iterations, 1);
-  EXPECT_NE(o.report.reason.find("max_iterations"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::MaxIterations) << o.report.brief();
   EXPECT_EQ(report_problems(o, p), "");
 }
 
@@ -259,7 +258,7 @@ TEST(NewtonBackends, NonmonotoneStartConvergesOnTheStartUpOvershoot) {
     StartUp pg, p1, pf;
     Outcome gll = run(*info(name).make(opts({{"line_search", "nonmonotone"}})), pg);
     EXPECT_FALSE(gll.report.converged) << name << ": " << gll.report.reason;
-    EXPECT_NE(gll.report.reason.find("max_iterations (50)"), std::string::npos) << name << ": " << gll.report.reason;
+    EXPECT_EQ(gll.report.termination, Termination::MaxIterations) << gll.report.brief();
     EXPECT_EQ(report_problems(gll, pg), "") << name;
 
     Outcome start = run(*info(name).make(opts({{"line_search", "nonmonotone"}, {"nonmonotone_start", "1"}})), p1);
@@ -318,7 +317,7 @@ TEST(NewtonBackends, NonmonotoneWatchdogKeepsABetterPointAndReportsTheFailure) {
                                                 {"nonmonotone_memory", "0"}})),
                   p);
   EXPECT_FALSE(o.report.converged) << o.report.reason;
-  EXPECT_NE(o.report.reason.find("nonmonotone line search failed"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::Stagnation) << o.report.brief();
   EXPECT_EQ(o.report.reason.find("watchdog"), std::string::npos) << o.report.reason;
   EXPECT_NEAR(o.x[0], -4.0 * std::acos(-1.0) / 3.0, 1e-3);
   EXPECT_EQ(report_problems(o, p), "");

@@ -105,7 +105,7 @@ TEST_P(NloptBackend, EvaluationCap) {
   EXPECT_FALSE(rep.converged) << rep.brief();
   EXPECT_LE(rep.iterations, 5);
   EXPECT_LE(rep.residual_evaluations, 6);  // the cap, plus the start-point check
-  EXPECT_NE(rep.reason.find("max_iterations"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::MaxEvaluations) << rep.brief();
 }
 
 TEST_P(NloptBackend, InvalidSystemIsReportedNotThrown) {
@@ -117,7 +117,7 @@ TEST_P(NloptBackend, InvalidSystemIsReportedNotThrown) {
   SolveReport rep;
   EXPECT_NO_THROW(rep = solver->solve(s, x.data()));
   EXPECT_FALSE(rep.converged);
-  EXPECT_NE(rep.reason.find("invalid system"), std::string::npos) << rep.reason;
+  EXPECT_EQ(rep.termination, Termination::InvalidInput) << rep.brief();
 }
 
 INSTANTIATE_TEST_SUITE_P(All, NloptBackend, ::testing::Values("nlopt-lbfgs", "nlopt-slsqp", "nlopt-sbplx"));

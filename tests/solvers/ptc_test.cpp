@@ -161,7 +161,7 @@ TEST(PtcBackend, StartUpOvershoot) {
   EXPECT_EQ(report_problems(d, p), "");
   Outcome s = run(*info("ptc").make(opts({{"dtau0", "1e-2"}})), q);
   EXPECT_FALSE(s.report.converged) << s.report.reason;
-  EXPECT_NE(s.report.reason.find("max_iterations (100)"), std::string::npos) << s.report.reason;
+  EXPECT_EQ(s.report.termination, Termination::MaxIterations) << s.report.brief();
   EXPECT_EQ(report_problems(s, q), "");
 }
 
@@ -184,7 +184,7 @@ TEST(PtcBackend, UnstableFlowIsReportedHonestly) {
   Outcome o = run(*info("ptc").make(OptionMap{}), p);
   EXPECT_FALSE(o.report.converged) << o.report.reason;
   EXPECT_EQ(report_problems(o, p), "");
-  EXPECT_NE(o.report.reason.find("max_iterations (100)"), std::string::npos) << o.report.reason;
+  EXPECT_EQ(o.report.termination, Termination::MaxIterations) << o.report.brief();
 }
 
 // A pattern without the (1, 1) entry: the shift is added there all the same.
@@ -218,7 +218,7 @@ TEST(PtcBackend, ToleranceAndIterationCap) {
   Outcome capped = run(*info("ptc").make(opts({{"max_iterations", "1"}})), b);
   EXPECT_FALSE(capped.report.converged);
   EXPECT_EQ(capped.report.iterations, 1);
-  EXPECT_NE(capped.report.reason.find("max_iterations (1)"), std::string::npos) << capped.report.reason;
+  EXPECT_EQ(capped.report.termination, Termination::MaxIterations) << capped.report.brief();
   EXPECT_EQ(report_problems(capped, b), "");
 }
 

@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <map>
+#include <set>
+#include <string>
+
 #include "solvers/options.hpp"
 #include "solvers/report.hpp"
 
@@ -10,4 +14,44 @@ TEST(OptionMap, RejectsUnknownKeyAndBadNumber) {
   EXPECT_THROW(m.check_known("x", {{"max_iterations", "50", "cap"}}), OptionError);
   EXPECT_THROW(m.get_int("max_iterations", 5), OptionError);
   EXPECT_EQ(m.get_int("absent", 7), 7);
+}
+
+TEST(OptionMap, AnUnknownKeyNamesTheNearestKnownOne) {
+  const std::vector<OptionDoc> docs{{"max_iterations", "50", "cap"}, {"tolerance", "1e-8", "on |r|max"}};
+  try {
+    OptionMap(std::map<std::string, std::string>{{"max_iteration", "3"}}).check_known("newton", docs);
+    FAIL() << "no OptionError";
+  } catch (const OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'max_iterations'?"), std::string::npos) << e.what();
+  }
+  try {  // nothing near: no guess, only the list
+    OptionMap(std::map<std::string, std::string>{{"zzz", "3"}}).check_known("newton", docs);
+    FAIL() << "no OptionError";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(std::string(e.what()).find("did you mean"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("options: max_iterations, tolerance"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SolveReport, ConcludeKeepsTerminationAndConvergedTogether) {
+  SolveReport r;
+  r.converged = false;
+  r.conclude(Termination::MaxIterations, "max_iterations (3) reached");
+  EXPECT_EQ(r.termination, Termination::MaxIterations);
+  EXPECT_EQ(r.brief().rfind("max_iterations: ", 0), 0u) << r.brief();
+  r.converged = true;  // the returned point met the tolerance after all: that decides
+  r.conclude(Termination::MaxIterations, "|r|max below tolerance");
+  EXPECT_EQ(r.termination, Termination::Converged);
+  EXPECT_NE(r.full().find("termination            converged"), std::string::npos) << r.full();
+  EXPECT_EQ(r.full().find("events"), std::string::npos) << "no DAE lines for an algebraic solve";
+  r.steps = 12;
+  EXPECT_NE(r.full().find("steps                  12"), std::string::npos) << r.full();
+}
+
+TEST(SolveReport, EveryTerminationHasItsOwnName) {
+  std::set<std::string> names;
+  for (int t = 0; t <= static_cast<int>(Termination::LibraryError); ++t)
+    names.insert(termination_name(static_cast<Termination>(t)));
+  EXPECT_EQ(names.size(), static_cast<size_t>(Termination::LibraryError) + 1);
+  EXPECT_EQ(names.count("unknown"), 0u);
 }
