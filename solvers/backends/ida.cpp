@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
+#include "solvers/backends/sundials_handles.hpp"
 
 namespace lpesim::solvers {
 
@@ -90,37 +91,9 @@ Settings read_settings(const OptionMap& o) {
 }
 
 // RAII owners, declared in creation order so that destruction runs IDA memory first, context last.
-struct Context {
-  SUNContext ctx = nullptr;
-  ~Context() {
-    if (ctx) SUNContext_Free(&ctx);
-  }
-};
-struct Vector {
-  N_Vector v = nullptr;
-  ~Vector() {
-    if (v) N_VDestroy(v);
-  }
-  double* data() const { return N_VGetArrayPointer(v); }
-};
-struct Matrix {
-  SUNMatrix m = nullptr;
-  ~Matrix() {
-    if (m) SUNMatDestroy(m);
-  }
-};
-struct LinearSolver {
-  SUNLinearSolver s = nullptr;
-  ~LinearSolver() {
-    if (s) SUNLinSolFree(s);
-  }
-};
-struct IdaMemory {
-  void* mem = nullptr;
-  ~IdaMemory() {
-    if (mem) IDAFree(&mem);
-  }
-};
+// IDA's memory, owned like the other SUNDIALS objects (sundials_handles.hpp).
+void free_ida(void* mem) { IDAFree(&mem); }
+using IdaMemory = sundials::Handle<void*, free_ida>;
 
 // What the C callbacks reach through user_data. A C++ exception must not unwind through IDA's C
 // frames, so callbacks catch, remember the message and return an unrecoverable error.
@@ -322,7 +295,7 @@ class Run {
   bool check(const char* call, int flag) { return flag >= 0 || fail_ida(call, flag, rep_.t_reached); }
 
   void copy_out() {
-    if (yy_.v) std::copy(yy_.data(), yy_.data() + n_, w_.begin());
+    if (yy_) std::copy(N_VGetArrayPointer(yy_), N_VGetArrayPointer(yy_) + n_, w_.begin());
   }
 
   double output_time(long long k) const { return k >= n_out_ ? t_end_ : t0_ + static_cast<double>(k) * dt_; }
@@ -341,30 +314,31 @@ class Run {
     cb_.dense = s_.dense;
     cb_.jac_values.assign(cb_.pattern->nnz(), 0.0);
 
-    if (SUNContext_Create(nullptr, &ctx_.ctx) != 0) return fail("SUNContext_Create failed");
-    yy_.v = N_VNew_Serial(n_, ctx_.ctx);
-    yp_.v = N_VNew_Serial(n_, ctx_.ctx);
-    id_.v = N_VNew_Serial(n_, ctx_.ctx);
-    atol_.v = N_VNew_Serial(n_, ctx_.ctx);
-    if (!yy_.v || !yp_.v || !id_.v || !atol_.v) return fail("N_VNew_Serial failed");
+    ctx_ = sundials::make_context();
+    if (!ctx_) return fail("SUNContext_Create failed");
+    yy_ = N_VNew_Serial(n_, ctx_);
+    yp_ = N_VNew_Serial(n_, ctx_);
+    id_ = N_VNew_Serial(n_, ctx_);
+    atol_ = N_VNew_Serial(n_, ctx_);
+    if (!yy_ || !yp_ || !id_ || !atol_) return fail("N_VNew_Serial failed");
     const std::vector<double>& scales = dae_.scales();
     for (int i = 0; i < n_; ++i) {
-      yy_.data()[i] = w_[i];
-      yp_.data()[i] = 0.0;
-      id_.data()[i] = i < ns ? 1.0 : 0.0;
+      N_VGetArrayPointer(yy_)[i] = w_[i];
+      N_VGetArrayPointer(yp_)[i] = 0.0;
+      N_VGetArrayPointer(id_)[i] = i < ns ? 1.0 : 0.0;
       // A missing (zero or non-finite) scale must not give a zero or infinite error weight.
       const double sc = std::abs(scales[i]);
-      atol_.data()[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
+      N_VGetArrayPointer(atol_)[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
     }
 
-    ida_.mem = IDACreate(ctx_.ctx);
-    if (!ida_.mem) return fail("IDACreate failed");
-    void* m = ida_.mem;
+    ida_ = IDACreate(ctx_);
+    if (!ida_) return fail("IDACreate failed");
+    void* m = ida_;
     if (!check("IDASetErrHandlerFn", IDASetErrHandlerFn(m, error_handler, &cb_))) return false;
     if (!check("IDASetUserData", IDASetUserData(m, &cb_))) return false;
-    if (!check("IDAInit", IDAInit(m, residual_fn, t0_, yy_.v, yp_.v))) return false;
-    if (!check("IDASVtolerances", IDASVtolerances(m, s_.rtol, atol_.v))) return false;
-    if (!check("IDASetId", IDASetId(m, id_.v))) return false;
+    if (!check("IDAInit", IDAInit(m, residual_fn, t0_, yy_, yp_))) return false;
+    if (!check("IDASVtolerances", IDASVtolerances(m, s_.rtol, atol_))) return false;
+    if (!check("IDASetId", IDASetId(m, id_))) return false;
     if (!check("IDASetSuppressAlg", IDASetSuppressAlg(m, s_.suppress_alg ? SUNTRUE : SUNFALSE))) return false;
     if (!check("IDASetMaxOrd", IDASetMaxOrd(m, s_.max_order))) return false;
     if (!check("IDASetMaxNumSteps", IDASetMaxNumSteps(m, s_.max_steps))) return false;
@@ -378,15 +352,15 @@ class Run {
     if (!check("IDASetMinStep", IDASetMinStep(m, hmin))) return false;
 
     if (s_.dense) {
-      A_.m = SUNDenseMatrix(n_, n_, ctx_.ctx);
-      if (A_.m) LS_.s = SUNLinSol_Dense(yy_.v, A_.m, ctx_.ctx);
+      A_ = SUNDenseMatrix(n_, n_, ctx_);
+      if (A_) LS_ = SUNLinSol_Dense(yy_, A_, ctx_);
     } else {
-      A_.m = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_.ctx);
-      if (A_.m) LS_.s = SUNLinSol_KLU(yy_.v, A_.m, ctx_.ctx);
-      cb_.klu = LS_.s;
+      A_ = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_);
+      if (A_) LS_ = SUNLinSol_KLU(yy_, A_, ctx_);
+      cb_.klu = LS_;
     }
-    if (!A_.m || !LS_.s) return fail("creating the matrix or linear solver failed");
-    if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_.s, A_.m))) return false;
+    if (!A_ || !LS_) return fail("creating the matrix or linear solver failed");
+    if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_, A_))) return false;
     if (!check("IDASetJacFn", IDASetJacFn(m, jacobian_fn))) return false;
 
     if (dae_.n_events() > 0) {
@@ -400,21 +374,21 @@ class Run {
   // After IDAInit/IDAReInit at t: sets the stop time of the segment and makes w consistent.
   bool start_segment(double t) {
     tstop_ = next_stop(t);
-    if (!check("IDASetStopTime", IDASetStopTime(ida_.mem, tstop_))) return false;
+    if (!check("IDASetStopTime", IDASetStopTime(ida_, tstop_))) return false;
     // tout1 only gives IDACalcIC the direction and a time scale; it must differ from t.
     double tout1 = std::min(output_time(k_), tstop_);
     if (!(tout1 > t + teps_)) tout1 = t + 1e-3 * (t_end_ - t0_);
-    int flag = IDACalcIC(ida_.mem, IDA_YA_YDP_INIT, tout1);
+    int flag = IDACalcIC(ida_, IDA_YA_YDP_INIT, tout1);
     if (flag < 0) return fail_ida("IDACalcIC", flag, t);
-    if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_.mem, yy_.v, yp_.v))) return false;
+    if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_, yy_, yp_))) return false;
     copy_out();
     return true;
   }
 
   bool restart(double t) {
-    dae_.on_event(t, yy_.data());
+    dae_.on_event(t, N_VGetArrayPointer(yy_));
     harvest();
-    if (!check("IDAReInit", IDAReInit(ida_.mem, t, yy_.v, yp_.v))) return false;
+    if (!check("IDAReInit", IDAReInit(ida_, t, yy_, yp_))) return false;
     // IDAReInit zeroes IDA's counters, and the IDACalcIC that follows zeroes the linear solver's.
     std::fill(std::begin(seen_), std::end(seen_), 0L);
     ++rep_.reinitialisations;
@@ -425,18 +399,18 @@ class Run {
     double t = t0_;
     k_ = 1;
     if (!start_segment(t)) return false;
-    dae_.on_output(t, yy_.data());
+    dae_.on_output(t, N_VGetArrayPointer(yy_));
 
     while (t < t_end_ - teps_) {
       const double tout = std::min(output_time(k_), tstop_);
       double tret = t;
-      const int flag = IDASolve(ida_.mem, tout, &tret, yy_.v, yp_.v, IDA_NORMAL);
+      const int flag = IDASolve(ida_, tout, &tret, yy_, yp_, IDA_NORMAL);
       if (flag < 0) return fail_ida("IDASolve", flag, tret);
       t = tret;
       rep_.t_reached = t;
       copy_out();
       while (k_ <= n_out_ && output_time(k_) <= t + teps_) {
-        dae_.on_output(t, yy_.data());
+        dae_.on_output(t, N_VGetArrayPointer(yy_));
         ++k_;
       }
       if (flag == IDA_ROOT_RETURN) {
@@ -456,14 +430,14 @@ class Run {
 
   // Adds IDA's counters, less what was already added since the last (re-)initialisation.
   void harvest() {
-    if (!ida_.mem) return;
+    if (!ida_) return;
     long nst = 0, nre = 0, nje = 0, nni = 0, netf = 0, ncfn = 0;
-    IDAGetNumSteps(ida_.mem, &nst);
-    IDAGetNumResEvals(ida_.mem, &nre);
-    IDAGetNumJacEvals(ida_.mem, &nje);
-    IDAGetNumNonlinSolvIters(ida_.mem, &nni);
-    IDAGetNumErrTestFails(ida_.mem, &netf);
-    IDAGetNumNonlinSolvConvFails(ida_.mem, &ncfn);
+    IDAGetNumSteps(ida_, &nst);
+    IDAGetNumResEvals(ida_, &nre);
+    IDAGetNumJacEvals(ida_, &nje);
+    IDAGetNumNonlinSolvIters(ida_, &nni);
+    IDAGetNumErrTestFails(ida_, &netf);
+    IDAGetNumNonlinSolvConvFails(ida_, &ncfn);
     const long now[6] = {nst, nre, nje, nni, netf, ncfn};
     int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.iterations,
                    &rep_.error_test_failures, &rep_.nonlinear_convergence_failures};
@@ -486,10 +460,10 @@ class Run {
   long seen_[6] = {0, 0, 0, 0, 0, 0};
 
   Callbacks cb_;
-  Context ctx_;
-  Vector yy_, yp_, id_, atol_;
-  Matrix A_;
-  LinearSolver LS_;
+  sundials::Context ctx_;
+  sundials::Vector yy_, yp_, id_, atol_;
+  sundials::Matrix A_;
+  sundials::LinearSolver LS_;
   IdaMemory ida_;
 };
 

@@ -66,6 +66,7 @@
 
 #include "solvers/backends/backends.hpp"
 #include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/sundials_handles.hpp"
 
 namespace lpesim::solvers {
 namespace {
@@ -258,16 +259,16 @@ SUNLinearSolver make_counted(SUNLinearSolver inner, CountedContent* content, SUN
   return S;
 }
 
+// KINSOL's memory, owned like the other SUNDIALS objects.
+void free_kinsol(void* mem) { KINFree(&mem); }
+using KinsolMemory = sundials::Handle<void*, free_kinsol>;
+
 // ---------------------------------------------------------------------------------------------
 class KinsolSolver final : public AlgebraicSolver {
  public:
-  explicit KinsolSolver(KinsolConfig c) : c_(std::move(c)) {
-    if (SUNContext_Create(nullptr, &ctx_) != 0) ctx_ = nullptr;
-  }
-  ~KinsolSolver() override {
-    release();
-    if (ctx_) SUNContext_Free(&ctx_);
-  }
+  explicit KinsolSolver(KinsolConfig c) : c_(std::move(c)), ctx_(sundials::make_context()) {}
+  // release() first: the counting decorator's content (lsc_) is declared after the handles.
+  ~KinsolSolver() override { release(); }
   KinsolSolver(const KinsolSolver&) = delete;
   KinsolSolver& operator=(const KinsolSolver&) = delete;
 
@@ -504,7 +505,7 @@ class KinsolSolver final : public AlgebraicSolver {
     double* c = N_VGetArrayPointer(cons_);
     std::copy(codes.begin(), codes.end(), c);
     last_error_.clear();
-    if (KINSetConstraints(kmem_, any ? cons_ : nullptr) != KIN_SUCCESS) {
+    if (KINSetConstraints(kmem_, any ? cons_.get() : nullptr) != KIN_SUCCESS) {
       constraints_known_ = false;
       return last_error_.empty() ? "rejected" : last_error_;
     }
@@ -638,27 +639,22 @@ class KinsolSolver final : public AlgebraicSolver {
     return true;
   }
 
+  // Frees what rebuild made, KINSOL's memory first (it refers to the rest); the context stays.
   void release() {
-    if (kmem_) KINFree(&kmem_);
-    kmem_ = nullptr;
-    if (counted_ls_) SUNLinSolFree(counted_ls_);
-    counted_ls_ = nullptr;
-    if (inner_) SUNLinSolFree(inner_);
-    inner_ = nullptr;
-    if (J_) SUNMatDestroy(J_);
-    J_ = nullptr;
-    for (N_Vector* v : {&u_, &ones_, &fscale_, &cons_, &rvec_, &dvec_}) {
-      if (*v) N_VDestroy(*v);
-      *v = nullptr;
-    }
+    kmem_.reset();
+    counted_ls_.reset();
+    inner_.reset();
+    J_.reset();
+    for (sundials::Vector* v : {&u_, &ones_, &fscale_, &cons_, &rvec_, &dvec_}) v->reset();
   }
 
   KinsolConfig c_;
-  SUNContext ctx_ = nullptr;
-  void* kmem_ = nullptr;
-  N_Vector u_ = nullptr, ones_ = nullptr, fscale_ = nullptr, cons_ = nullptr, rvec_ = nullptr, dvec_ = nullptr;
-  SUNMatrix J_ = nullptr;
-  SUNLinearSolver inner_ = nullptr, counted_ls_ = nullptr;
+  // Owners in creation order (sundials_handles.hpp): destroyed KINSOL memory first, context last.
+  sundials::Context ctx_;
+  sundials::Vector u_, ones_, fscale_, cons_, rvec_, dvec_;
+  sundials::Matrix J_;
+  sundials::LinearSolver inner_, counted_ls_;
+  KinsolMemory kmem_;
   CountedContent lsc_;
   ScaledUnknowns P_;
   std::vector<double> r_, jv_, zstop_;
