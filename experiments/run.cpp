@@ -55,7 +55,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
       if (auto so = sc.solver_options.find(cfg.solver); so != sc.solver_options.end())
         for (auto& [k, v] : so->second) cfg.options.set(k, v);
     for (auto& [k, v] : req.cli_options) cfg.options.set(k, v);
-    cfg.options.check_known(cfg.solver, info->options);
+    solvers::check_options(*info, cfg.options);  // before anything is written
     std::filesystem::create_directories(req.out_dir);
     // A result of an earlier run in this folder must not pass for this one's if this one dies.
     for (const char* f : {"/history.csv", "/summary.json"}) std::filesystem::remove(req.out_dir + f);

@@ -16,6 +16,12 @@ const std::vector<BackendInfo>& backends() {
   return all;
 }
 
+void check_options(const BackendInfo& b, const OptionMap& o) {
+  o.check_known(b.name, b.options);
+  if (b.make) (void)b.make(o);  // builds nothing a library keeps: the adapters set up at the first solve
+  else if (b.read_options) b.read_options(o);
+}
+
 const BackendInfo* find_backend(const std::string& name) {
   for (auto& b : backends())
     if (b.name == name) return &b;

@@ -19,7 +19,14 @@ struct BackendInfo {
   std::vector<OptionDoc> options;    // every option with its default
   // For Algebraic back ends: builds one from checked options. Empty for the others.
   std::function<std::unique_ptr<AlgebraicSolver>(const OptionMap&)> make;
+  // For back ends without make (ida): reads the options as a run would, throwing OptionError.
+  std::function<void(const OptionMap&)> read_options;
 };
+
+// Checks options for back end b before anything runs (after ceres::Solver::Options::IsValid):
+// unknown keys (naming the nearest known one) and every value as the back end reads it (type
+// and range). Throws OptionError naming the key.
+void check_options(const BackendInfo& b, const OptionMap& o);
 
 const std::vector<BackendInfo>& backends();
 const BackendInfo* find_backend(const std::string& name);

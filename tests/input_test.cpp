@@ -101,6 +101,23 @@ TEST(Input, RunCommandExitsWith2OnBadInputAndBadOptions) {
   r.cli_options.clear();
   r.solver = "no-such-solver";
   EXPECT_EQ(experiments::run_command(r, out, err), 2);
+  // A bad value of a known option (here out of range, for an algebraic and the DAE back end) is
+  // found before the run writes anything: no echo, no summary, and the key is named.
+  for (const char* solver : {"newton", "ida"}) {
+    std::filesystem::remove_all(r.out_dir);
+    std::ostringstream e2;
+    r.solver = solver;
+    r.cli_options = {{solver == std::string("ida") ? "rtol" : "tolerance", "-1"}};
+    EXPECT_EQ(experiments::run_command(r, out, e2), 2) << solver;
+    EXPECT_NE(e2.str().find(solver == std::string("ida") ? "'rtol'" : "'tolerance'"), std::string::npos) << e2.str();
+    EXPECT_FALSE(std::filesystem::exists(r.out_dir + "/input_echo.toml")) << solver;
+    EXPECT_FALSE(std::filesystem::exists(r.out_dir + "/summary.json")) << solver;
+  }
+  r.solver = "newton";
+  r.cli_options = {{"max_iteration", "3"}};  // a typo: the nearest known name is offered
+  std::ostringstream e3;
+  EXPECT_EQ(experiments::run_command(r, out, e3), 2);
+  EXPECT_NE(e3.str().find("did you mean 'max_iterations'?"), std::string::npos) << e3.str();
 }
 
 TEST(Input, EchoReadsBackToTheSameEngine) {

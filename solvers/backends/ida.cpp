@@ -46,12 +46,6 @@ std::vector<OptionDoc> ida_option_docs() {
   };
 }
 
-BackendInfo ida_backend_info() {
-  return {"ida", BackendKind::Dae,
-          "SUNDIALS IDA: variable-order BDF on the whole DAE w = [y; x], KLU or dense, with events",
-          ida_option_docs(), {}};
-}
-
 namespace {
 
 struct Settings {
@@ -90,8 +84,18 @@ Settings read_settings(const OptionMap& o) {
   return s;
 }
 
-// RAII owners, declared in creation order so that destruction runs IDA memory first, context last.
-// IDA's memory, owned like the other SUNDIALS objects (sundials_handles.hpp).
+}  // namespace
+
+BackendInfo ida_backend_info() {
+  return {"ida", BackendKind::Dae,
+          "SUNDIALS IDA: variable-order BDF on the whole DAE w = [y; x], KLU or dense, with events",
+          ida_option_docs(), {}, [](const OptionMap& o) { (void)read_settings(o); }};
+}
+
+namespace {
+
+// IDA's memory, owned like the other SUNDIALS objects (sundials_handles.hpp); the Run declares
+// its owners in creation order, so that destruction frees IDA memory first, the context last.
 void free_ida(void* mem) { IDAFree(&mem); }
 using IdaMemory = sundials::Handle<void*, free_ida>;
 
