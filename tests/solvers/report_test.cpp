@@ -5,6 +5,7 @@
 #include <string>
 
 #include "solvers/options.hpp"
+#include "solvers/registry.hpp"
 #include "solvers/report.hpp"
 
 using namespace lpesim::solvers;
@@ -54,4 +55,19 @@ TEST(SolveReport, EveryTerminationHasItsOwnName) {
     names.insert(termination_name(static_cast<Termination>(t)));
   EXPECT_EQ(names.size(), static_cast<size_t>(Termination::LibraryError) + 1);
   EXPECT_EQ(names.count("unknown"), 0u);
+}
+
+// Each option's documented default is a value its back end accepts as it reads options (the
+// documentation and the reader cannot drift apart unnoticed), and a wrong type is refused.
+TEST(Registry, EveryDocumentedDefaultIsAcceptedByItsBackEnd) {
+  for (const BackendInfo& b : backends()) {
+    for (const OptionDoc& d : b.options) {
+      OptionMap m(std::map<std::string, std::string>{{d.key, d.default_value}});
+      EXPECT_NO_THROW(check_options(b, m)) << b.name << ": " << d.key << " = '" << d.default_value << "'";
+    }
+    OptionMap bad(std::map<std::string, std::string>{{"tolerance", "not-a-number"}});
+    bool has_tolerance = false;
+    for (const OptionDoc& d : b.options) has_tolerance = has_tolerance || d.key == "tolerance";
+    if (has_tolerance) EXPECT_THROW(check_options(b, bad), OptionError) << b.name;
+  }
 }
