@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "solvers/report.hpp"
+
 namespace lpesim::experiments {
 
 struct History {
@@ -28,10 +30,14 @@ struct RunSummary {
   double failure_t_s = 0;
   int failure_step = 0;
   std::string failure_reason;
+  std::string failure_termination;  // solvers::termination_name of why it failed
   double failure_residual = 0;
   std::string extra_json;           // back-end specific counters, a JSON object body or empty
   std::string to_json() const;
 };
+
+// A back end's run details as the body of a JSON object (RunSummary::extra_json).
+std::string details_json(const solvers::Details& d);
 
 // s with quotes, backslashes and newlines escaped, for a JSON string.
 std::string json_escape(const std::string& s);

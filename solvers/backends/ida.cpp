@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
+#include "solvers/backends/sundials_handles.hpp"
 
 namespace lpesim::solvers {
 
@@ -43,12 +44,6 @@ std::vector<OptionDoc> ida_option_docs() {
       {"max_events", "10000", "give up after this many root events (guards against chattering modes)"},
       {"reinit_guess", "nested", "read by the engine harness, not by IDA: the guess of the algebraic unknowns handed to IDACalcIC after an event, 'nested' (the nested plan solved in the new mode) or 'previous' (the values before the event)"},
   };
-}
-
-BackendInfo ida_backend_info() {
-  return {"ida", BackendKind::Dae,
-          "SUNDIALS IDA: variable-order BDF on the whole DAE w = [y; x], KLU or dense, with events",
-          ida_option_docs(), {}};
 }
 
 namespace {
@@ -89,38 +84,20 @@ Settings read_settings(const OptionMap& o) {
   return s;
 }
 
-// RAII owners, declared in creation order so that destruction runs IDA memory first, context last.
-struct Context {
-  SUNContext ctx = nullptr;
-  ~Context() {
-    if (ctx) SUNContext_Free(&ctx);
-  }
-};
-struct Vector {
-  N_Vector v = nullptr;
-  ~Vector() {
-    if (v) N_VDestroy(v);
-  }
-  double* data() const { return N_VGetArrayPointer(v); }
-};
-struct Matrix {
-  SUNMatrix m = nullptr;
-  ~Matrix() {
-    if (m) SUNMatDestroy(m);
-  }
-};
-struct LinearSolver {
-  SUNLinearSolver s = nullptr;
-  ~LinearSolver() {
-    if (s) SUNLinSolFree(s);
-  }
-};
-struct IdaMemory {
-  void* mem = nullptr;
-  ~IdaMemory() {
-    if (mem) IDAFree(&mem);
-  }
-};
+}  // namespace
+
+BackendInfo ida_backend_info() {
+  return {"ida", BackendKind::Dae,
+          "SUNDIALS IDA: variable-order BDF on the whole DAE w = [y; x], KLU or dense, with events",
+          ida_option_docs(), {}, [](const OptionMap& o) { (void)read_settings(o); }};
+}
+
+namespace {
+
+// IDA's memory, owned like the other SUNDIALS objects (sundials_handles.hpp); the Run declares
+// its owners in creation order, so that destruction frees IDA memory first, the context last.
+void free_ida(void* mem) { IDAFree(&mem); }
+using IdaMemory = sundials::Handle<void*, free_ida>;
 
 // What the C callbacks reach through user_data. A C++ exception must not unwind through IDA's C
 // frames, so callbacks catch, remember the message and return an unrecoverable error.
@@ -245,7 +222,7 @@ std::string check_structure(DaeSystem& dae, const std::vector<double>& w) {
 
 class Run {
  public:
-  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, DaeReport& rep)
+  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, SolveReport& rep)
       : dae_(dae), s_(s), t0_(t0), t_end_(t_end), dt_(dt), w_(w), rep_(rep) {}
 
   void execute() {
@@ -270,12 +247,13 @@ class Run {
  private:
   bool prepare() {
     if (!(t_end_ > t0_) || !std::isfinite(t0_) || !std::isfinite(t_end_))
-      return fail("t_end (" + time_text(t_end_) + ") must be finite and after t0 (" + time_text(t0_) + ")");
-    if (std::string e = check_structure(dae_, w_); !e.empty()) return fail(e);
+      return fail("t_end (" + time_text(t_end_) + ") must be finite and after t0 (" + time_text(t0_) + ")",
+                  Termination::InvalidInput);
+    if (std::string e = check_structure(dae_, w_); !e.empty()) return fail(e, Termination::InvalidInput);
     teps_ = 1e-12 * std::max({1.0, std::abs(t0_), std::abs(t_end_)});
     if (dt_ > 0 && std::isfinite(dt_)) {
       const double r = (t_end_ - t0_) / dt_;
-      if (r > 1e9) return fail("output_interval gives more than 1e9 output times");
+      if (r > 1e9) return fail("output_interval gives more than 1e9 output times", Termination::InvalidInput);
       n_out_ = std::max<long long>(1, static_cast<long long>(std::ceil(r - 1e-9)));
     }
     for (double b : dae_.breakpoints())
@@ -284,10 +262,27 @@ class Run {
     return true;
   }
 
-  bool fail(const std::string& why) {
-    rep_.completed = false;
-    rep_.reason = why;
+  bool fail(const std::string& why, Termination t = Termination::LibraryError) {
+    rep_.converged = false;
+    rep_.conclude(t, why);
     return false;
+  }
+
+  // What an IDA error flag means as a termination type.
+  static Termination ida_termination(int flag) {
+    switch (flag) {
+      case IDA_TOO_MUCH_WORK: return Termination::MaxIterations;  // max_steps before the next output
+      case IDA_ERR_FAIL:
+      case IDA_CONV_FAIL:
+      case IDA_TOO_MUCH_ACC: return Termination::Stagnation;      // the step size collapsed
+      case IDA_LSETUP_FAIL:
+      case IDA_LSOLVE_FAIL: return Termination::SingularJacobian;
+      case IDA_RES_FAIL:
+      case IDA_REP_RES_ERR:
+      case IDA_FIRST_RES_FAIL: return Termination::InvalidValue;
+      case IDA_ILL_INPUT: return Termination::InvalidInput;
+      default: return Termination::LibraryError;
+    }
   }
 
   // Turns an IDA error into the report; the state IDA returned (the solution at its last step)
@@ -298,13 +293,13 @@ class Run {
     std::string r = std::string(call) + " failed with " + flag_name(flag) + " at t = " + time_text(t);
     if (!cb_.exception.empty()) r += ": " + cb_.exception;
     else if (!cb_.last_message.empty()) r += ": " + cb_.last_message;
-    return fail(r);
+    return fail(r, ida_termination(flag));
   }
 
   bool check(const char* call, int flag) { return flag >= 0 || fail_ida(call, flag, rep_.t_reached); }
 
   void copy_out() {
-    if (yy_.v) std::copy(yy_.data(), yy_.data() + n_, w_.begin());
+    if (yy_) std::copy(N_VGetArrayPointer(yy_), N_VGetArrayPointer(yy_) + n_, w_.begin());
   }
 
   double output_time(long long k) const { return k >= n_out_ ? t_end_ : t0_ + static_cast<double>(k) * dt_; }
@@ -323,30 +318,31 @@ class Run {
     cb_.dense = s_.dense;
     cb_.jac_values.assign(cb_.pattern->nnz(), 0.0);
 
-    if (SUNContext_Create(nullptr, &ctx_.ctx) != 0) return fail("SUNContext_Create failed");
-    yy_.v = N_VNew_Serial(n_, ctx_.ctx);
-    yp_.v = N_VNew_Serial(n_, ctx_.ctx);
-    id_.v = N_VNew_Serial(n_, ctx_.ctx);
-    atol_.v = N_VNew_Serial(n_, ctx_.ctx);
-    if (!yy_.v || !yp_.v || !id_.v || !atol_.v) return fail("N_VNew_Serial failed");
+    ctx_ = sundials::make_context();
+    if (!ctx_) return fail("SUNContext_Create failed");
+    yy_ = N_VNew_Serial(n_, ctx_);
+    yp_ = N_VNew_Serial(n_, ctx_);
+    id_ = N_VNew_Serial(n_, ctx_);
+    atol_ = N_VNew_Serial(n_, ctx_);
+    if (!yy_ || !yp_ || !id_ || !atol_) return fail("N_VNew_Serial failed");
     const std::vector<double>& scales = dae_.scales();
     for (int i = 0; i < n_; ++i) {
-      yy_.data()[i] = w_[i];
-      yp_.data()[i] = 0.0;
-      id_.data()[i] = i < ns ? 1.0 : 0.0;
+      N_VGetArrayPointer(yy_)[i] = w_[i];
+      N_VGetArrayPointer(yp_)[i] = 0.0;
+      N_VGetArrayPointer(id_)[i] = i < ns ? 1.0 : 0.0;
       // A missing (zero or non-finite) scale must not give a zero or infinite error weight.
       const double sc = std::abs(scales[i]);
-      atol_.data()[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
+      N_VGetArrayPointer(atol_)[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
     }
 
-    ida_.mem = IDACreate(ctx_.ctx);
-    if (!ida_.mem) return fail("IDACreate failed");
-    void* m = ida_.mem;
+    ida_ = IDACreate(ctx_);
+    if (!ida_) return fail("IDACreate failed");
+    void* m = ida_;
     if (!check("IDASetErrHandlerFn", IDASetErrHandlerFn(m, error_handler, &cb_))) return false;
     if (!check("IDASetUserData", IDASetUserData(m, &cb_))) return false;
-    if (!check("IDAInit", IDAInit(m, residual_fn, t0_, yy_.v, yp_.v))) return false;
-    if (!check("IDASVtolerances", IDASVtolerances(m, s_.rtol, atol_.v))) return false;
-    if (!check("IDASetId", IDASetId(m, id_.v))) return false;
+    if (!check("IDAInit", IDAInit(m, residual_fn, t0_, yy_, yp_))) return false;
+    if (!check("IDASVtolerances", IDASVtolerances(m, s_.rtol, atol_))) return false;
+    if (!check("IDASetId", IDASetId(m, id_))) return false;
     if (!check("IDASetSuppressAlg", IDASetSuppressAlg(m, s_.suppress_alg ? SUNTRUE : SUNFALSE))) return false;
     if (!check("IDASetMaxOrd", IDASetMaxOrd(m, s_.max_order))) return false;
     if (!check("IDASetMaxNumSteps", IDASetMaxNumSteps(m, s_.max_steps))) return false;
@@ -360,15 +356,15 @@ class Run {
     if (!check("IDASetMinStep", IDASetMinStep(m, hmin))) return false;
 
     if (s_.dense) {
-      A_.m = SUNDenseMatrix(n_, n_, ctx_.ctx);
-      if (A_.m) LS_.s = SUNLinSol_Dense(yy_.v, A_.m, ctx_.ctx);
+      A_ = SUNDenseMatrix(n_, n_, ctx_);
+      if (A_) LS_ = SUNLinSol_Dense(yy_, A_, ctx_);
     } else {
-      A_.m = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_.ctx);
-      if (A_.m) LS_.s = SUNLinSol_KLU(yy_.v, A_.m, ctx_.ctx);
-      cb_.klu = LS_.s;
+      A_ = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_);
+      if (A_) LS_ = SUNLinSol_KLU(yy_, A_, ctx_);
+      cb_.klu = LS_;
     }
-    if (!A_.m || !LS_.s) return fail("creating the matrix or linear solver failed");
-    if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_.s, A_.m))) return false;
+    if (!A_ || !LS_) return fail("creating the matrix or linear solver failed");
+    if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_, A_))) return false;
     if (!check("IDASetJacFn", IDASetJacFn(m, jacobian_fn))) return false;
 
     if (dae_.n_events() > 0) {
@@ -382,21 +378,21 @@ class Run {
   // After IDAInit/IDAReInit at t: sets the stop time of the segment and makes w consistent.
   bool start_segment(double t) {
     tstop_ = next_stop(t);
-    if (!check("IDASetStopTime", IDASetStopTime(ida_.mem, tstop_))) return false;
+    if (!check("IDASetStopTime", IDASetStopTime(ida_, tstop_))) return false;
     // tout1 only gives IDACalcIC the direction and a time scale; it must differ from t.
     double tout1 = std::min(output_time(k_), tstop_);
     if (!(tout1 > t + teps_)) tout1 = t + 1e-3 * (t_end_ - t0_);
-    int flag = IDACalcIC(ida_.mem, IDA_YA_YDP_INIT, tout1);
+    int flag = IDACalcIC(ida_, IDA_YA_YDP_INIT, tout1);
     if (flag < 0) return fail_ida("IDACalcIC", flag, t);
-    if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_.mem, yy_.v, yp_.v))) return false;
+    if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_, yy_, yp_))) return false;
     copy_out();
     return true;
   }
 
   bool restart(double t) {
-    dae_.on_event(t, yy_.data());
+    dae_.on_event(t, N_VGetArrayPointer(yy_));
     harvest();
-    if (!check("IDAReInit", IDAReInit(ida_.mem, t, yy_.v, yp_.v))) return false;
+    if (!check("IDAReInit", IDAReInit(ida_, t, yy_, yp_))) return false;
     // IDAReInit zeroes IDA's counters, and the IDACalcIC that follows zeroes the linear solver's.
     std::fill(std::begin(seen_), std::end(seen_), 0L);
     ++rep_.reinitialisations;
@@ -407,46 +403,47 @@ class Run {
     double t = t0_;
     k_ = 1;
     if (!start_segment(t)) return false;
-    dae_.on_output(t, yy_.data());
+    dae_.on_output(t, N_VGetArrayPointer(yy_));
 
     while (t < t_end_ - teps_) {
       const double tout = std::min(output_time(k_), tstop_);
       double tret = t;
-      const int flag = IDASolve(ida_.mem, tout, &tret, yy_.v, yp_.v, IDA_NORMAL);
+      const int flag = IDASolve(ida_, tout, &tret, yy_, yp_, IDA_NORMAL);
       if (flag < 0) return fail_ida("IDASolve", flag, tret);
       t = tret;
       rep_.t_reached = t;
       copy_out();
       while (k_ <= n_out_ && output_time(k_) <= t + teps_) {
-        dae_.on_output(t, yy_.data());
+        dae_.on_output(t, N_VGetArrayPointer(yy_));
         ++k_;
       }
       if (flag == IDA_ROOT_RETURN) {
         if (++rep_.events > s_.max_events)
-          return fail("more than max_events = " + std::to_string(s_.max_events) + " events by t = " + time_text(t));
+          return fail("more than max_events = " + std::to_string(s_.max_events) + " events by t = " + time_text(t),
+                      Termination::MaxIterations);
         if (!restart(t)) return false;
       } else if (tstop_ < t_end_ && std::abs(t - tstop_) <= teps_) {
         if (!restart(t)) return false;
       }
     }
     rep_.t_reached = t;
-    rep_.completed = true;
-    rep_.reason = "reached t_end = " + time_text(t_end_);
+    rep_.converged = true;
+    rep_.conclude(Termination::Converged, "reached t_end = " + time_text(t_end_));
     return true;
   }
 
   // Adds IDA's counters, less what was already added since the last (re-)initialisation.
   void harvest() {
-    if (!ida_.mem) return;
+    if (!ida_) return;
     long nst = 0, nre = 0, nje = 0, nni = 0, netf = 0, ncfn = 0;
-    IDAGetNumSteps(ida_.mem, &nst);
-    IDAGetNumResEvals(ida_.mem, &nre);
-    IDAGetNumJacEvals(ida_.mem, &nje);
-    IDAGetNumNonlinSolvIters(ida_.mem, &nni);
-    IDAGetNumErrTestFails(ida_.mem, &netf);
-    IDAGetNumNonlinSolvConvFails(ida_.mem, &ncfn);
+    IDAGetNumSteps(ida_, &nst);
+    IDAGetNumResEvals(ida_, &nre);
+    IDAGetNumJacEvals(ida_, &nje);
+    IDAGetNumNonlinSolvIters(ida_, &nni);
+    IDAGetNumErrTestFails(ida_, &netf);
+    IDAGetNumNonlinSolvConvFails(ida_, &ncfn);
     const long now[6] = {nst, nre, nje, nni, netf, ncfn};
-    int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.nonlinear_iterations,
+    int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.iterations,
                    &rep_.error_test_failures, &rep_.nonlinear_convergence_failures};
     for (int i = 0; i < 6; ++i) {
       *dst[i] += static_cast<int>(now[i] - seen_[i]);
@@ -458,7 +455,7 @@ class Run {
   const Settings& s_;
   double t0_, t_end_, dt_;
   std::vector<double>& w_;
-  DaeReport& rep_;
+  SolveReport& rep_;
 
   int n_ = 0;
   double teps_ = 0, tstop_ = 0;
@@ -467,20 +464,20 @@ class Run {
   long seen_[6] = {0, 0, 0, 0, 0, 0};
 
   Callbacks cb_;
-  Context ctx_;
-  Vector yy_, yp_, id_, atol_;
-  Matrix A_;
-  LinearSolver LS_;
+  sundials::Context ctx_;
+  sundials::Vector yy_, yp_, id_, atol_;
+  sundials::Matrix A_;
+  sundials::LinearSolver LS_;
   IdaMemory ida_;
 };
 
 }  // namespace
 
-DaeReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval, std::vector<double>& w,
+SolveReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval, std::vector<double>& w,
                         const OptionMap& options) {
   const auto start = std::chrono::steady_clock::now();
   const Settings s = read_settings(options);
-  DaeReport rep;
+  SolveReport rep;
   {
     Run run(dae, s, t0, t_end, output_interval, w, rep);
     run.execute();
