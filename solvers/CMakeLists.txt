@@ -8,10 +8,12 @@ add_library(lpesim_solvers STATIC
   nested/plan.cpp
   nested/nested_solver.cpp
   nested/tearing.cpp
+  backends/broyden.cpp
   backends/ceres.cpp
   backends/homotopy.cpp
   backends/ida.cpp
   backends/kinsol.cpp
+  backends/line_search.cpp
   backends/list.cpp
   backends/minpack.cpp
   backends/newton.cpp
