@@ -183,9 +183,11 @@ Diagnosis diagnose_step(const model::EngineModel& m, const DiagnoseOptions& o) {
   }
 
   // Watched unknowns: the turbine stages and what drives them.
-  for (const char* st : {"turbine.starter", "turbine.gg"})
+  std::vector<std::string> stage_names{"turbine.starter"};
+  for (const std::string& g : m.spec().turbine.gas_generators) stage_names.push_back("turbine." + g);
+  for (const std::string& st : stage_names)
     for (const char* q : {"work_J_kg", "spouting_velocity_m_s", "velocity_ratio", "eta", "power_W", "torque_N_m"})
-      d.watch_names.push_back(std::string(st) + "." + q);
+      d.watch_names.push_back(st + "." + q);
   for (const char* q : {"starter.p_Pa", "starter.mdot_kg_s", "turbine.u_m_s", "turbine.power_W", "shaft.torque_net_N_m"})
     d.watch_names.push_back(q);
   {
@@ -206,7 +208,7 @@ Diagnosis diagnose_step(const model::EngineModel& m, const DiagnoseOptions& o) {
   // The stages' work equations.
   const auto& eqn = m.equation_names();
   const double p4 = m.spec().turbine.exit_pressure_Pa;
-  for (const std::string st : {"turbine.starter", "turbine.gg"}) {
+  for (const std::string& st : stage_names) {
     Diagnosis::Stage S;
     S.name = st;
     for (int i = 0; i < n; ++i)
@@ -216,7 +218,9 @@ Diagnosis diagnose_step(const model::EngineModel& m, const DiagnoseOptions& o) {
     S.width = 1e3 * m.spec().smoothing_scale;
     d.stages.push_back(S);
   }
-  const std::string gg = m.spec().turbine.gas_generator;
+  // The first gas generator's stage (the reference engine has one; none without a turbine).
+  const auto& ggs = m.spec().turbine.gas_generators;
+  const std::string gg = ggs.empty() ? std::string() : ggs.front();
   const int gk = m.find_unknown(gg + ".gamma"), gR = m.find_unknown(gg + ".R_J_kgK"), gT = m.find_unknown(gg + ".T_K");
   const int gp = m.find_state(gg + ".p_Pa");
   auto stage_at = [&](const Eigen::VectorXd& z, const Eigen::MatrixXd& J, int slot) {

@@ -24,6 +24,65 @@ ElementType element_type(const Reader& rd, const toml::table& t, const std::stri
   rd.fail(t.get("type"), prefix + ".type", "unknown element type '" + s + "' (orifice, valve, pump, stabilizer)");
 }
 
+// [turbine], [starter], [turbopump]; the chambers are read already (gas_generator names them).
+void read_turbopump(const Reader& rd, const toml::table& root, EngineSpec& s) {
+  const toml::table& tu = rd.table(root, "", "turbine", true);
+  rd.only(tu, "turbine", {"mean_diameter_m", "exit_pressure_Pa", "efficiency_coefficients", "gas_generator"});
+  s.turbine.mean_diameter_m = rd.req(tu, "turbine", "mean_diameter_m", 1e-3, 10.0);
+  s.turbine.exit_pressure_Pa = rd.req(tu, "turbine", "exit_pressure_Pa", 1.0);
+  if (const toml::node* n = tu.get("efficiency_coefficients")) {
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 3) rd.fail(n, "turbine.efficiency_coefficients", "expected three numbers [c0, c1, c2]");
+    for (int k = 0; k < 3; ++k) {
+      auto v = a->get(k)->value<double>();
+      if (!v) rd.fail(n, "turbine.efficiency_coefficients", "expected numbers");
+      s.turbine.eta_c[k] = *v;
+    }
+  }
+  // gas_generator: one name, a list of names, or absent (a stage per gas generator; the starter's
+  // stage is always there).
+  if (const toml::node* n = tu.get("gas_generator")) {
+    std::vector<const toml::node*> items;
+    if (const toml::array* a = n->as_array()) for (auto& it : *a) items.push_back(&it);
+    else items.push_back(n);
+    for (const toml::node* it : items) {
+      auto name = it->value<std::string>();
+      if (!name || !it->is_string()) rd.fail(it, "turbine.gas_generator", "expected a chamber name or a list of them");
+      bool found = false;
+      for (auto& c : s.chambers) found = found || (c.name == *name && c.kind == ChamberKind::GasGenerator);
+      if (!found) rd.fail(it, "turbine.gas_generator", "no gas_generator chamber named '" + *name + "'");
+      if (std::count(s.turbine.gas_generators.begin(), s.turbine.gas_generators.end(), *name))
+        rd.fail(it, "turbine.gas_generator", "'" + *name + "' is named twice");
+      s.turbine.gas_generators.push_back(*name);
+    }
+  }
+  for (auto& c : s.chambers)
+    if (c.kind == ChamberKind::GasGenerator &&
+        !std::count(s.turbine.gas_generators.begin(), s.turbine.gas_generators.end(), c.name))
+      rd.fail(&tu, "turbine.gas_generator", "gas generator '" + c.name + "' drives no stage: name it here");
+
+  const toml::table& st = rd.table(root, "", "starter", true);
+  rd.only(st, "starter", {"flow_kg_s", "ignition_s", "rise_s", "burn_s", "tailoff_s", "T_K", "gamma", "R_J_kgK",
+                          "pressure_Pa", "throat_area_m2"});
+  s.starter.flow_kg_s = rd.req(st, "starter", "flow_kg_s", 0.0);
+  s.starter.ignition_s = rd.num(st, "starter", "ignition_s", 0.0, 0.0);
+  s.starter.rise_s = rd.num(st, "starter", "rise_s", 0.05, 1e-6);
+  s.starter.burn_s = rd.req(st, "starter", "burn_s", 0.0);
+  s.starter.tailoff_s = rd.num(st, "starter", "tailoff_s", 0.2, 1e-6);
+  s.starter.T_K = rd.req(st, "starter", "T_K", 100.0, 5000.0);
+  s.starter.gamma = rd.req(st, "starter", "gamma", 1.01, 1.7);
+  s.starter.R_J_kgK = rd.req(st, "starter", "R_J_kgK", 50.0, 5000.0);
+  s.starter.pressure_Pa = rd.req(st, "starter", "pressure_Pa", 1.0);
+  s.starter.throat_area_m2 = rd.num(st, "starter", "throat_area_m2", -1.0);
+
+  const toml::table& tp = rd.table(root, "", "turbopump", true);
+  rd.only(tp, "turbopump", {"inertia_kg_m2", "design_speed_rad_s", "initial_speed_rad_s", "min_speed_in_torque_rad_s"});
+  s.shaft.inertia_kg_m2 = rd.req(tp, "turbopump", "inertia_kg_m2", 1e-6);
+  s.shaft.design_speed_rad_s = rd.req(tp, "turbopump", "design_speed_rad_s", 1.0);
+  s.shaft.initial_speed_rad_s = rd.num(tp, "turbopump", "initial_speed_rad_s", 1.0, 1e-6);
+  s.shaft.min_speed_in_torque_rad_s = rd.num(tp, "turbopump", "min_speed_in_torque_rad_s", 10.0, 1e-6);
+}
+
 }  // namespace
 
 EngineSpec read_engine_file(const std::string& path) {
@@ -68,13 +127,30 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
   s.simulation.t_end_s = rd.num(sim, "simulation", "t_end_s", 5.0, 0.0, 1e5);
   s.simulation.output_interval_s = rd.num(sim, "simulation", "output_interval_s", 1e-3, 1e-8);
 
+  // Each propellant says its role: which one is O in the table's O/F. Exactly one of each.
   const toml::table& pr = rd.table(root, "", "propellants", true);
+  const toml::node* role_node[2] = {nullptr, nullptr};
   for (auto& [k, v] : pr) {
-    std::string p = "propellants." + std::string(k.str());
-    if (!v.is_table()) rd.fail(&v, p, "expected a table { density_kg_m3 = ... }");
-    rd.only(*v.as_table(), p, {"density_kg_m3"});
-    s.density[std::string(k.str())] = rd.req(*v.as_table(), p, "density_kg_m3", 1.0, 1e5);
+    const std::string name(k.str()), p = "propellants." + name;
+    if (!v.is_table()) rd.fail(&v, p, "expected a table { density_kg_m3 = ..., role = \"oxidizer\" or \"fuel\" }");
+    const toml::table& t = *v.as_table();
+    rd.only(t, p, {"density_kg_m3", "role"});
+    s.density[name] = rd.req(t, p, "density_kg_m3", 1.0, 1e5);
+    const std::string role = rd.str(t, p, "role");
+    if (role != "oxidizer" && role != "fuel")
+      rd.fail(t.get("role"), p + ".role", "unknown role '" + role + "' (oxidizer, fuel)");
+    const int r = role == "oxidizer" ? 0 : 1;
+    if (role_node[r])
+      rd.fail(t.get("role"), p + ".role",
+              "a second " + role + " (line " + std::to_string(role_node[r]->source().begin.line) +
+                  " declares one already); give exactly one propellant each role");
+    role_node[r] = t.get("role");
+    s.role[name] = r == 0 ? PropellantRole::Oxidizer : PropellantRole::Fuel;
   }
+  for (int r = 0; r < 2; ++r)
+    if (!role_node[r])
+      rd.fail(&pr, "propellants", std::string("no propellant has role = \"") + (r == 0 ? "oxidizer" : "fuel") +
+                                      "\"; give exactly one propellant each role");
 
   auto array_of_tables = [&](const char* key) {
     std::vector<const toml::table*> out;
@@ -192,41 +268,27 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
     s.chambers.push_back(c);
   }
 
-  const toml::table& tu = rd.table(root, "", "turbine", true);
-  rd.only(tu, "turbine", {"mean_diameter_m", "exit_pressure_Pa", "efficiency_coefficients", "gas_generator"});
-  s.turbine.mean_diameter_m = rd.req(tu, "turbine", "mean_diameter_m", 1e-3, 10.0);
-  s.turbine.exit_pressure_Pa = rd.req(tu, "turbine", "exit_pressure_Pa", 1.0);
-  if (const toml::node* n = tu.get("efficiency_coefficients")) {
-    const toml::array* a = n->as_array();
-    if (!a || a->size() != 3) rd.fail(n, "turbine.efficiency_coefficients", "expected three numbers [c0, c1, c2]");
-    for (int k = 0; k < 3; ++k) {
-      auto v = a->get(k)->value<double>();
-      if (!v) rd.fail(n, "turbine.efficiency_coefficients", "expected numbers");
-      s.turbine.eta_c[k] = *v;
-    }
+  // The turbopump: [turbine], [starter] and [turbopump] together, or none (pressure-fed).
+  const toml::node* tp_node[3] = {root.get("turbine"), root.get("starter"), root.get("turbopump")};
+  s.turbopump = tp_node[0] || tp_node[1] || tp_node[2];
+  if (s.turbopump) {
+    const char* tp_name[3] = {"turbine", "starter", "turbopump"};
+    for (int k = 0; k < 3; ++k)
+      if (!tp_node[k])
+        rd.fail(tp_node[0] ? tp_node[0] : tp_node[1] ? tp_node[1] : tp_node[2], tp_name[k],
+                "required table is missing: [turbine], [starter] and [turbopump] go together (or none of them, "
+                "for an engine without turbomachinery)");
+    read_turbopump(rd, root, s);
+  } else {
+    for (auto& e : s.elements)
+      if (e.type == ElementType::Pump)
+        throw InputError(path + ":" + std::to_string(e.line) + ": key 'element '" + e.name +
+                         "'.type': a pump needs a shaft; this engine has no [turbine], [starter], [turbopump]");
+    for (auto& c : s.chambers)
+      if (c.kind == ChamberKind::GasGenerator)
+        throw InputError(path + ": key 'chamber '" + c.name +
+                         "'.kind': a gas generator drives a turbine; this engine has no [turbine]");
   }
-  s.turbine.gas_generator = rd.str(tu, "turbine", "gas_generator");
-
-  const toml::table& st = rd.table(root, "", "starter", true);
-  rd.only(st, "starter", {"flow_kg_s", "ignition_s", "rise_s", "burn_s", "tailoff_s", "T_K", "gamma", "R_J_kgK",
-                          "pressure_Pa", "throat_area_m2"});
-  s.starter.flow_kg_s = rd.req(st, "starter", "flow_kg_s", 0.0);
-  s.starter.ignition_s = rd.num(st, "starter", "ignition_s", 0.0, 0.0);
-  s.starter.rise_s = rd.num(st, "starter", "rise_s", 0.05, 1e-6);
-  s.starter.burn_s = rd.req(st, "starter", "burn_s", 0.0);
-  s.starter.tailoff_s = rd.num(st, "starter", "tailoff_s", 0.2, 1e-6);
-  s.starter.T_K = rd.req(st, "starter", "T_K", 100.0, 5000.0);
-  s.starter.gamma = rd.req(st, "starter", "gamma", 1.01, 1.7);
-  s.starter.R_J_kgK = rd.req(st, "starter", "R_J_kgK", 50.0, 5000.0);
-  s.starter.pressure_Pa = rd.req(st, "starter", "pressure_Pa", 1.0);
-  s.starter.throat_area_m2 = rd.num(st, "starter", "throat_area_m2", -1.0);
-
-  const toml::table& tp2 = rd.table(root, "", "turbopump", true);
-  rd.only(tp2, "turbopump", {"inertia_kg_m2", "design_speed_rad_s", "initial_speed_rad_s", "min_speed_in_torque_rad_s"});
-  s.shaft.inertia_kg_m2 = rd.req(tp2, "turbopump", "inertia_kg_m2", 1e-6);
-  s.shaft.design_speed_rad_s = rd.req(tp2, "turbopump", "design_speed_rad_s", 1.0);
-  s.shaft.initial_speed_rad_s = rd.num(tp2, "turbopump", "initial_speed_rad_s", 1.0, 1e-6);
-  s.shaft.min_speed_in_torque_rad_s = rd.num(tp2, "turbopump", "min_speed_in_torque_rad_s", 10.0, 1e-6);
 
   const toml::table& de = rd.table(root, "", "design", true);
   rd.only(de, "design", {"node_pressure_Pa", "chamber_pressure_Pa", "injector_flow_kg_s"});
@@ -256,9 +318,6 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
     if (e.type == ElementType::Stabilizer && !elem_names.count(e.stabilizer.metering))
       throw InputError(path + ":" + std::to_string(e.line) + ": key 'element '" + e.name +
                        "'.metering': no element named '" + e.stabilizer.metering + "'");
-  bool gg_found = false;
-  for (auto& c : s.chambers) gg_found = gg_found || (c.name == s.turbine.gas_generator && c.kind == ChamberKind::GasGenerator);
-  if (!gg_found) rd.fail(tu.get("gas_generator"), "turbine.gas_generator", "no gas_generator chamber named '" + s.turbine.gas_generator + "'");
   return s;
 }
 
@@ -279,7 +338,8 @@ std::string echo_engine(const EngineSpec& s) {
   root.insert("simulation", toml::table{{"dt_s", s.simulation.dt_s}, {"t_end_s", s.simulation.t_end_s},
                                         {"output_interval_s", s.simulation.output_interval_s}});
   toml::table props;
-  for (auto& [k, v] : s.density) props.insert(k, toml::table{{"density_kg_m3", v}});
+  for (auto& [k, v] : s.density)
+    props.insert(k, toml::table{{"density_kg_m3", v}, {"role", s.oxidizer(k) ? "oxidizer" : "fuel"}});
   root.insert("propellants", props);
   toml::array tanks;
   for (auto& t : s.tanks) tanks.push_back(toml::table{{"name", t.name}, {"propellant", t.propellant}, {"pressure_Pa", t.pressure_Pa}});
@@ -323,19 +383,23 @@ std::string echo_engine(const EngineSpec& s) {
     chs.push_back(t);
   }
   root.insert("chamber", chs);
-  root.insert("turbine", toml::table{{"mean_diameter_m", s.turbine.mean_diameter_m},
-                                     {"exit_pressure_Pa", s.turbine.exit_pressure_Pa},
-                                     {"efficiency_coefficients", toml::array{s.turbine.eta_c[0], s.turbine.eta_c[1], s.turbine.eta_c[2]}},
-                                     {"gas_generator", s.turbine.gas_generator}});
-  auto& st = s.starter;
-  root.insert("starter", toml::table{{"flow_kg_s", st.flow_kg_s}, {"ignition_s", st.ignition_s}, {"rise_s", st.rise_s},
-                                     {"burn_s", st.burn_s}, {"tailoff_s", st.tailoff_s}, {"T_K", st.T_K},
-                                     {"gamma", st.gamma}, {"R_J_kgK", st.R_J_kgK}, {"pressure_Pa", st.pressure_Pa},
-                                     {"throat_area_m2", st.throat_area_m2}});
-  root.insert("turbopump", toml::table{{"inertia_kg_m2", s.shaft.inertia_kg_m2},
-                                       {"design_speed_rad_s", s.shaft.design_speed_rad_s},
-                                       {"initial_speed_rad_s", s.shaft.initial_speed_rad_s},
-                                       {"min_speed_in_torque_rad_s", s.shaft.min_speed_in_torque_rad_s}});
+  if (s.turbopump) {
+    toml::array ggs;
+    for (auto& g : s.turbine.gas_generators) ggs.push_back(g);
+    root.insert("turbine", toml::table{{"mean_diameter_m", s.turbine.mean_diameter_m},
+                                       {"exit_pressure_Pa", s.turbine.exit_pressure_Pa},
+                                       {"efficiency_coefficients", toml::array{s.turbine.eta_c[0], s.turbine.eta_c[1], s.turbine.eta_c[2]}},
+                                       {"gas_generator", ggs}});
+    auto& st = s.starter;
+    root.insert("starter", toml::table{{"flow_kg_s", st.flow_kg_s}, {"ignition_s", st.ignition_s}, {"rise_s", st.rise_s},
+                                       {"burn_s", st.burn_s}, {"tailoff_s", st.tailoff_s}, {"T_K", st.T_K},
+                                       {"gamma", st.gamma}, {"R_J_kgK", st.R_J_kgK}, {"pressure_Pa", st.pressure_Pa},
+                                       {"throat_area_m2", st.throat_area_m2}});
+    root.insert("turbopump", toml::table{{"inertia_kg_m2", s.shaft.inertia_kg_m2},
+                                         {"design_speed_rad_s", s.shaft.design_speed_rad_s},
+                                         {"initial_speed_rad_s", s.shaft.initial_speed_rad_s},
+                                         {"min_speed_in_torque_rad_s", s.shaft.min_speed_in_torque_rad_s}});
+  }
   auto num_table = [](const std::map<std::string, double>& m) {
     toml::table t;
     for (auto& [k, v] : m) t.insert(k, v);

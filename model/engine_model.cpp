@@ -100,8 +100,10 @@ void EngineModel::build() {
 
   // ---- states ----
   const double w_d = s.shaft.design_speed_rad_s;
-  w_state_ = add_state("turbopump.omega_rad_s", "rad/s", w_d, 0.0, 5.0 * w_d, 1.0);
-  w_rate_ = rate_var_.back();
+  if (s.turbopump) {  // the shaft's speed, Eq. 9; a pressure-fed engine has none
+    w_state_ = add_state("turbopump.omega_rad_s", "rad/s", w_d, 0.0, 5.0 * w_d, 1.0);
+    w_rate_ = rate_var_.back();
+  }
   ch_.resize(s.chambers.size());
   for (size_t i = 0; i < s.chambers.size(); ++i) {
     Chamber& c = ch_[i];
@@ -273,11 +275,11 @@ void EngineModel::build() {
     const std::string& nm = cs.name;
     for (size_t i = 0; i < el_.size(); ++i) {
       if (el_[i].spec->to != nm) continue;
-      int& slot = el_[i].spec->propellant == "ox" ? c.ox_inj : c.fu_inj;
-      if (slot >= 0) throw InputError(s.source_path + ": chamber '" + nm + "' has two injectors of one propellant; merge them");
+      int& slot = s.oxidizer(el_[i].spec->propellant) ? c.ox_inj : c.fu_inj;
+      if (slot >= 0) throw InputError(s.source_path + ":" + std::to_string(el_[i].spec->line) + ": chamber '" + nm + "' has two injectors of one propellant; merge them");
       slot = static_cast<int>(i);
     }
-    if (c.ox_inj < 0 || c.fu_inj < 0) throw InputError(s.source_path + ": chamber '" + nm + "' needs an ox and a fuel injector");
+    if (c.ox_inj < 0 || c.fu_inj < 0) throw InputError(s.source_path + ": chamber '" + nm + "' needs an oxidizer and a fuel injector");
     GasProperties g = table_.at(cs.design_pressure_Pa, cs.design_of);
     double md = cs.design_flow_kg_s, mo = el_[c.ox_inj].m_s, mf = el_[c.fu_inj].m_s;
     c.m_ox_del = add_var(nm + ".mdot_ox_delayed_kg_s", "kg/s", mo);
@@ -293,7 +295,9 @@ void EngineModel::build() {
     c.m_gas = add_var(nm + ".gas_mass_kg", "kg", cs.design_pressure_Pa * c.Vc / (g.R_J_kgK * g.T_K));
     c.mrate = add_var(nm + ".gas_mass_rate_kg_s", "kg/s", md);
     int ii = static_cast<int>(ci);
-    delays_.push_back({el_[c.ox_inj].m_in, cs.delay_s});  // slots 2c, 2c+1 (tau may be 0)
+    c.delay_slot[0] = static_cast<int>(delays_.size());  // oxidizer, fuel (tau may be 0)
+    delays_.push_back({el_[c.ox_inj].m_in, cs.delay_s});
+    c.delay_slot[1] = static_cast<int>(delays_.size());
     delays_.push_back({el_[c.fu_inj].m_in, cs.delay_s});
     add_eq(EqKind::Delayed, ii, {c.m_ox_del, el_[c.ox_inj].m_in}, {}, mo, nm + ": delayed ox inflow (Eq. 23, tau)", 0);
     add_eq(EqKind::Delayed, ii, {c.m_fu_del, el_[c.fu_inj].m_in}, {}, mf, nm + ": delayed fuel inflow (Eq. 23, tau)", 1);
@@ -323,66 +327,15 @@ void EngineModel::build() {
     }
   }
 
-  // ---- turbine, starter, shaft ----
-  const double u_d = 0.5 * s.turbine.mean_diameter_m * w_d;
-  u_ = add_var("turbine.u_m_s", "m/s", u_d);
-  add_eq(EqKind::TurbU, -1, {u_}, {w_state_}, u_d, "turbine: u = (D4/2) w");
-  m3_ = add_var("starter.mdot_kg_s", "kg/s", std::max(s.starter.flow_kg_s, 0.1));
-  p3_ = add_var("starter.p_Pa", "Pa", s.starter.pressure_Pa);
-  cstar3_ = std::sqrt(s.starter.R_J_kgK * s.starter.T_K) / gas::Gamma(s.starter.gamma);
-  add_eq(EqKind::StarterFlow, -1, {m3_}, {}, vars_[m3_].scale, "starter: flow profile");
-  add_eq(EqKind::StarterP, -1, {p3_, m3_}, {}, s.starter.pressure_Pa, "starter: chamber pressure");
-  double P_d = 0;
-  for (auto& e : el_) if (e.power >= 0) P_d += vars_[e.power].scale;
-  int gg = -1;
-  for (size_t ci = 0; ci < ch_.size(); ++ci) if (ch_[ci].spec->name == s.turbine.gas_generator) gg = static_cast<int>(ci);
-  for (int src : {gg, -1}) {
-    Stage st;
-    st.chamber = src;
-    std::string nm = src >= 0 ? "turbine.gg" : "turbine.starter";
-    int si = static_cast<int>(st_.size());
-    st.W = add_var(nm + ".work_J_kg", "J/kg", 1e6);
-    st.C = add_var(nm + ".spouting_velocity_m_s", "m/s", 1400.0);
-    st.ratio = add_var(nm + ".velocity_ratio", "1", 0.25);
-    st.eta = add_var(nm + ".eta", "1", 0.5);
-    st.power = add_var(nm + ".power_W", "W", P_d);
-    st.torque = add_var(nm + ".torque_N_m", "N m", P_d / w_d);
-    st_.push_back(st);
-    if (src >= 0) {
-      const Chamber& c = ch_[src];
-      add_eq(EqKind::StWork, si, {st.W, c.k, c.R, c.T}, {c.p_state}, 1e6, nm + ": Eq. 11 adiabatic work");
-      add_eq(EqKind::StPower, si, {st.power, c.m_out, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
-    } else {
-      add_eq(EqKind::StWork, si, {st.W, p3_}, {}, 1e6, nm + ": Eq. 11 adiabatic work");
-      add_eq(EqKind::StPower, si, {st.power, m3_, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
-    }
-    add_eq(EqKind::StSpout, si, {st.C, st.W}, {}, 1400.0 * 1400.0, nm + ": C^2 = 2 W");
-    add_eq(EqKind::StRatio, si, {st.ratio, u_, st.C}, {}, u_d, nm + ": velocity ratio u/C (times C)");
-    add_eq(EqKind::StEta, si, {st.eta, st.ratio}, {}, 0.5, nm + ": Eq. 12 efficiency");
-    add_eq(EqKind::StTorque, si, {st.torque, st.power}, {w_state_}, P_d / w_d, nm + ": Eq. 10 torque");
-  }
-  P_turb_ = add_var("turbine.power_W", "W", P_d);
-  add_eq(EqKind::TurbPower, -1, {P_turb_, st_[0].power, st_[1].power}, {}, P_d, "turbine: total power");
-  TQ_net_ = add_var("shaft.torque_net_N_m", "N m", P_d / w_d);
-  {
-    Eq q;
-    q.kind = EqKind::ShaftNet;
-    q.v[q.nv++] = TQ_net_;
-    for (auto& st : st_) q.v[q.nv++] = st.torque;
-    for (auto& e : el_) if (e.torque >= 0) q.v[q.nv++] = e.torque;
-    q.scale = P_d / w_d;
-    eqs_.push_back(q);
-    eq_names_.push_back("shaft: net torque TQ2 + TQ3 - TQ5 - TQ6");
-  }
-  add_eq(EqKind::ShaftRate, -1, {w_rate_, TQ_net_}, {}, vars_[w_rate_].scale, "shaft: Eq. 9");
+  if (s.turbopump) build_turbopump();
 
   // ---- engine-level performance ----
   double mo = 0, mf = 0;
   for (auto& e : el_) {
     if (nd_[e.node_from].tank < 0) continue;
     int idx = static_cast<int>(&e - el_.data());
-    (e.spec->propellant == "ox" ? tank_elems_ox_ : tank_elems_fu_).push_back(idx);
-    (e.spec->propellant == "ox" ? mo : mf) += e.m_s;
+    (s.oxidizer(e.spec->propellant) ? tank_elems_ox_ : tank_elems_fu_).push_back(idx);
+    (s.oxidizer(e.spec->propellant) ? mo : mf) += e.m_s;
   }
   of_e_ = add_var("engine.of", "1", mf > 0 ? mo / mf : 1.0);
   isp_e_ = add_var("engine.isp_m_s", "m/s", 2500.0);
@@ -424,6 +377,81 @@ void EngineModel::build() {
   }
   for (auto& nn : net_.nodes) if (nn.eq >= 0) network_eq_[nn.eq] = 1;
   if (spec_.scaling == "startup") apply_startup_scaling();
+}
+
+// The turbine (a stage per gas generator and the starter's, Eqs. 10-12), the starter and the
+// shaft (Eq. 9), after the chambers, whose gas the stages expand.
+void EngineModel::build_turbopump() {
+  const EngineSpec& s = spec_;
+  const double w_d = s.shaft.design_speed_rad_s;
+  const double u_d = 0.5 * s.turbine.mean_diameter_m * w_d;
+  u_ = add_var("turbine.u_m_s", "m/s", u_d);
+  add_eq(EqKind::TurbU, -1, {u_}, {w_state_}, u_d, "turbine: u = (D4/2) w");
+  m3_ = add_var("starter.mdot_kg_s", "kg/s", std::max(s.starter.flow_kg_s, 0.1));
+  p3_ = add_var("starter.p_Pa", "Pa", s.starter.pressure_Pa);
+  cstar3_ = std::sqrt(s.starter.R_J_kgK * s.starter.T_K) / gas::Gamma(s.starter.gamma);
+  add_eq(EqKind::StarterFlow, -1, {m3_}, {}, vars_[m3_].scale, "starter: flow profile");
+  add_eq(EqKind::StarterP, -1, {p3_, m3_}, {}, s.starter.pressure_Pa, "starter: chamber pressure");
+  double P_d = 0;
+  for (auto& e : el_) if (e.power >= 0) P_d += vars_[e.power].scale;
+  // One stage per gas generator, in the file's order, then the starter's.
+  std::vector<int> sources;
+  for (const std::string& g : s.turbine.gas_generators)
+    for (size_t ci = 0; ci < ch_.size(); ++ci) if (ch_[ci].spec->name == g) sources.push_back(static_cast<int>(ci));
+  sources.push_back(-1);
+  for (int src : sources) {
+    Stage st;
+    st.chamber = src;
+    std::string nm = src >= 0 ? "turbine." + ch_[src].spec->name : "turbine.starter";
+    int si = static_cast<int>(st_.size());
+    st.W = add_var(nm + ".work_J_kg", "J/kg", 1e6);
+    st.C = add_var(nm + ".spouting_velocity_m_s", "m/s", 1400.0);
+    st.ratio = add_var(nm + ".velocity_ratio", "1", 0.25);
+    st.eta = add_var(nm + ".eta", "1", 0.5);
+    st.power = add_var(nm + ".power_W", "W", P_d);
+    st.torque = add_var(nm + ".torque_N_m", "N m", P_d / w_d);
+    st_.push_back(st);
+    if (src >= 0) {
+      const Chamber& c = ch_[src];
+      add_eq(EqKind::StWork, si, {st.W, c.k, c.R, c.T}, {c.p_state}, 1e6, nm + ": Eq. 11 adiabatic work");
+      add_eq(EqKind::StPower, si, {st.power, c.m_out, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
+    } else {
+      add_eq(EqKind::StWork, si, {st.W, p3_}, {}, 1e6, nm + ": Eq. 11 adiabatic work");
+      add_eq(EqKind::StPower, si, {st.power, m3_, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
+    }
+    add_eq(EqKind::StSpout, si, {st.C, st.W}, {}, 1400.0 * 1400.0, nm + ": C^2 = 2 W");
+    add_eq(EqKind::StRatio, si, {st.ratio, u_, st.C}, {}, u_d, nm + ": velocity ratio u/C (times C)");
+    add_eq(EqKind::StEta, si, {st.eta, st.ratio}, {}, 0.5, nm + ": Eq. 12 efficiency");
+    add_eq(EqKind::StTorque, si, {st.torque, st.power}, {w_state_}, P_d / w_d, nm + ": Eq. 10 torque");
+  }
+  P_turb_ = add_var("turbine.power_W", "W", P_d);
+  {
+    if (st_.size() + 1 > kMaxEqVars) throw InputError(s.source_path + ": the turbine has too many stages");
+    Eq q;
+    q.kind = EqKind::TurbPower;
+    q.v[q.nv++] = P_turb_;
+    for (auto& st : st_) q.v[q.nv++] = st.power;
+    q.scale = P_d;
+    eqs_.push_back(q);
+    eq_names_.push_back("turbine: total power");
+  }
+  TQ_net_ = add_var("shaft.torque_net_N_m", "N m", P_d / w_d);
+  {
+    Eq q;
+    q.kind = EqKind::ShaftNet;
+    q.v[q.nv++] = TQ_net_;
+    for (auto& st : st_) q.v[q.nv++] = st.torque;
+    for (auto& e : el_)
+      if (e.torque >= 0) {
+        if (q.nv == kMaxEqVars) throw InputError(s.source_path + ": the shaft carries too many stages and pumps");
+        q.v[q.nv++] = e.torque;
+      }
+    q.scale = P_d / w_d;
+    eqs_.push_back(q);
+    eq_names_.push_back("shaft: net torque, stages minus pumps (TQ2 + TQ3 - TQ5 - TQ6)");
+  }
+  add_eq(EqKind::ShaftRate, -1, {w_rate_, TQ_net_}, {}, vars_[w_rate_].scale, "shaft: Eq. 9");
+
 }
 
 // Start-up scaling. The design scales (add_var, add_eq) make every scaled unknown and residual
@@ -534,7 +562,7 @@ void EngineModel::apply_limits(double* y) const {
 
 std::vector<double> EngineModel::initial_states() const {
   std::vector<double> y(states_.size(), 0.0);
-  y[w_state_] = spec_.shaft.initial_speed_rad_s;
+  if (w_state_ >= 0) y[w_state_] = spec_.shaft.initial_speed_rad_s;
   for (auto& c : ch_) y[c.p_state] = spec_.p_amb_Pa;
   for (auto& e : el_)
     if (e.x_state >= 0) y[e.x_state] = e.spec->stabilizer.stroke_m;  // spring holds it open at rest
@@ -548,7 +576,8 @@ double EngineModel::design_time() const {
 }
 
 std::vector<double> EngineModel::breakpoints() const {
-  std::vector<double> b = spec_.starter.kinks();
+  std::vector<double> b;
+  if (spec_.turbopump) b = spec_.starter.kinks();
   for (auto& e : spec_.elements)
     if (e.type == ElementType::Valve)
       for (double k : e.opening.kinks()) b.push_back(k);
@@ -584,7 +613,7 @@ std::vector<double> EngineModel::initial_unknowns() const {
 
 std::vector<double> EngineModel::design_states() const {
   std::vector<double> y(states_.size(), 1.0);
-  y[w_state_] = spec_.shaft.design_speed_rad_s;
+  if (w_state_ >= 0) y[w_state_] = spec_.shaft.design_speed_rad_s;
   for (auto& c : ch_) y[c.p_state] = c.spec->design_pressure_Pa;
   for (auto& e : el_) {
     if (e.x_state < 0) continue;
@@ -732,28 +761,30 @@ int EngineModel::solve_sequence(const int* eq, const int* var, int n, double* x,
   return k;
 }
 
+// Named from the file's own names: p_<chamber>_Pa, mdot_<propellant>_<chamber>_kg_s (the
+// injector flows), mdot_<pump>_kg_s, p_<pump>_out_Pa, power_<pump>_W, T_<chamber>_K,
+// of_<chamber>; thrust_N for a single thrust chamber, thrust_<chamber>_N for each of several;
+// with a turbopump omega_rad_s, power_turbine_W and starter_mdot_kg_s.
 std::vector<EngineModel::HistoryColumn> EngineModel::history_columns() const {
   std::vector<HistoryColumn> h;
-  h.push_back({"omega_rad_s", -1, w_state_});
+  if (w_state_ >= 0) h.push_back({"omega_rad_s", -1, w_state_});
+  for (auto& c : ch_) h.push_back({"p_" + c.spec->name + "_Pa", -1, c.p_state});
   for (auto& c : ch_) {
-    std::string tag = c.spec->kind == ChamberKind::ThrustChamber ? "cc" : "gg";
-    h.push_back({"p_" + tag + "_Pa", -1, c.p_state});
+    h.push_back({"mdot_" + el_[c.ox_inj].spec->propellant + "_" + c.spec->name + "_kg_s", el_[c.ox_inj].m_in, -1});
+    h.push_back({"mdot_" + el_[c.fu_inj].spec->propellant + "_" + c.spec->name + "_kg_s", el_[c.fu_inj].m_in, -1});
   }
+  for (auto& e : el_) if (e.Q >= 0) h.push_back({"mdot_" + e.spec->name + "_kg_s", e.m_in, -1});
+  for (auto& e : el_) if (e.Q >= 0) h.push_back({"p_" + e.spec->name + "_out_Pa", e.p_out.var, -1});
+  if (P_turb_ >= 0) h.push_back({"power_turbine_W", P_turb_, -1});
+  for (auto& e : el_) if (e.Q >= 0) h.push_back({"power_" + e.spec->name + "_W", e.power, -1});
+  int n_thrust = 0;
+  for (auto& c : ch_) n_thrust += c.F >= 0;
+  for (auto& c : ch_)
+    if (c.F >= 0) h.push_back({n_thrust == 1 ? std::string("thrust_N") : "thrust_" + c.spec->name + "_N", c.F, -1});
+  if (m3_ >= 0) h.push_back({"starter_mdot_kg_s", m3_, -1});
   for (auto& c : ch_) {
-    std::string tag = c.spec->kind == ChamberKind::ThrustChamber ? "cc" : "gg";
-    h.push_back({"mdot_ox_" + tag + "_kg_s", el_[c.ox_inj].m_in, -1});
-    h.push_back({"mdot_fu_" + tag + "_kg_s", el_[c.fu_inj].m_in, -1});
-  }
-  for (auto& e : el_) if (e.Q >= 0) h.push_back({std::string("mdot_") + (e.spec->propellant == "ox" ? "ox" : "fu") + "_pump_kg_s", e.m_in, -1});
-  for (auto& e : el_) if (e.Q >= 0) h.push_back({std::string("p_") + (e.spec->propellant == "ox" ? "ox" : "fu") + "_pump_out_Pa", e.p_out.var, -1});
-  h.push_back({"power_turbine_W", P_turb_, -1});
-  for (auto& e : el_) if (e.Q >= 0) h.push_back({std::string("power_") + (e.spec->propellant == "ox" ? "ox" : "fu") + "_pump_W", e.power, -1});
-  for (auto& c : ch_) if (c.F >= 0) h.push_back({"thrust_N", c.F, -1});
-  h.push_back({"starter_mdot_kg_s", m3_, -1});
-  for (auto& c : ch_) {
-    std::string tag = c.spec->kind == ChamberKind::ThrustChamber ? "cc" : "gg";
-    h.push_back({"T_" + tag + "_K", c.T, -1});
-    h.push_back({"of_" + tag, c.of, -1});
+    h.push_back({"T_" + c.spec->name + "_K", c.T, -1});
+    h.push_back({"of_" + c.spec->name, c.of, -1});
   }
   for (size_t k = 0; k < states_.size(); ++k) {
     if (static_cast<int>(k) == w_state_) continue;

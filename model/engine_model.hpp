@@ -239,6 +239,7 @@ class EngineModel {
   struct Chamber;
   struct Stage;
   void build();
+  void build_turbopump();  // only if the file has one (EngineSpec::turbopump)
   // [engine] scaling = "startup": the typical scales of the unknowns and residuals at start-up
   // magnitudes instead of design ones (engine_model.cpp says the rule). Run at the end of build.
   void apply_startup_scaling();
@@ -309,7 +310,8 @@ class EngineModel {
   };
   struct Chamber {
     const ChamberSpec* spec;
-    int p_state = -1, ox_inj = -1, fu_inj = -1;
+    int p_state = -1, ox_inj = -1, fu_inj = -1;  // injectors of the oxidizer and the fuel (roles)
+    int delay_slot[2] = {-1, -1};                 // their delay_sources() entries
     int m_ox_del, m_fu_del, m_in, of, T, cstar, k, R, Gam, m_out, m_gas, mrate, prate;
     int Me = -1, pe = -1, Cf = -1, F = -1, Isp = -1;
     double Vc = 0;

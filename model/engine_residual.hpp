@@ -146,7 +146,7 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
     case EqKind::Delayed: {  // the paper's table of delayed values; tau = 0 reads the present
       const Chamber& ch = ch_[q.comp];
       int src = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in;
-      return ch.spec->delay_s > 0 ? T(c.delayed[2 * q.comp + q.aux]) : U(src);
+      return ch.spec->delay_s > 0 ? T(c.delayed[ch.delay_slot[q.aux]]) : U(src);
     }
     case EqKind::ChIn: { const Chamber& ch = ch_[q.comp]; return U(ch.m_ox_del) + U(ch.m_fu_del); }
     case EqKind::ChOF: {

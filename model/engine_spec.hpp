@@ -70,7 +70,9 @@ struct ChamberSpec {
 struct TurbineSpec {
   double mean_diameter_m = 0.48, exit_pressure_Pa = 0.12e6;
   double eta_c[3] = {0.004, 2.676, -2.928};  // Eq. 12
-  std::string gas_generator;
+  // The gas generators that drive a stage each, in the order of the file (zero or more); the
+  // starter drives one more stage, always.
+  std::vector<std::string> gas_generators;
 };
 
 struct StarterSpec {
@@ -90,6 +92,9 @@ struct SimulationSpec {
   double dt_s = 1e-4, t_end_s = 5.0, output_interval_s = 1e-3;
 };
 
+// What a propellant does in the combustion table's mixture ratio O/F: the oxidizer's flow is O.
+enum class PropellantRole { Oxidizer, Fuel };
+
 struct EngineSpec {
   std::string name, source_path, table_path;
   double p_amb_Pa = 101325.0, g_m_s2 = 9.81, laminar_fraction = 0.01;
@@ -101,6 +106,11 @@ struct EngineSpec {
   double smoothing_scale = 1.0;
   std::string scaling = "design";
   std::map<std::string, double> density;  // propellant -> kg/m^3
+  std::map<std::string, PropellantRole> role;  // propellant -> role; exactly one oxidizer, one fuel
+  bool oxidizer(const std::string& propellant) const { return role.at(propellant) == PropellantRole::Oxidizer; }
+  // [turbine], [starter] and [turbopump] are given together or not at all: a pressure-fed engine
+  // has no shaft, no turbine stages and no pumps.
+  bool turbopump = false;
   std::vector<TankSpec> tanks;
   std::vector<ElementSpec> elements;
   std::vector<ChamberSpec> chambers;

@@ -148,7 +148,7 @@ void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
       return;
     case EqKind::Delayed: {
       const Chamber& ch = ch_[q.comp];
-      if (ch.spec->delay_s > 0) { op.kind = K::DelayedPast; op.a = 2 * q.comp + q.aux; }
+      if (ch.spec->delay_s > 0) { op.kind = K::DelayedPast; op.a = ch.delay_slot[q.aux]; }
       else { op.kind = K::Copy; op.a = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in; }
       return;
     }

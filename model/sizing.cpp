@@ -129,25 +129,39 @@ void size_engine(EngineSpec& s, const CombustionTable& table) {
     for (auto& e : s.elements) {
       if (e.to != c.name) continue;
       line = e.line;
-      (e.propellant == "ox" ? mo : mf) += e.design_flow_kg_s;
+      (s.oxidizer(e.propellant) ? mo : mf) += e.design_flow_kg_s;
     }
-    if (mo <= 0 || mf <= 0) fail(s, line, "chamber '" + c.name + "' needs an 'ox' and a 'fuel' injector with design flow");
+    if (mo <= 0 || mf <= 0) fail(s, line, "chamber '" + c.name + "' needs an oxidizer and a fuel injector with design flow");
     c.design_flow_kg_s = mo + mf;
     c.design_of = mo / mf;
     c.design_pressure_Pa = pressure(c.name, line);
   }
 
-  // GG temperature correction (the paper's correction factor): turbine power = pump power.
+  // GG temperature correction (the paper's correction factor): turbine power = pump power. The
+  // starter's stage gives nothing at the design point (its flow has ended); the stages of the
+  // gas generators not sized give their design power, and the one sized gives the rest.
   const TurbineSpec& tu = s.turbine;
   const double u = 0.5 * tu.mean_diameter_m * w_d;
+  auto stage_power = [&](const ChamberSpec& c, const GasProperties& g, double fT) {
+    double W = gas::adiabatic_work(g.gamma * c.corr_gamma, g.R_J_kgK * c.corr_R, g.T_K * fT, c.design_pressure_Pa,
+                                   tu.exit_pressure_Pa);
+    return c.design_flow_kg_s * W * gas::turbine_efficiency(u / gas::spouting_velocity(W), tu.eta_c);
+  };
+  ChamberSpec* sized = nullptr;
+  double other_power = 0;
   for (auto& c : s.chambers) {
-    if (c.kind != ChamberKind::GasGenerator || !c.size_temperature_correction) continue;
+    if (c.kind != ChamberKind::GasGenerator) continue;
+    if (!c.size_temperature_correction) {
+      other_power += stage_power(c, table.at(c.design_pressure_Pa, c.design_of), c.corr_T);
+      continue;
+    }
+    if (sized) fail(s, 0, "chambers '" + sized->name + "' and '" + c.name + "' both size_temperature_correction: one power balance sizes one gas generator");
+    sized = &c;
+  }
+  if (sized) {
+    ChamberSpec& c = *sized;
     GasProperties g = table.at(c.design_pressure_Pa, c.design_of);
-    double k = g.gamma * c.corr_gamma, R = g.R_J_kgK * c.corr_R;
-    auto power_gap = [&](double fT) {
-      double W = gas::adiabatic_work(k, R, g.T_K * fT, c.design_pressure_Pa, tu.exit_pressure_Pa);
-      return c.design_flow_kg_s * W * gas::turbine_efficiency(u / gas::spouting_velocity(W), tu.eta_c) - pump_power;
-    };
+    auto power_gap = [&](double fT) { return stage_power(c, g, fT) + other_power - pump_power; };
     if (power_gap(0.2) > 0 || power_gap(5.0) < 0)
       fail(s, 0, "chamber '" + c.name + "': no temperature correction in [0.2, 5] balances turbine and pump power");
     c.corr_T = bisect(power_gap, 0.2, 5.0);
@@ -175,7 +189,7 @@ void size_engine(EngineSpec& s, const CombustionTable& table) {
   }
 
   auto& st = s.starter;
-  if (st.throat_area_m2 <= 0) {
+  if (s.turbopump && st.throat_area_m2 <= 0) {
     double cstar = std::sqrt(st.R_J_kgK * st.T_K) / gas::Gamma(st.gamma);
     st.throat_area_m2 = st.flow_kg_s * cstar / st.pressure_Pa;
   }
