@@ -52,7 +52,6 @@ int EngineModel::add_eq(EqKind k, int comp, std::initializer_list<int> vars, std
 
 void EngineModel::build() {
   const EngineSpec& s = spec_;
-  const double p_amb = s.p_amb_Pa;
   std::map<std::string, int> node_index;
   auto node = [&](const std::string& name) {
     auto it = node_index.find(name);
@@ -105,16 +104,7 @@ void EngineModel::build() {
     w_rate_ = rate_var_.back();
   }
   ch_.resize(s.chambers.size());
-  for (size_t i = 0; i < s.chambers.size(); ++i) {
-    Chamber& c = ch_[i];
-    c.spec = &s.chambers[i];
-    c.p_state = add_state(c.spec->name + ".p_Pa", "Pa", c.spec->design_pressure_Pa, p_amb, 3.0 * c.spec->design_pressure_Pa, 0.01);
-    c.prate = rate_var_.back();
-    c.Vc = c.spec->Lstar_m * c.spec->throat_area_m2;
-    const ChamberSpec& cs = *c.spec;
-    const double corr[4] = {cs.corr_T, cs.corr_cstar, cs.corr_gamma, cs.corr_R};
-    std::copy(corr, corr + 4, c.corr);
-  }
+  for (size_t i = 0; i < s.chambers.size(); ++i) add_chamber_state(static_cast<int>(i));
   for (auto& n : nd_) if (n.chamber >= 0) n.p_s = ch_[n.chamber].spec->design_pressure_Pa;
   std::function<void(int, std::vector<int>&)> downstream = [&](int ni, std::vector<int>& out) {
     if (nd_[ni].chamber >= 0) {
@@ -128,54 +118,13 @@ void EngineModel::build() {
 
   // ---- liquid network: per element, then per node ----
   for (int i : order_) {
-    Elem& e = el_[i];
-    const ElementSpec& es = *e.spec;
-    const std::string& nm = es.name;
-    const double m_s = e.m_s, lim = 20.0 * m_s;
-    e.m_in = add_var(nm + ".mdot_in_kg_s", "kg/s", m_s, -lim, lim);
-    if (es.volume_m3 > 0) {
-      e.m_out = add_var(nm + ".mdot_out_kg_s", "kg/s", m_s, -lim, lim);
-      e.fill_state = add_state(nm + ".fill", "1", 1.0, 0.0, 1.0, es.volume_m3 * e.rho / m_s);
-      e.fill_rate = rate_var_.back();
-    } else {
-      e.m_out = e.m_in;
-    }
-    e.dp = add_var(nm + (es.type == ElementType::Pump ? ".dp_rise_Pa" : ".dp_Pa"), "Pa", e.dp_s, -50.0 * e.dp_s, 50.0 * e.dp_s);
-    if (es.type == ElementType::Valve || es.type == ElementType::Stabilizer) {
-      e.opening = add_var(nm + ".opening", "1", 1.0, 0.0, 1.0);
-      e.area = add_var(nm + ".area_eff_m2", "m^2", es.a_m2, 0.0, 1.0);
-    }
-    if (es.type == ElementType::Stabilizer) {
-      const auto& st = es.stabilizer;
-      double wn = 2 * M_PI * st.natural_frequency_Hz, F = st.spring_N_m * st.stroke_m / st.droop;
-      e.x_state = add_state(nm + ".x_m", "m", st.stroke_m, 0.0, st.stroke_m, 1.0 / wn);
-      e.xrate = rate_var_.back();
-      e.v_state = add_state(nm + ".v_m_s", "m/s", st.stroke_m * wn, -1e3, 1e3, 1.0 / wn);
-      e.vrate = rate_var_.back();
-      e.Fp = add_var(nm + ".force_pressure_N", "N", F);
-      e.Fs = add_var(nm + ".force_spring_N", "N", F);
-      e.Fd = add_var(nm + ".force_damping_N", "N", F);
-    }
-    if (es.type == ElementType::Pump) {
-      const auto& p = es.pump;
-      e.Q = add_var(nm + ".Q_m3_s", "m^3/s", p.Q_p, -20 * p.Q_p, 20 * p.Q_p);
-      e.H = add_var(nm + ".head_J_kg", "J/kg", p.H_p);
-      e.acoef = add_var(nm + ".a_coef_J_kg", "J/kg", p.H_p);
-      e.bcoef = add_var(nm + ".b_coef_J_s_kg_m3", "J s/(kg m^3)", std::abs(p.B) * p.w_p + 1e-12);
-      e.eta = add_var(nm + ".eta", "1", p.efficiency, 0.0, 1.0);
-      double P = m_s * p.H_p / p.efficiency;
-      e.phyd = add_var(nm + ".power_hydraulic_W", "W", P * p.efficiency);
-      e.power_width = 1e-3 * vars_[e.phyd].scale;  // a model constant: kept whatever the scaling
-      e.power = add_var(nm + ".power_W", "W", P);
-      e.torque = add_var(nm + ".torque_N_m", "N m", P / p.w_p);
-    }
+    const ElementType type = el_[i].spec->type;
+    add_line_unknowns(i);
+    if (type == ElementType::Valve || type == ElementType::Stabilizer) add_valve_unknowns(i);
+    if (type == ElementType::Stabilizer) add_stabilizer_unknowns(i);
+    if (type == ElementType::Pump) add_pump_unknowns(i);
   }
-  for (size_t ni = 0; ni < nd_.size(); ++ni) {
-    Node& n = nd_[ni];
-    if (n.tank >= 0 || n.chamber >= 0) continue;
-    n.p_s = std::max(s.design_node_pressure.count(n.name) ? s.design_node_pressure.at(n.name) : p_amb, p_amb);
-    n.p_var = add_var(n.name + ".p_Pa", "Pa", n.p_s, -10.0 * n.p_s, 20.0 * n.p_s);
-  }
+  for (size_t ni = 0; ni < nd_.size(); ++ni) add_node_unknown(static_cast<int>(ni));
   auto pref = [&](int ni) {
     PRef r;
     const Node& n = nd_[ni];
@@ -189,143 +138,29 @@ void EngineModel::build() {
   net_.elements.resize(el_.size());
   network_eq_.clear();
   for (int i : order_) {
-    Elem& e = el_[i];
-    const ElementSpec& es = *e.spec;
-    const std::string& nm = es.name;
+    const Elem& e = el_[i];
+    const ElementType type = e.spec->type;
     NetworkElement& ne = net_.elements[i];
-    ne.name = nm;
+    ne.name = e.spec->name;
     ne.from = e.node_from;
     ne.to = e.node_to;
     ne.m_in = e.m_in;
     ne.m_out = e.m_out;
     ne.dp = e.dp;
-    if (es.type == ElementType::Valve || es.type == ElementType::Stabilizer) {
-      add_eq(EqKind::ValveOpening, i, {e.opening}, {e.x_state}, 1.0, nm + ": opening (schedule or diaphragm)");
-      add_eq(EqKind::ValveArea, i, {e.area, e.opening}, {}, es.a_m2, nm + ": effective area Cd*A");
-    }
-    if (es.type == ElementType::Pump) {
-      const auto& p = es.pump;
-      add_eq(EqKind::PumpA, i, {e.acoef}, {w_state_}, p.H_p, nm + ": Eq. 2 a = A w^2");
-      add_eq(EqKind::PumpB, i, {e.bcoef}, {w_state_}, std::abs(p.B) * p.w_p + 1e-12, nm + ": Eq. 5 b = B w");
-      int qe = add_eq(EqKind::PumpQ, i, {e.Q, e.m_in}, {}, p.Q_p, nm + ": Q = mdot/rho");
-      int he = add_eq(EqKind::PumpHead, i, {e.H, e.acoef, e.bcoef, e.Q}, {}, p.H_p, nm + ": Eq. 1 head");
-      ne.internal = {{qe, e.Q}, {he, e.H}};
-      ne.flow_eq = add_eq(EqKind::PumpRise, i, {e.m_in, e.dp, e.H}, {}, e.dp_s, nm + ": pressure rise = rho H");
-    } else {
-      ne.flow_eq = add_eq(EqKind::Orifice, i, {e.m_in, e.dp, e.area}, {}, e.m_s * (e.m_s + e.m_t), nm + ": Eq. 26 orifice law");
-      eqs_.back().k = {e.rho, e.m_t, e.a_fixed, e.m_s};
-    }
-    ne.dp_eq = add_eq(EqKind::DpDef, i, {e.dp, e.p_in.var, e.p_out.var}, {e.p_in.state, e.p_out.state}, e.dp_s, nm + ": pressure drop definition");
-    if (e.fill_state >= 0) {
-      ne.outflow_eq = add_eq(EqKind::Outflow, i, {e.m_out, e.m_in}, {}, e.m_s, nm + ": outflow (assumption 18)");
-      add_eq(EqKind::FillRate, i, {e.fill_rate, e.m_in}, {}, e.m_s / (e.rho * es.volume_m3), nm + ": Eq. 27 fill rate");
-    }
-    if (es.type == ElementType::Pump) {
-      const auto& p = es.pump;
-      add_eq(EqKind::PumpEta, i, {e.eta, e.Q}, {w_state_}, 1.0, nm + ": efficiency(Q/w)");
-      add_eq(EqKind::PumpPhyd, i, {e.phyd, e.m_in, e.H}, {}, vars_[e.phyd].scale, nm + ": hydraulic power");
-      add_eq(EqKind::PumpPower, i, {e.power, e.phyd, e.eta}, {}, vars_[e.power].scale, nm + ": shaft power");
-      add_eq(EqKind::PumpTorque, i, {e.torque, e.power}, {w_state_}, vars_[e.torque].scale, nm + ": Eq. 13 torque");
-      (void)p;
-    }
+    if (type == ElementType::Valve || type == ElementType::Stabilizer) add_valve_equations(i);
+    if (type == ElementType::Pump) add_pump_flow_equations(i, ne);
+    else add_orifice_equation(i, ne);
+    add_line_equations(i, ne);
+    if (type == ElementType::Pump) add_pump_power_equations(i);
   }
   net_.nodes.resize(nd_.size());
-  for (size_t ni = 0; ni < nd_.size(); ++ni) {
-    Node& n = nd_[ni];
-    NetworkNode& nn = net_.nodes[ni];
-    nn.name = n.name;
-    nn.boundary = n.tank >= 0 || n.chamber >= 0;
-    nn.source = n.tank >= 0;
-    nn.in_elem = n.in_elem;
-    nn.out_elems = n.out_elems;
-    nn.p_var = n.p_var;
-    if (nn.boundary) continue;
-    if (n.out_elems.size() + 2 > kMaxEqVars) throw InputError(s.source_path + ": node '" + n.name + "' divides into too many branches");
-    Eq q;
-    q.kind = EqKind::NodeBalance;
-    q.comp = static_cast<int>(ni);
-    q.v[q.nv++] = n.p_var;
-    q.v[q.nv++] = el_[n.in_elem].m_out;
-    for (int o : n.out_elems) q.v[q.nv++] = el_[o].m_in;
-    for (int st : n.term_states) if (q.ns < kMaxEqStates) q.s[q.ns++] = st;
-    q.scale = el_[n.in_elem].m_s;
-    eqs_.push_back(q);
-    eq_names_.push_back(n.name + ": mass balance (dry: downstream pressure)");
-    n.eq = nn.eq = static_cast<int>(eqs_.size()) - 1;
-  }
+  for (size_t ni = 0; ni < nd_.size(); ++ni) add_node_equation(static_cast<int>(ni));
   // Stabilizer diaphragm, once the metering element's drop exists.
-  for (size_t i = 0; i < el_.size(); ++i) {
-    Elem& e = el_[i];
-    if (e.spec->type != ElementType::Stabilizer) continue;
-    for (auto& m : el_) if (m.spec->name == e.spec->stabilizer.metering) e.meter_dp = m.dp;
-    const auto& st = e.spec->stabilizer;
-    double F = vars_[e.Fp].scale, wn = 2 * M_PI * st.natural_frequency_Hz;
-    int ii = static_cast<int>(i);
-    add_eq(EqKind::StabFp, ii, {e.Fp, e.meter_dp}, {}, F, e.spec->name + ": diaphragm pressure force");
-    add_eq(EqKind::StabFs, ii, {e.Fs}, {e.x_state}, F, e.spec->name + ": spring force");
-    add_eq(EqKind::StabFd, ii, {e.Fd}, {e.v_state}, F, e.spec->name + ": damping force");
-    add_eq(EqKind::StabXRate, ii, {e.xrate}, {e.v_state}, st.stroke_m * wn, e.spec->name + ": dx/dt = v");
-    add_eq(EqKind::StabVRate, ii, {e.vrate, e.Fs, e.Fp, e.Fd}, {}, F / st.mass_kg, e.spec->name + ": diaphragm motion");
-  }
+  for (size_t i = 0; i < el_.size(); ++i)
+    if (el_[i].spec->type == ElementType::Stabilizer) add_stabilizer_equations(static_cast<int>(i));
 
   // ---- chambers ----
-  for (size_t ci = 0; ci < ch_.size(); ++ci) {
-    Chamber& c = ch_[ci];
-    const ChamberSpec& cs = *c.spec;
-    const std::string& nm = cs.name;
-    for (size_t i = 0; i < el_.size(); ++i) {
-      if (el_[i].spec->to != nm) continue;
-      int& slot = s.oxidizer(el_[i].spec->propellant) ? c.ox_inj : c.fu_inj;
-      if (slot >= 0) throw InputError(s.source_path + ":" + std::to_string(el_[i].spec->line) + ": chamber '" + nm + "' has two injectors of one propellant; merge them");
-      slot = static_cast<int>(i);
-    }
-    if (c.ox_inj < 0 || c.fu_inj < 0) throw InputError(s.source_path + ": chamber '" + nm + "' needs an oxidizer and a fuel injector");
-    GasProperties g = table_.at(cs.design_pressure_Pa, cs.design_of);
-    double md = cs.design_flow_kg_s, mo = el_[c.ox_inj].m_s, mf = el_[c.fu_inj].m_s;
-    c.m_ox_del = add_var(nm + ".mdot_ox_delayed_kg_s", "kg/s", mo);
-    c.m_fu_del = add_var(nm + ".mdot_fu_delayed_kg_s", "kg/s", mf);
-    c.m_in = add_var(nm + ".mdot_in_kg_s", "kg/s", md);
-    c.of = add_var(nm + ".of", "1", cs.design_of, 0.0, 100.0);
-    c.T = add_var(nm + ".T_K", "K", g.T_K * cs.corr_T);
-    c.cstar = add_var(nm + ".cstar_m_s", "m/s", g.cstar_m_s * cs.corr_cstar);
-    c.k = add_var(nm + ".gamma", "1", g.gamma);
-    c.R = add_var(nm + ".R_J_kgK", "J/(kg K)", g.R_J_kgK);
-    c.Gam = add_var(nm + ".Gamma", "1", 0.65);
-    c.m_out = add_var(nm + ".mdot_out_kg_s", "kg/s", md);
-    c.m_gas = add_var(nm + ".gas_mass_kg", "kg", cs.design_pressure_Pa * c.Vc / (g.R_J_kgK * g.T_K));
-    c.mrate = add_var(nm + ".gas_mass_rate_kg_s", "kg/s", md);
-    int ii = static_cast<int>(ci);
-    c.delay_slot[0] = static_cast<int>(delays_.size());  // oxidizer, fuel (tau may be 0)
-    delays_.push_back({el_[c.ox_inj].m_in, cs.delay_s});
-    c.delay_slot[1] = static_cast<int>(delays_.size());
-    delays_.push_back({el_[c.fu_inj].m_in, cs.delay_s});
-    add_eq(EqKind::Delayed, ii, {c.m_ox_del, el_[c.ox_inj].m_in}, {}, mo, nm + ": delayed ox inflow (Eq. 23, tau)", 0);
-    add_eq(EqKind::Delayed, ii, {c.m_fu_del, el_[c.fu_inj].m_in}, {}, mf, nm + ": delayed fuel inflow (Eq. 23, tau)", 1);
-    add_eq(EqKind::ChIn, ii, {c.m_in, c.m_ox_del, c.m_fu_del}, {}, md, nm + ": Eq. 15 inflow");
-    add_eq(EqKind::ChOF, ii, {c.of, c.m_ox_del, c.m_fu_del}, {}, cs.design_of, nm + ": mixture ratio");
-    const char* pn[4] = {"T", "c*", "k", "R"};
-    const int out[4] = {c.T, c.cstar, c.k, c.R};
-    for (int a = 0; a < 4; ++a)
-      add_eq(EqKind::ChProp, ii, {out[a], c.of}, {c.p_state}, vars_[out[a]].scale, nm + ": table " + pn[a] + "(p, O/F)", a);
-    add_eq(EqKind::ChGammaFn, ii, {c.Gam, c.k}, {}, 1.0, nm + ": Eq. 21 Gamma(k)");
-    add_eq(EqKind::ChOut, ii, {c.m_out, c.cstar, c.m_in}, {c.p_state}, md, nm + ": Eq. 16 throat flow");
-    add_eq(EqKind::ChGasMass, ii, {c.m_gas, c.R, c.T}, {c.p_state}, vars_[c.m_gas].scale, nm + ": Eq. 17 gas mass");
-    add_eq(EqKind::ChMassRate, ii, {c.mrate, c.m_in, c.m_out}, {}, md, nm + ": Eq. 15 mass accumulation");
-    add_eq(EqKind::ChPRate, ii, {c.prate, c.Gam, c.cstar, c.mrate}, {}, vars_[c.prate].scale, nm + ": Eq. 22 pressure rate");
-    if (cs.kind == ChamberKind::ThrustChamber) {
-      double Me = gas::supersonic_mach(cs.area_ratio, g.gamma);
-      c.Me = add_var(nm + ".exit_mach", "1", Me, 1.0, 20.0);
-      c.pe = add_var(nm + ".exit_pressure_Pa", "Pa", cs.design_pressure_Pa * gas::exit_pressure_ratio(Me, g.gamma));
-      c.Cf = add_var(nm + ".thrust_coefficient", "1", 1.6);
-      c.F = add_var(nm + ".thrust_N", "N", std::max(cs.design_thrust_N, 1e3));
-      c.Isp = add_var(nm + ".isp_m_s", "m/s", 2500.0);
-      add_eq(EqKind::ChMach, ii, {c.Me, c.k}, {}, cs.area_ratio, nm + ": nozzle area-Mach relation");
-      add_eq(EqKind::ChPe, ii, {c.pe, c.Me, c.k}, {c.p_state}, vars_[c.pe].scale, nm + ": nozzle exit pressure");
-      add_eq(EqKind::ChCf, ii, {c.Cf, c.k, c.pe, c.Gam, c.Me}, {c.p_state}, 1.0, nm + ": thrust coefficient");
-      add_eq(EqKind::ChThrust, ii, {c.F, c.Cf}, {c.p_state}, vars_[c.F].scale, nm + ": thrust F = Cf p A_t");
-      add_eq(EqKind::ChIsp, ii, {c.Isp, c.F, c.m_out}, {}, 2500.0, nm + ": specific impulse");
-    }
-  }
+  for (size_t ci = 0; ci < ch_.size(); ++ci) add_chamber(static_cast<int>(ci));
 
   if (s.turbopump) build_turbopump();
 
@@ -379,79 +214,15 @@ void EngineModel::build() {
   if (spec_.scaling == "startup") apply_startup_scaling();
 }
 
-// The turbine (a stage per gas generator and the starter's, Eqs. 10-12), the starter and the
-// shaft (Eq. 9), after the chambers, whose gas the stages expand.
+// The turbine, the starter and the shaft (components/turbine.cpp, starter.cpp, shaft.cpp), after
+// the chambers, whose gas the stages expand.
 void EngineModel::build_turbopump() {
-  const EngineSpec& s = spec_;
-  const double w_d = s.shaft.design_speed_rad_s;
-  const double u_d = 0.5 * s.turbine.mean_diameter_m * w_d;
-  u_ = add_var("turbine.u_m_s", "m/s", u_d);
-  add_eq(EqKind::TurbU, -1, {u_}, {w_state_}, u_d, "turbine: u = (D4/2) w");
-  m3_ = add_var("starter.mdot_kg_s", "kg/s", std::max(s.starter.flow_kg_s, 0.1));
-  p3_ = add_var("starter.p_Pa", "Pa", s.starter.pressure_Pa);
-  cstar3_ = std::sqrt(s.starter.R_J_kgK * s.starter.T_K) / gas::Gamma(s.starter.gamma);
-  add_eq(EqKind::StarterFlow, -1, {m3_}, {}, vars_[m3_].scale, "starter: flow profile");
-  add_eq(EqKind::StarterP, -1, {p3_, m3_}, {}, s.starter.pressure_Pa, "starter: chamber pressure");
-  double P_d = 0;
+  add_turbine_speed();
+  add_starter();
+  double P_d = 0;  // the pumps' design power: the typical size of the stages' powers and torques
   for (auto& e : el_) if (e.power >= 0) P_d += vars_[e.power].scale;
-  // One stage per gas generator, in the file's order, then the starter's.
-  std::vector<int> sources;
-  for (const std::string& g : s.turbine.gas_generators)
-    for (size_t ci = 0; ci < ch_.size(); ++ci) if (ch_[ci].spec->name == g) sources.push_back(static_cast<int>(ci));
-  sources.push_back(-1);
-  for (int src : sources) {
-    Stage st;
-    st.chamber = src;
-    std::string nm = src >= 0 ? "turbine." + ch_[src].spec->name : "turbine.starter";
-    int si = static_cast<int>(st_.size());
-    st.W = add_var(nm + ".work_J_kg", "J/kg", 1e6);
-    st.C = add_var(nm + ".spouting_velocity_m_s", "m/s", 1400.0);
-    st.ratio = add_var(nm + ".velocity_ratio", "1", 0.25);
-    st.eta = add_var(nm + ".eta", "1", 0.5);
-    st.power = add_var(nm + ".power_W", "W", P_d);
-    st.torque = add_var(nm + ".torque_N_m", "N m", P_d / w_d);
-    st_.push_back(st);
-    if (src >= 0) {
-      const Chamber& c = ch_[src];
-      add_eq(EqKind::StWork, si, {st.W, c.k, c.R, c.T}, {c.p_state}, 1e6, nm + ": Eq. 11 adiabatic work");
-      add_eq(EqKind::StPower, si, {st.power, c.m_out, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
-    } else {
-      add_eq(EqKind::StWork, si, {st.W, p3_}, {}, 1e6, nm + ": Eq. 11 adiabatic work");
-      add_eq(EqKind::StPower, si, {st.power, m3_, st.W, st.eta}, {}, P_d, nm + ": power m W eta (Eq. 10)");
-    }
-    add_eq(EqKind::StSpout, si, {st.C, st.W}, {}, 1400.0 * 1400.0, nm + ": C^2 = 2 W");
-    add_eq(EqKind::StRatio, si, {st.ratio, u_, st.C}, {}, u_d, nm + ": velocity ratio u/C (times C)");
-    add_eq(EqKind::StEta, si, {st.eta, st.ratio}, {}, 0.5, nm + ": Eq. 12 efficiency");
-    add_eq(EqKind::StTorque, si, {st.torque, st.power}, {w_state_}, P_d / w_d, nm + ": Eq. 10 torque");
-  }
-  P_turb_ = add_var("turbine.power_W", "W", P_d);
-  {
-    if (st_.size() + 1 > kMaxEqVars) throw InputError(s.source_path + ": the turbine has too many stages");
-    Eq q;
-    q.kind = EqKind::TurbPower;
-    q.v[q.nv++] = P_turb_;
-    for (auto& st : st_) q.v[q.nv++] = st.power;
-    q.scale = P_d;
-    eqs_.push_back(q);
-    eq_names_.push_back("turbine: total power");
-  }
-  TQ_net_ = add_var("shaft.torque_net_N_m", "N m", P_d / w_d);
-  {
-    Eq q;
-    q.kind = EqKind::ShaftNet;
-    q.v[q.nv++] = TQ_net_;
-    for (auto& st : st_) q.v[q.nv++] = st.torque;
-    for (auto& e : el_)
-      if (e.torque >= 0) {
-        if (q.nv == kMaxEqVars) throw InputError(s.source_path + ": the shaft carries too many stages and pumps");
-        q.v[q.nv++] = e.torque;
-      }
-    q.scale = P_d / w_d;
-    eqs_.push_back(q);
-    eq_names_.push_back("shaft: net torque, stages minus pumps (TQ2 + TQ3 - TQ5 - TQ6)");
-  }
-  add_eq(EqKind::ShaftRate, -1, {w_rate_, TQ_net_}, {}, vars_[w_rate_].scale, "shaft: Eq. 9");
-
+  add_turbine_stages(P_d);
+  add_shaft(P_d);
 }
 
 // Start-up scaling. The design scales (add_var, add_eq) make every scaled unknown and residual

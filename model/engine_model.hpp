@@ -240,6 +240,26 @@ class EngineModel {
   struct Stage;
   void build();
   void build_turbopump();  // only if the file has one (EngineSpec::turbopump)
+  // Each component kind declares its unknowns, states and equations in its own file under
+  // model/components/; build() calls them in the model's numbering order.
+  void add_line_unknowns(int elem);                                 // line.cpp
+  void add_orifice_equation(int elem, NetworkElement& ne);
+  void add_line_equations(int elem, NetworkElement& ne);
+  void add_valve_unknowns(int elem);                                // valve.cpp
+  void add_valve_equations(int elem);
+  void add_stabilizer_unknowns(int elem);                           // stabilizer.cpp
+  void add_stabilizer_equations(int elem);
+  void add_pump_unknowns(int elem);                                 // pump_element.cpp
+  void add_pump_flow_equations(int elem, NetworkElement& ne);
+  void add_pump_power_equations(int elem);
+  void add_node_unknown(int node);                                  // node.cpp
+  void add_node_equation(int node);
+  void add_chamber_state(int chamber);                              // chamber.cpp
+  void add_chamber(int chamber);
+  void add_turbine_speed();                                         // turbine.cpp
+  void add_turbine_stages(double design_pump_power_W);
+  void add_starter();                                               // starter.cpp
+  void add_shaft(double design_pump_power_W);                       // shaft.cpp
   // [engine] scaling = "startup": the typical scales of the unknowns and residuals at start-up
   // magnitudes instead of design ones (engine_model.cpp says the rule). Run at the end of build.
   void apply_startup_scaling();
