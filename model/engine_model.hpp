@@ -127,16 +127,6 @@ struct PreparedOp {
   double rs = 1;
 };
 
-// The kinds that assign an unknown, for dispatch by kind (prepared_ops.cpp).
-#define LPESIM_ASSIGN_KINDS(X)                                                                             \
-  X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
-  X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
-  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Spout) X(Ratio) X(Defined)
-#define LPESIM_COUNT_KIND(K) +1
-static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == PreparedOp::KindCount,
-              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General and the R kinds)");
-#undef LPESIM_COUNT_KIND
-
 struct Context {
   const Mode* mode = nullptr;
   double t = 0;

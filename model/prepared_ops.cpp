@@ -10,6 +10,16 @@
 
 namespace lpesim::model {
 
+// The kinds that assign an unknown, for dispatch by kind (op_value, residual_of below).
+#define LPESIM_ASSIGN_KINDS(X)                                                                             \
+  X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
+  X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
+  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Spout) X(Ratio) X(Defined)
+#define LPESIM_COUNT_KIND(K) +1
+static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == PreparedOp::KindCount,
+              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General and the R kinds)");
+#undef LPESIM_COUNT_KIND
+
 PreparedOp EngineModel::prepare(int i, int var) const {
   // Mirrors solve_closed_form case by case: the same test picks the same formula, so a prepared
   // step computes bit for bit what solve_for computes. What depends on the mode is not decided

@@ -8,12 +8,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
+#include "model/engine_loader.hpp"
 #include "tests/engine_fixture.hpp"
+#include "tests/residual_match.hpp"
 
 using namespace lpesim;
 using lpesim::testing::source_path;
@@ -264,6 +267,55 @@ TEST(TwinChamberEngine, StartsFromRestAndReachesItsDesignPoint) {
   const double fu = h.at(last, "mdot_fu_cc_a_kg_s") + h.at(last, "mdot_fu_cc_b_kg_s") + h.at(last, "mdot_fu_gg_kg_s");
   EXPECT_NEAR(h.at(last, "mdot_ox_pump_kg_s"), ox, 1e-3 * ox);
   EXPECT_NEAR(h.at(last, "mdot_fu_pump_kg_s"), fu, 1e-3 * fu);
+}
+
+// ---------------- the echo of each new engine reads back to it ----------------
+
+TEST(NewEngines, EchoReadsBackToTheSameEngine) {
+  for (const model::EngineModel* m : {&pressure_fed(), &twin_chamber()}) {
+    const std::string dir = source_path("build/test-inputs");
+    std::filesystem::create_directories(dir);
+    const std::string p = dir + "/" + m->spec().name + "_echo.toml";
+    std::ofstream(p) << model::echo_engine(m->spec());
+    auto back = model::load_engine(p);
+    EXPECT_EQ(back->spec().turbopump, m->spec().turbopump) << p;
+    EXPECT_EQ(back->spec().turbine.gas_generators, m->spec().turbine.gas_generators) << p;
+    EXPECT_EQ(back->spec().role, m->spec().role) << p;
+    ASSERT_EQ(back->n_unknowns(), m->n_unknowns()) << p;
+    ASSERT_EQ(back->n_states(), m->n_states()) << p;
+    const auto xa = m->design_unknowns(), xb = back->design_unknowns();
+    for (int i = 0; i < m->n_unknowns(); ++i)
+      EXPECT_NEAR(xb[i], xa[i], 1e-12 * (std::abs(xa[i]) + 1e-300)) << m->unknowns()[i].name;
+  }
+}
+
+// The fast path (prepared ops) was written for the reference engine's shape: on these two it
+// must still be bit for bit the templated residual, through their start-ups and off them.
+TEST(NewEngines, PreparedResidualsMatchTheTemplatedResidualThroughTheStartUp) {
+  for (const model::EngineModel* mp : {&pressure_fed(), &twin_chamber()}) {
+    const model::EngineModel& m = *mp;
+    experiments::RunConfig cfg;
+    cfg.t_end_s = 1.0;
+    int checked = 0, bad = 0;
+    std::string what;
+    std::vector<model::Mode> modes_seen;
+    cfg.observer = [&](long k, double t, const double* yp, const double* xp, const model::Mode& mode) {
+      if (k % 200 != 0) return true;
+      std::vector<double> y(yp, yp + m.n_states()), x(xp, xp + m.n_unknowns());
+      bad += lpesim::testing::mismatches(m, y, x, mode, t, &what);
+      for (int i = 0; i < m.n_unknowns(); ++i) x[i] += 1.5 * m.unknowns()[i].scale * std::sin(0.7 * i + k);
+      bad += lpesim::testing::mismatches(m, y, x, mode, t, &what);
+      ++checked;
+      if (std::find(modes_seen.begin(), modes_seen.end(), mode) == modes_seen.end()) modes_seen.push_back(mode);
+      return true;
+    };
+    experiments::History h;
+    auto sum = experiments::run_euler(m, cfg, h);
+    ASSERT_FALSE(sum.failed) << sum.failure_reason;
+    EXPECT_GE(checked, 40) << m.spec().name;
+    EXPECT_GE(modes_seen.size(), 4u) << m.spec().name;  // closed, filling, lit
+    EXPECT_EQ(bad, 0) << m.spec().name << ": " << what;
+  }
 }
 
 // ---------------- the propellant roles and the turbopump tables, misdeclared ----------------

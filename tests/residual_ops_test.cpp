@@ -5,32 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
 
 #include "experiments/euler_run.hpp"
 #include "tests/engine_fixture.hpp"
+#include "tests/residual_match.hpp"
 
 using namespace lpesim;
-
-namespace {
-// Number of equations whose prepared residual differs in any bit from the reference.
-int mismatches(const model::EngineModel& m, const std::vector<double>& y, const std::vector<double>& x,
-               const model::Mode& mode, double t, std::string* first) {
-  std::vector<double> delayed(m.delay_sources().size(), 0.0), r(m.n_unknowns());
-  for (size_t k = 0; k < delayed.size(); ++k) delayed[k] = x[m.delay_sources()[k].var];
-  model::Context c{&mode, t, delayed.data()};
-  m.residuals(x.data(), y.data(), c, r.data());
-  int bad = 0;
-  for (int i = 0; i < m.n_unknowns(); ++i) {
-    const double ref = m.reference_residual(i, x.data(), y.data(), c), one = m.residual(i, x.data(), y.data(), c);
-    if (std::memcmp(&ref, &r[i], sizeof ref) != 0 || std::memcmp(&ref, &one, sizeof ref) != 0) {
-      if (!bad && first) *first = m.equation_names()[i] + ": " + std::to_string(r[i]) + " vs " + std::to_string(ref);
-      ++bad;
-    }
-  }
-  return bad;
-}
-}  // namespace
+using lpesim::testing::mismatches;
 
 TEST(ResidualOps, MatchTheTemplatedResidualAtTheDesignPoint) {
   const auto& m = lpesim::testing::reference_model();
