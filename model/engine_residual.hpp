@@ -82,171 +82,46 @@ T EngineModel::residual(const Eq& q, const X& x, const Context& c) const {
 }
 
 template <class T, class X>
+T EngineModel::w_eff(const X& x) const {
+  // The speed in the torques (Eqs. 10, 13), bounded below so that they stay finite at rest.
+  return smooth_max(x.y(w_state_), spec_.shaft.min_speed_in_torque_rad_s, spec_.smoothing_scale * 1.0);
+}
+
+template <class T, class X>
 T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
-  using std::pow; using std::sqrt;
-  const Mode& md = *c.mode;
-  auto U = [&](int i) -> T { return x.u(i); };
-  // Every smooth_max / smooth_min width is multiplied by spec_.smoothing_scale (1: as written).
-  const double sw = spec_.smoothing_scale;
-  auto w_eff = [&]() -> T { return smooth_max(x.y(w_state_), spec_.shaft.min_speed_in_torque_rad_s, sw * 1.0); };
+  // Each component kind's definitions are in its own header, model/components/*_residual.hpp.
   switch (q.kind) {
-    // ---------------- liquid network ----------------
-    case EqKind::Outflow:  // assumption 18: nothing leaves an element while it fills
-      return md.filled[q.comp] ? U(el_[q.comp].m_in) : T(0.0);
-    case EqKind::FillRate: {  // Eq. 27
-      const Elem& e = el_[q.comp];
-      bool filling = md.active[q.comp] && !md.filled[q.comp];
-      return filling ? T(U(e.m_in) / (e.rho * e.spec->volume_m3)) : T(0.0);
-    }
-    case EqKind::ValveOpening: {
-      const Elem& e = el_[q.comp];
-      if (e.spec->type == ElementType::Stabilizer) {
-        T open = x.y(e.x_state) / e.spec->stabilizer.stroke_m;
-        return min_of(max_of(open, e.spec->stabilizer.min_opening), 1.0);
-      }
-      return T(e.spec->opening.at(c.t));
-    }
-    case EqKind::ValveArea: { const Elem& e = el_[q.comp]; return e.a_fixed * U(e.opening); }
-    // ---------------- pumps: Eqs. 1-8, 13 ----------------
-    case EqKind::PumpQ: { const Elem& e = el_[q.comp]; return U(e.m_in) / e.rho; }
-    case EqKind::PumpA: { T w = x.y(w_state_); return el_[q.comp].spec->pump.A * w * w; }
-    case EqKind::PumpB: return el_[q.comp].spec->pump.B * x.y(w_state_);
-    case EqKind::PumpHead: {
-      const Elem& e = el_[q.comp];
-      return pump::head(U(e.acoef), U(e.bcoef), e.spec->pump.C, U(e.Q));
-    }
-    case EqKind::PumpEta: {
-      const Elem& e = el_[q.comp]; const PumpSpec& p = e.spec->pump;
-      return pump::efficiency(U(e.Q), w_eff(), p.efficiency, p.Q_p / p.w_p, p.efficiency_curvature);
-    }
-    case EqKind::PumpPhyd: { const Elem& e = el_[q.comp]; return U(e.m_in) * U(e.H); }
-    case EqKind::PumpPower: {
-      // Shaft power: P_hyd / eta while the pump works the liquid; a pump driven by the liquid
-      // (negative head at low speed) returns only eta of it. The two branches are joined C1
-      // (smooth_max + smooth_min of the same argument add up to it exactly).
-      const Elem& e = el_[q.comp]; T ph = U(e.phyd);
-      const double w = sw * e.power_width;  // 1e-3 of the design hydraulic power
-      return smooth_max(ph, 0.0, w) / U(e.eta) + smooth_min(ph, 0.0, w) * U(e.eta);
-    }
-    case EqKind::PumpTorque: return U(el_[q.comp].power) / w_eff();
-    // ---------------- stabilizer SV8: sensing diaphragm ----------------
-    case EqKind::StabFp: { const Elem& e = el_[q.comp]; return e.spec->stabilizer.diaphragm_area_m2 * U(e.meter_dp); }
-    case EqKind::StabFs: {
-      const Elem& e = el_[q.comp]; const StabilizerSpec& s = e.spec->stabilizer;
-      return s.spring_N_m * (s.free_position_m - x.y(e.x_state));
-    }
-    case EqKind::StabFd: { const Elem& e = el_[q.comp]; return e.spec->stabilizer.damping_N_s_m * x.y(e.v_state); }
-    case EqKind::StabXRate:  // at a stop the diaphragm rests
-      return md.stop[q.comp] ? T(0.0) : x.y(el_[q.comp].v_state);
-    case EqKind::StabVRate: {
-      const Elem& e = el_[q.comp];
-      return md.stop[q.comp] ? T(0.0) : T((U(e.Fs) - U(e.Fp) - U(e.Fd)) / e.spec->stabilizer.mass_kg);
-    }
-    // ---------------- chambers: Eqs. 14-23 ----------------
-    case EqKind::Delayed: {  // the paper's table of delayed values; tau = 0 reads the present
-      const Chamber& ch = ch_[q.comp];
-      int src = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in;
-      return ch.spec->delay_s > 0 ? T(c.delayed[ch.delay_slot[q.aux]]) : U(src);
-    }
-    case EqKind::ChIn: { const Chamber& ch = ch_[q.comp]; return U(ch.m_ox_del) + U(ch.m_fu_del); }
-    case EqKind::ChOF: {
-      const Chamber& ch = ch_[q.comp];
-      const double eps = 1e-6 * ch.spec->design_flow_kg_s;
-      T mf = smooth_max(U(ch.m_fu_del), eps, sw * eps);
-      return smooth_min(T(U(ch.m_ox_del) / mf), 100.0, sw * 1.0);
-    }
-    case EqKind::ChProp: {  // table lookup at (p, O/F) times the input's correction factors
-      const Chamber& ch = ch_[q.comp];
-      return ch.corr[q.aux] * table_.lookup(q.aux, x.y(ch.p_state), U(ch.of));
-    }
-    case EqKind::ChGammaFn: return gas::Gamma(U(ch_[q.comp].k));
-    case EqKind::ChOut: {  // Eq. 16; an unlit chamber passes what enters it
-      const Chamber& ch = ch_[q.comp];
-      return md.lit[q.comp] ? T(x.y(ch.p_state) * ch.spec->throat_area_m2 / U(ch.cstar)) : U(ch.m_in);
-    }
-    case EqKind::ChGasMass: {  // Eq. 17 with V = L* A_t (Eq. 19)
-      const Chamber& ch = ch_[q.comp];
-      return x.y(ch.p_state) * ch.Vc / (U(ch.R) * U(ch.T));
-    }
-    case EqKind::ChMassRate: {  // Eq. 15
-      const Chamber& ch = ch_[q.comp];
-      return md.lit[q.comp] ? T(U(ch.m_in) - U(ch.m_out)) : T(0.0);
-    }
-    case EqKind::ChPRate: {  // Eq. 22 solved for dP/dt (with Eq. 15 this is Eq. 23)
-      const Chamber& ch = ch_[q.comp];
-      T g = U(ch.Gam) * U(ch.cstar);
-      return g * g / (ch.spec->Lstar_m * ch.spec->throat_area_m2) * U(ch.mrate);
-    }
-    case EqKind::ChPe: {
-      const Chamber& ch = ch_[q.comp];
-      return x.y(ch.p_state) * gas::exit_pressure_ratio(U(ch.Me), U(ch.k));
-    }
-    case EqKind::ChCf: {
-      const Chamber& ch = ch_[q.comp];
-      T p = x.y(ch.p_state);
-      return gas::thrust_coefficient(U(ch.k), U(ch.Gam), U(ch.Me), T(U(ch.pe) / p), ch.spec->area_ratio,
-                                     T(spec_.p_amb_Pa / p));
-    }
-    case EqKind::ChThrust: {  // F = Cf p1 A_t; no separated-flow model, so no negative thrust
-      const Chamber& ch = ch_[q.comp];
-      return md.lit[q.comp] ? smooth_max(T(U(ch.Cf) * x.y(ch.p_state) * ch.spec->throat_area_m2), 0.0, sw * 100.0) : T(0.0);
-    }
-    case EqKind::ChIsp: {
-      const Chamber& ch = ch_[q.comp];
-      const double eps = 1e-6 * ch.spec->design_flow_kg_s;
-      return U(ch.F) / smooth_max(U(ch.m_out), eps, sw * eps);
-    }
-    // ---------------- turbine: Eqs. 10-12; shaft: Eq. 9 ----------------
-    case EqKind::TurbU: return 0.5 * spec_.turbine.mean_diameter_m * x.y(w_state_);
-    case EqKind::StWork: {
-      const Stage& s = st_[q.comp];
-      const double p4 = spec_.turbine.exit_pressure_Pa;
-      if (s.chamber >= 0) {
-        const Chamber& ch = ch_[s.chamber];
-        return gas::adiabatic_work(U(ch.k), U(ch.R), U(ch.T), x.y(ch.p_state), p4, sw * 1e3);
-      }
-      const StarterSpec& st = spec_.starter;
-      return gas::adiabatic_work(T(st.gamma), T(st.R_J_kgK), T(st.T_K), U(p3_), p4, sw * 1e3);
-    }
-    case EqKind::StEta: return gas::turbine_efficiency(U(st_[q.comp].ratio), spec_.turbine.eta_c, sw * 1e-3);
-    case EqKind::StPower: {
-      const Stage& s = st_[q.comp];
-      T m = s.chamber >= 0 ? U(ch_[s.chamber].m_out) : U(m3_);
-      return m * U(s.W) * U(s.eta);
-    }
-    case EqKind::StTorque: return U(st_[q.comp].power) / w_eff();
-    case EqKind::StarterFlow: return T(spec_.starter.flow_at(c.t));
-    case EqKind::StarterP: return smooth_max(T(U(m3_) * cstar3_ / spec_.starter.throat_area_m2), spec_.p_amb_Pa, sw * 1e3);
-    case EqKind::TurbPower: {
-      T p(0.0);
-      for (auto& s : st_) p = p + U(s.power);
-      return p;
-    }
-    case EqKind::ShaftNet: {  // the stages drive, the pumps load
-      // v = {net, stage torques..., pump torques...}
-      T tq(0.0);
-      const int n_st = static_cast<int>(st_.size());
-      for (int k = 1; k <= n_st; ++k) tq = tq + U(q.v[k]);
-      for (int k = n_st + 1; k < q.nv; ++k) tq = tq - U(q.v[k]);
-      return tq;
-    }
-    case EqKind::ShaftRate: return U(TQ_net_) / spec_.shaft.inertia_kg_m2;
-    case EqKind::EngOF: {
-      T mo(0.0), mf(0.0);
-      for (int i : tank_elems_ox_) mo = mo + U(el_[i].m_in);
-      for (int i : tank_elems_fu_) mf = mf + U(el_[i].m_in);
-      return mo / smooth_max(mf, 1e-3, sw * 1e-3);
-    }
-    case EqKind::EngIsp: {
-      T m(0.0), F(0.0);
-      for (int i : tank_elems_ox_) m = m + U(el_[i].m_in);
-      for (int i : tank_elems_fu_) m = m + U(el_[i].m_in);
-      for (auto& ch : ch_) if (ch.F >= 0) F = F + U(ch.F);
-      return F / smooth_max(m, 1e-3, sw * 1e-3);
-    }
+    case EqKind::Outflow: case EqKind::FillRate:
+      return line_value<T>(q, x, c);
+    case EqKind::ValveOpening: case EqKind::ValveArea:
+      return valve_value<T>(q, x, c);
+    case EqKind::PumpQ: case EqKind::PumpA: case EqKind::PumpB: case EqKind::PumpHead: case EqKind::PumpEta: case EqKind::PumpPhyd: case EqKind::PumpPower: case EqKind::PumpTorque:
+      return pump_value<T>(q, x, c);
+    case EqKind::StabFp: case EqKind::StabFs: case EqKind::StabFd: case EqKind::StabXRate: case EqKind::StabVRate:
+      return stabilizer_value<T>(q, x, c);
+    case EqKind::Delayed: case EqKind::ChIn: case EqKind::ChOF: case EqKind::ChProp: case EqKind::ChGammaFn: case EqKind::ChOut: case EqKind::ChGasMass: case EqKind::ChMassRate: case EqKind::ChPRate: case EqKind::ChPe: case EqKind::ChCf: case EqKind::ChThrust: case EqKind::ChIsp:
+      return chamber_value<T>(q, x, c);
+    case EqKind::TurbU: case EqKind::StWork: case EqKind::StEta: case EqKind::StPower: case EqKind::StTorque: case EqKind::TurbPower:
+      return turbine_value<T>(q, x, c);
+    case EqKind::StarterFlow: case EqKind::StarterP:
+      return starter_value<T>(q, x, c);
+    case EqKind::ShaftNet: case EqKind::ShaftRate:
+      return shaft_value<T>(q, x, c);
+    case EqKind::EngOF: case EqKind::EngIsp:
+      return performance_value<T>(q, x, c);
     default:  // the kinds written out in residual define nothing
       return T(0.0);
   }
 }
 
 }  // namespace lpesim::model
+
+#include "model/components/line_residual.hpp"
+#include "model/components/valve_residual.hpp"
+#include "model/components/pump_residual.hpp"
+#include "model/components/stabilizer_residual.hpp"
+#include "model/components/chamber_residual.hpp"
+#include "model/components/turbine_residual.hpp"
+#include "model/components/starter_residual.hpp"
+#include "model/components/shaft_residual.hpp"
+#include "model/components/performance_residual.hpp"
