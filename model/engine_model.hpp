@@ -262,25 +262,26 @@ class EngineModel {
   // f of an equation that defines its first unknown, U(v[0]) = f (see engine_residual.hpp).
   template <class T, class X>
   T defined_value(const Eq& q, const X& x, const Context& c) const;
-  // The definitions of each component kind (model/components/<kind>_residual.hpp).
+  // The definitions of each component kind (model/components/<kind>_residual.hpp), inlined
+  // into defined_value so that the dispatch by kind stays one switch (the closed forms' path).
   template <class T, class X>
-  T line_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T line_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T valve_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T valve_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T pump_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T pump_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T stabilizer_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T stabilizer_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T chamber_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T chamber_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T turbine_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T turbine_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T starter_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T starter_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T shaft_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T shaft_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
-  T performance_value(const Eq& q, const X& x, const Context& c) const;
+  [[gnu::always_inline]] inline T performance_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
   T w_eff(const X& x) const;  // the shaft speed in the torques, bounded below
   void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare
