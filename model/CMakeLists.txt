@@ -8,6 +8,15 @@ add_library(lpesim_model STATIC
   prepared_ops.cpp
   hybrid.cpp
   engine_loader.cpp
+  components/line.cpp
+  components/valve.cpp
+  components/stabilizer.cpp
+  components/pump_element.cpp
+  components/node.cpp
+  components/chamber.cpp
+  components/turbine.cpp
+  components/starter.cpp
+  components/shaft.cpp
 )
 add_library(lpesim::model ALIAS lpesim_model)
 set_target_properties(lpesim_model PROPERTIES EXPORT_NAME model)

@@ -127,16 +127,6 @@ struct PreparedOp {
   double rs = 1;
 };
 
-// The kinds that assign an unknown, for dispatch by kind (prepared_ops.cpp).
-#define LPESIM_ASSIGN_KINDS(X)                                                                             \
-  X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
-  X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
-  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Spout) X(Ratio) X(Defined)
-#define LPESIM_COUNT_KIND(K) +1
-static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == PreparedOp::KindCount,
-              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General and the R kinds)");
-#undef LPESIM_COUNT_KIND
-
 struct Context {
   const Mode* mode = nullptr;
   double t = 0;
@@ -239,6 +229,27 @@ class EngineModel {
   struct Chamber;
   struct Stage;
   void build();
+  void build_turbopump();  // only if the file has one (EngineSpec::turbopump)
+  // Each component kind declares its unknowns, states and equations in its own file under
+  // model/components/; build() calls them in the model's numbering order.
+  void add_line_unknowns(int elem);                                 // line.cpp
+  void add_orifice_equation(int elem, NetworkElement& ne);
+  void add_line_equations(int elem, NetworkElement& ne);
+  void add_valve_unknowns(int elem);                                // valve.cpp
+  void add_valve_equations(int elem);
+  void add_stabilizer_unknowns(int elem);                           // stabilizer.cpp
+  void add_stabilizer_equations(int elem);
+  void add_pump_unknowns(int elem);                                 // pump_element.cpp
+  void add_pump_flow_equations(int elem, NetworkElement& ne);
+  void add_pump_power_equations(int elem);
+  void add_node_unknown(int node);                                  // node.cpp
+  void add_node_equation(int node);
+  void add_chamber_state(int chamber);                              // chamber.cpp
+  void add_chamber(int chamber);
+  void add_turbine_speed();                                         // turbine.cpp
+  void add_turbine_stages(double design_pump_power_W);
+  void add_starter();                                               // starter.cpp
+  void add_shaft(double design_pump_power_W);                       // shaft.cpp
   // [engine] scaling = "startup": the typical scales of the unknowns and residuals at start-up
   // magnitudes instead of design ones (engine_model.cpp says the rule). Run at the end of build.
   void apply_startup_scaling();
@@ -251,6 +262,28 @@ class EngineModel {
   // f of an equation that defines its first unknown, U(v[0]) = f (see engine_residual.hpp).
   template <class T, class X>
   T defined_value(const Eq& q, const X& x, const Context& c) const;
+  // The definitions of each component kind (model/components/<kind>_residual.hpp), inlined
+  // into defined_value so that the dispatch by kind stays one switch (the closed forms' path).
+  template <class T, class X>
+  [[gnu::always_inline]] inline T line_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T valve_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T pump_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T stabilizer_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T chamber_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T turbine_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T starter_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T shaft_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T performance_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  T w_eff(const X& x) const;  // the shaft speed in the torques, bounded below
   void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare
   // What one pass over prepared ops reads of the mode, and its last run of table lookups.
   struct OpScratch {
@@ -309,7 +342,8 @@ class EngineModel {
   };
   struct Chamber {
     const ChamberSpec* spec;
-    int p_state = -1, ox_inj = -1, fu_inj = -1;
+    int p_state = -1, ox_inj = -1, fu_inj = -1;  // injectors of the oxidizer and the fuel (roles)
+    int delay_slot[2] = {-1, -1};                 // their delay_sources() entries
     int m_ox_del, m_fu_del, m_in, of, T, cstar, k, R, Gam, m_out, m_gas, mrate, prate;
     int Me = -1, pe = -1, Cf = -1, F = -1, Isp = -1;
     double Vc = 0;
