@@ -7,6 +7,7 @@ add_executable(lpesim_tests
   chamber_test.cpp
   components_test.cpp
   design_point_test.cpp
+  engines_test.cpp
   diagnose_test.cpp
   global_startup_test.cpp
   hybrid_test.cpp
