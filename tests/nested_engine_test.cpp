@@ -195,7 +195,14 @@ TEST(Startup, RecordsTheWorkOfEveryLoop) {
   }
   EXPECT_GE(loops, 6);
   EXPECT_EQ(sum, s.nonlinear_iterations);
-  EXPECT_NE(s.extra_json.find("\"plans\": " + std::to_string(s.mode_changes + 1)), std::string::npos) << s.extra_json;
+  // A plan per liquid network the run went through: the first, and one after each of the 18
+  // fills at least; the stops' modes (hybrid.hpp) change no network, so no more than one per
+  // mode change.
+  std::smatch pm;
+  ASSERT_TRUE(std::regex_search(s.extra_json, pm, std::regex("\"plans\": ([0-9]+)"))) << s.extra_json;
+  const int plans = std::stoi(pm[1]);
+  EXPECT_GE(plans, 1 + 18);
+  EXPECT_LE(plans, s.mode_changes + 1);
   EXPECT_LT(s.nonlinear_iterations, s.steps);
 }
 
