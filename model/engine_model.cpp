@@ -204,7 +204,6 @@ void EngineModel::build() {
   for (auto& n : nd_) tank_node_.push_back(n.tank >= 0);
   for (const ModeStep& st : mode_steps_) if (st.fill_state >= 0) fill_states_.push_back(st.fill_state);
   for (auto& v : states_) { state_lo_.push_back(v.lower); state_hi_.push_back(v.upper); }
-  for (auto& e : el_) if (e.x_state >= 0) diaphragms_.push_back({e.x_state, e.v_state, e.spec->stabilizer.stroke_m});
   network_eq_.assign(eqs_.size(), 0);
   for (auto& ne : net_.elements) {
     for (int q : {ne.flow_eq, ne.dp_eq, ne.outflow_eq}) if (q >= 0) network_eq_[q] = 1;

@@ -366,13 +366,8 @@ class EngineModel {
   std::vector<ModeStep> mode_steps_;
   std::vector<uint8_t> tank_node_;  // per node: a tank, so always wet
   std::vector<int> fill_states_;    // the fill-fraction states, in mode_steps_ order
-  // apply_limits' data, contiguous: state bounds, and each stabilizer's diaphragm.
+  // apply_limits' data, contiguous: the state bounds (the stops are hybrid.hpp's).
   std::vector<double> state_lo_, state_hi_;
-  struct Diaphragm {
-    int x_state, v_state;
-    double stroke;
-  };
-  std::vector<Diaphragm> diaphragms_;
   int w_state_ = -1, u_ = -1, m3_ = -1, p3_ = -1, P_turb_ = -1, TQ_net_ = -1, w_rate_ = -1, of_e_ = -1, isp_e_ = -1;
   double cstar3_ = 0;
   std::vector<int> tank_elems_ox_, tank_elems_fu_;
