@@ -72,13 +72,14 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     throw solvers::OptionError("--events must be 'locate' or 'step', got '" + cfg.events + "'");
   const bool locate = cfg.events == "locate";
   std::vector<double> y_old(ns), g0(hybrid.n_guards()), g1(hybrid.n_guards());
+  std::vector<long> limited(ns, 0);
   // A reset of the hybrid model inside a step: a new mode (nested re-plans by itself when the
   // system's structure changes with it).
   auto mode_changed = [&] { ++s.mode_changes; };
 
   for (long k = 0; k <= n_steps; ++k) {
     const double t = cfg.t_start_s + k * cfg.dt_s;
-    m.apply_limits(y.data());  // the paper's variable limits
+    m.apply_limits(y.data(), limited.data());  // the paper's variable limits
     if (m.update_mode(y.data(), mode) || k == 0) {
       if (k > 0) ++s.mode_changes;
       last_mode_change = k;  // nested re-plans by itself: the system's structure changed
@@ -173,7 +174,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       if (theta < 1.0) {
         for (int j = 0; j < ns; ++j) y[j] = y_old[j] + theta * cfg.dt_s * x[rate[j]];
         const double te = t + theta * cfg.dt_s;
-        m.apply_limits(y.data());
+        m.apply_limits(y.data(), limited.data());
         const bool full = m.update_mode(y.data(), mode);  // the fill may land exactly on 1
         if (hybrid.reset(y.data(), x.data(), mode) || full) mode_changed();
         sys.set_step(y.data(), te, &mode, delays.values_at(te));
@@ -212,6 +213,8 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   }
   if (show) std::fprintf(stderr, "\r%60s\r", "");
   s.extra_json = details_json(solver->run_details());
+  for (int k = 0; k < ns; ++k)
+    if (limited[k]) s.limited_states.emplace_back(m.states()[k].name, limited[k]);
   s.converged = !s.failed;
   s.t_end_s = s.failed ? s.failure_t_s : cfg.t_end_s;
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -90,6 +90,13 @@ std::string details_json(const solvers::Details& d) {
   return o.str();
 }
 
+std::string RunSummary::limited_json() const {
+  std::ostringstream o;
+  for (size_t i = 0; i < limited_states.size(); ++i)
+    o << (i ? ", " : "") << "\"" << json_escape(limited_states[i].first) << "\": " << limited_states[i].second;
+  return o.str();
+}
+
 std::string RunSummary::to_json() const {
   std::ostringstream o;
   o << "{\n"
@@ -107,6 +114,7 @@ std::string RunSummary::to_json() const {
     << "  \"n_unknowns\": " << n_unknowns << ",\n"
     << "  \"n_states\": " << n_states << ",\n"
     << "  \"mode_changes\": " << mode_changes << ",\n"
+    << "  \"limited_states\": {" << limited_json() << "},\n"
     << "  \"max_step_iterations\": " << max_step_iterations << ",\n"
     << "  \"max_step_iterations_t_s\": " << num(max_step_iterations_t_s) << ",\n";
   if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";

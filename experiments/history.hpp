@@ -1,6 +1,7 @@
 #pragma once
 // What a run leaves behind: the history table (one row per output interval) and the summary.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "solvers/report.hpp"
@@ -24,6 +25,9 @@ struct RunSummary {
   int failed_steps = 0;
   double max_scaled_residual = 0, wall_time_s = 0, t_end_s = 0;
   int n_unknowns = 0, n_states = 0, mode_changes = 0;
+  // The paper's variable limits: how often each state was moved back into its physical range
+  // (the Euler loop's apply_limits; state name, count; states never limited are left out).
+  std::vector<std::pair<std::string, long>> limited_states;
   int max_step_iterations = 0;      // the most nonlinear iterations of one step, and when
   double max_step_iterations_t_s = 0;
   bool failed = false;
@@ -34,6 +38,7 @@ struct RunSummary {
   double failure_residual = 0;
   std::string extra_json;           // back-end specific counters, a JSON object body or empty
   std::string to_json() const;
+  std::string limited_json() const;  // the body of summary.json's "limited_states" object
 };
 
 // A back end's run details as the body of a JSON object (RunSummary::extra_json).

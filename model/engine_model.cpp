@@ -321,9 +321,18 @@ bool EngineModel::update_mode(const double* y, Mode& m) const {
   return !(m == before);
 }
 
-void EngineModel::apply_limits(double* y) const {
+int EngineModel::apply_limits(double* y, long* counts) const {
   // The diaphragms' stops are not limits but events of the hybrid model (hybrid.hpp).
-  for (size_t k = 0; k < state_lo_.size(); ++k) y[k] = std::clamp(y[k], state_lo_[k], state_hi_[k]);
+  int moved = 0;
+  for (size_t k = 0; k < state_lo_.size(); ++k) {
+    const double c = std::clamp(y[k], state_lo_[k], state_hi_[k]);
+    if (c != y[k]) {
+      y[k] = c;
+      ++moved;
+      if (counts) ++counts[k];
+    }
+  }
+  return moved;
 }
 
 std::vector<double> EngineModel::initial_states() const {

@@ -181,7 +181,8 @@ class EngineModel {
   // The same, reusing m's storage; true if m changed (false also when m was already current).
   bool update_mode(const double* y, Mode& m) const;
   // The paper's variable limits, imposed on the states before each step.
-  void apply_limits(double* y) const;
+  // Returns how many states it moved; counts (one per state, or null) adds one for each.
+  int apply_limits(double* y, long* counts = nullptr) const;
   std::vector<double> initial_states() const;
   std::vector<double> initial_unknowns() const;  // a rest guess: flows 0, pressures ambient
   // Time kinks of the inputs (valve schedules, starter profile).

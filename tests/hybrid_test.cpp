@@ -136,3 +136,31 @@ TEST(StartupHybrid, NestedAndIdaConvergeToTheSameTrajectory) {
   EXPECT_GE(coarse.omega_max_outside / fine.omega_max_outside, 5.0 / 1.6);
   EXPECT_LE(fine.event_dt_max_s, 1e-3);
 }
+
+// The paper's variable limits are counted per state and reported (summary.json's
+// "limited_states"): with the events left to the end of the step (the paper's program) every
+// fill fraction overshoots 1 once, is limited back, and then stays; located, a fill lands on 1.
+TEST(StartupHybrid, EveryLimitingIsCountedPerState) {
+  const auto& m = reference_model();
+  int fills = 0;
+  for (const auto& s : m.states()) fills += s.name.size() > 5 && s.name.substr(s.name.size() - 5) == ".fill";
+  ASSERT_EQ(fills, 18);
+  for (const char* events : {"step", "locate"}) {
+    experiments::RunConfig cfg;
+    cfg.events = events;
+    experiments::History h;
+    auto s = experiments::run_euler(m, cfg, h);
+    ASSERT_FALSE(s.failed) << s.failure_reason;
+    long fill_limits = 0;
+    for (auto& [name, n] : s.limited_states) {
+      EXPECT_GT(n, 0) << name;
+      if (name.find(".fill") != std::string::npos) fill_limits += n;
+    }
+    if (std::string(events) == "step") {
+      EXPECT_EQ(fill_limits, 18) << "each fill once";
+      EXPECT_NE(s.to_json().find("\"limited_states\": {\"dv10.fill\": 1"), std::string::npos) << s.to_json();
+    } else {
+      EXPECT_LE(fill_limits, 18);
+    }
+  }
+}

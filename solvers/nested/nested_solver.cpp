@@ -69,7 +69,8 @@ BackendInfo NestedSolver::info() {
           "any system's incidence (block triangular form and tearing)",
           NestedOptions::docs(), [](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
             return std::make_unique<NestedSolver>(NestedOptions::from(m));
-          }};
+          },
+          {}};
 }
 
 NestedSolver::NestedSolver(NestedOptions o) : opt_(o) {

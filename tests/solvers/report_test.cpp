@@ -68,6 +68,8 @@ TEST(Registry, EveryDocumentedDefaultIsAcceptedByItsBackEnd) {
     OptionMap bad(std::map<std::string, std::string>{{"tolerance", "not-a-number"}});
     bool has_tolerance = false;
     for (const OptionDoc& d : b.options) has_tolerance = has_tolerance || d.key == "tolerance";
-    if (has_tolerance) EXPECT_THROW(check_options(b, bad), OptionError) << b.name;
+    if (has_tolerance) {
+      EXPECT_THROW(check_options(b, bad), OptionError) << b.name;
+    }
   }
 }
