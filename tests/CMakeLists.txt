@@ -43,11 +43,13 @@ add_executable(lpesim_solver_tests
   solvers/linearize_test.cpp
   solvers/max_norm_test.cpp
   solvers/minpack_test.cpp
+  solvers/nan_region_test.cpp
   solvers/nested_budget_test.cpp
   solvers/nested_plan_test.cpp
   solvers/nested_tearing_test.cpp
   solvers/newton_test.cpp
   solvers/nlopt_test.cpp
+  solvers/option_defaults_test.cpp
   solvers/ptc_test.cpp
   solvers/report_test.cpp
   solvers/time_varying_system_test.cpp

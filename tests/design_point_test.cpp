@@ -57,6 +57,25 @@ TEST(DesignPoint, TurbineMatchesReferenceNumbers) {
   EXPECT_NEAR(d.at("turbine.gg.velocity_ratio"), 0.251, 0.002);
   EXPECT_NEAR(d.at("turbine.gg.eta"), 0.491, 0.003);
   EXPECT_NEAR(d.at("turbine.gg.work_J_kg"), 1.033e6, 0.01e6);
-  EXPECT_NEAR(d.at("cc.thrust_N"), 430e3, 1.0);
   EXPECT_NEAR(d.at("cc.cstar_m_s"), 1582.7, 0.1);
+}
+
+// The nozzle, from gas dynamics rather than from the sizing target it was sized to (which the
+// thrust equals by construction): the exit Mach number satisfies the area-Mach relation of the
+// area ratio, and the thrust F = Cf p A_t is the momentum thrust m v_e + (p_e - p_a) A_e of the
+// nozzle's flow m = p A_t / c*, once the jet term is rescaled by the ideal c* = sqrt(R T) / Gamma
+// over the table's (the model takes c* from CEA and Cf from the isentropic relations).
+TEST(DesignPoint, TheNozzleObeysIsentropicFlow) {
+  DesignEval d;
+  const model::ChamberSpec& cs = d.m.spec().chambers[0];
+  const double k = d.at("cc.gamma"), M = d.at("cc.exit_mach"), eps = cs.area_ratio, At = cs.throat_area_m2;
+  const double area_mach = std::pow(2.0 / (k + 1.0) * (1.0 + 0.5 * (k - 1.0) * M * M), 0.5 * (k + 1.0) / (k - 1.0)) / M;
+  EXPECT_NEAR(area_mach, eps, 1e-9 * eps);
+  const double pc = d.y[d.m.find_state("cc.p_Pa")], pe = d.at("cc.exit_pressure_Pa"), pa = d.m.spec().p_amb_Pa;
+  EXPECT_NEAR(pe / pc, std::pow(1.0 + 0.5 * (k - 1.0) * M * M, -k / (k - 1.0)), 1e-12);
+  const double R = d.at("cc.R_J_kgK"), T = d.at("cc.T_K"), cstar = d.at("cc.cstar_m_s"), Gam = d.at("cc.Gamma");
+  EXPECT_NEAR(d.at("cc.mdot_out_kg_s"), pc * At / cstar, 1e-9 * pc * At / cstar);
+  const double ve = std::sqrt(2.0 * k / (k - 1.0) * R * T * (1.0 - std::pow(pe / pc, (k - 1.0) / k)));
+  const double jet = d.at("cc.mdot_out_kg_s") * ve * (cstar * Gam / std::sqrt(R * T));
+  EXPECT_NEAR(d.at("cc.thrust_N"), jet + (pe - pa) * eps * At, 1e-8 * d.at("cc.thrust_N"));
 }

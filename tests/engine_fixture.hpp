@@ -1,6 +1,9 @@
 #pragma once
 // The reference engine, loaded and sized once per test binary.
+#include <filesystem>
 #include <string>
+
+#include <unistd.h>
 
 #include "model/engine_input.hpp"
 #include "model/engine_model.hpp"
@@ -9,6 +12,14 @@
 namespace lpesim::testing {
 
 inline std::string source_path(const std::string& rel) { return std::string(LPESIM_SOURCE_DIR) + "/" + rel; }
+
+// A folder of this test process under the system's temporary directory (created): tests write
+// there, never into the source tree.
+inline std::string scratch_path(const std::string& rel) {
+  const auto p = std::filesystem::temp_directory_path() / ("lpesim-tests-" + std::to_string(::getpid())) / rel;
+  std::filesystem::create_directories(p);
+  return p.string();
+}
 
 inline const model::EngineModel& reference_model() {
   static const model::EngineModel m = [] {

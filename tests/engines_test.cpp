@@ -273,7 +273,7 @@ TEST(TwinChamberEngine, StartsFromRestAndReachesItsDesignPoint) {
 
 TEST(NewEngines, EchoReadsBackToTheSameEngine) {
   for (const model::EngineModel* m : {&pressure_fed(), &twin_chamber()}) {
-    const std::string dir = source_path("build/test-inputs");
+    const std::string dir = lpesim::testing::scratch_path("test-inputs");
     std::filesystem::create_directories(dir);
     const std::string p = dir + "/" + m->spec().name + "_echo.toml";
     std::ofstream(p) << model::echo_engine(m->spec());

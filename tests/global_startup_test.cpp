@@ -44,7 +44,9 @@ TEST(GlobalStartup, IdaReachesNestedSteadyState) {
   experiments::History h;
   auto s = experiments::run_ida(reference_model(), cfg, h);
   ASSERT_FALSE(s.failed) << s.failure_reason;
-  expect_same_end(h, nested_run(), 0.01);
+  // The same steady state of the same equations (measured 2.8e-8 at IDA's default rtol 1e-6):
+  // what is left is IDA's local error on a state that has stopped moving.
+  expect_same_end(h, nested_run(), 1e-6);
 }
 
 // The stabilizer's diaphragm slams to its open stop while the lines fill and must come off it
@@ -66,7 +68,7 @@ TEST(GlobalStartup, IdaReleasesTheStabilizerFromItsStopAndRegulates) {
     ASSERT_FALSE(s.failed) << rtol << ": " << s.failure_reason;
     const int last = h.rows() - 1;
     EXPECT_LT(h.at(last, "sv8.x_m"), 0.9 * stroke) << "rtol " << rtol;
-    expect_same_end(h, nested_run(), 2e-4);
+    expect_same_end(h, nested_run(), 1e-5);
   }
 }
 
@@ -78,11 +80,12 @@ TEST(GlobalStartup, NewtonWithFullStepsReachesNestedSteadyState) {
   auto s = experiments::run_euler(reference_model(), cfg, h);
   ASSERT_FALSE(s.failed) << s.failure_reason;
   EXPECT_LE(s.max_scaled_residual, 1e-8);
-  expect_same_end(h, nested_run(), 0.01);
-  // Same equations, same Euler steps, both converged to 1e-8: the trajectories coincide.
+  // Same equations, same Euler steps, both converged to a scaled residual of 1e-8: the
+  // trajectories coincide to what that residual leaves (measured 6.7e-9 of omega's design value).
+  expect_same_end(h, nested_run(), 1e-7);
   const auto& n = nested_run();
   for (int i = 0; i < h.rows(); i += 97)
-    EXPECT_NEAR(h.at(i, "omega_rad_s"), n.at(i, "omega_rad_s"), 1e-3 * 1500.0) << "t = " << h.at(i, "t_s");
+    EXPECT_NEAR(h.at(i, "omega_rad_s"), n.at(i, "omega_rad_s"), 1e-6 * 1500.0) << "t = " << h.at(i, "t_s");
 }
 
 TEST(GlobalStartup, AFailingBackEndEndsTheRunWithALocatedReason) {

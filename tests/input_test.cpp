@@ -24,7 +24,7 @@ std::string reference_text() {
 
 // Writes a variant of the reference input next to it (so the table path still resolves).
 std::string variant(const std::string& name, const std::string& text) {
-  std::string p = lpesim::testing::source_path("build/test-inputs");
+  std::string p = lpesim::testing::scratch_path("test-inputs");
   std::filesystem::create_directories(p);
   p += "/" + name + ".toml";
   std::string t = text;
@@ -91,7 +91,7 @@ TEST(Input, RunCommandExitsWith2OnBadInputAndBadOptions) {
   std::ostringstream out, err;
   experiments::RunRequest r;
   r.engine_file = variant("syntax2", replace(reference_text(), "[turbine]", "[turbine"));
-  r.out_dir = lpesim::testing::source_path("build/test-out/bad");
+  r.out_dir = lpesim::testing::scratch_path("test-out/bad");
   EXPECT_EQ(experiments::run_command(r, out, err), 2);
   EXPECT_NE(err.str().find("bad input"), std::string::npos);
   r.engine_file = lpesim::testing::source_path("model/engines/re400.toml");
@@ -135,7 +135,7 @@ TEST(Run, WritesHistorySummaryAndEcho) {
   std::ostringstream out, err;
   experiments::RunRequest r;
   r.engine_file = lpesim::testing::source_path("model/engines/re400.toml");
-  r.out_dir = lpesim::testing::source_path("build/test-out/short");
+  r.out_dir = lpesim::testing::scratch_path("test-out/short");
   r.t_end_s = 0.05;
   r.progress = false;
   ASSERT_EQ(experiments::run_command(r, out, err), 0) << err.str();

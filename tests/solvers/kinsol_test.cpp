@@ -47,23 +47,10 @@ TEST(KinsolBackends, AreRegisteredWithDocumentedOptions) {
     }
     EXPECT_EQ(defaults.size(), keys.size()) << name;
     for (const auto& k : keys) EXPECT_TRUE(defaults.count(k)) << name << " lacks " << k;
-    EXPECT_EQ(defaults["tolerance"], "1e-8");
-    EXPECT_EQ(defaults["max_iterations"], "50");
-    EXPECT_EQ(defaults["linear_solver"], "klu");
     OptionMap all;
     for (const auto& d : b.options) all.set(d.key, d.default_value);
     EXPECT_NO_THROW(b.make(all)) << name;
   }
-  std::map<std::string, std::string> aa;
-  for (const auto& d : info("kinsol-anderson").options) aa[d.key] = d.default_value;
-  EXPECT_EQ(aa["anderson_depth"], "5");
-  EXPECT_EQ(aa["damping"], "1.0");
-  std::map<std::string, std::string> k;
-  for (const auto& d : info("kinsol").options) k[d.key] = d.default_value;
-  EXPECT_EQ(k["max_setup_calls"], "10");
-  EXPECT_EQ(k["strategy"], "linesearch");
-  EXPECT_EQ(k["f_scale"], "unit");
-  EXPECT_EQ(k["constraints"], "none");
 }
 
 TEST(KinsolBackends, RejectUnknownAndMalformedOptions) {

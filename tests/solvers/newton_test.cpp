@@ -42,22 +42,11 @@ TEST(NewtonBackends, AreRegisteredWithDocumentedOptions) {
       EXPECT_FALSE(d.help.empty()) << name << " " << d.key;
       defaults[d.key] = d.default_value;
     }
-    EXPECT_EQ(defaults["tolerance"], "1e-8");
-    EXPECT_EQ(defaults["max_iterations"], "50");
-    EXPECT_EQ(defaults["line_search"], "natural");
-    EXPECT_EQ(defaults["armijo"], "1e-4");
-    EXPECT_EQ(defaults["min_step"], "1e-8");
-    EXPECT_EQ(defaults["nonmonotone_memory"], "10");
-    EXPECT_EQ(defaults["nonmonotone_start"], "0");
     // Every documented option is accepted at its default.
     OptionMap all;
     for (const auto& d : b.options) all.set(d.key, d.default_value);
     EXPECT_NO_THROW(b.make(all)) << name;
   }
-  std::map<std::string, std::string> broyden;
-  for (const auto& d : info("broyden").options) broyden[d.key] = d.default_value;
-  EXPECT_EQ(broyden["jacobian_on_failure"], "true");
-  EXPECT_EQ(broyden["reuse_jacobian_across_solves"], "false");
 }
 
 TEST(NewtonBackends, RejectUnknownAndMalformedOptions) {

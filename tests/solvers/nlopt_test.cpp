@@ -134,7 +134,6 @@ TEST(NloptBackends, Descriptors) {
       EXPECT_FALSE(d.help.empty()) << d.key;
       defaults[d.key] = d.default_value;
     }
-    EXPECT_EQ(defaults["tolerance"], "1e-8");
     EXPECT_TRUE(defaults.count("max_iterations") && defaults.count("xtol_rel") && defaults.count("ftol_rel")) << b.name;
     EXPECT_NO_THROW(b.make(OptionMap(defaults))) << b.name;
   }
