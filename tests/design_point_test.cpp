@@ -31,10 +31,21 @@ TEST(DesignPoint, ModelSizeIsThePapersOrder) {
   EXPECT_EQ(static_cast<int>(m.equations().size()), m.n_unknowns());
 }
 
-TEST(DesignPoint, EveryResidualIsZero) {
+// design_unknowns() assigns every defined quantity by its own definition (zero residual by
+// construction) but takes the flows, drops and pressures of the liquid network from the design
+// data: that the network's laws (orifices, pumps, node balances, fills) hold there tests the
+// sizing's inverted formulas (sizing.cpp) against the residuals, two independent codings.
+TEST(DesignPoint, TheNetworksLawsHoldAtTheSizedDesignPoint) {
   DesignEval d;
-  for (int i = 0; i < d.m.n_unknowns(); ++i)
+  std::vector<uint8_t> defined(d.m.n_unknowns(), 0);
+  for (auto [eq, var] : d.m.definitions()) defined[eq] = 1;
+  int network = 0;
+  for (int i = 0; i < d.m.n_unknowns(); ++i) {
+    if (defined[i]) continue;
+    ++network;
     EXPECT_NEAR(d.r(i), 0.0, 1e-9) << d.m.equation_names()[i];
+  }
+  EXPECT_GE(network, 40);  // every element's law and every inner node's balance
 }
 
 TEST(DesignPoint, AllElementsFilledAndChambersLit) {
@@ -48,7 +59,7 @@ TEST(DesignPoint, ShaftPowerBalancesAndMatchesTable) {
   double P_t = d.at("turbine.power_W");
   double P_p = d.at("ox_pump.power_W") + d.at("fu_pump.power_W");
   EXPECT_NEAR(P_t, P_p, 1e-6 * P_p);
-  EXPECT_NEAR(P_t, 1.817e6, 0.005 * 1.817e6);  // reference-engine.md
+  EXPECT_NEAR(P_t, 1.817e6, 0.0003 * 1.817e6);  // reference-engine.md, to its four digits
   EXPECT_NEAR(d.x[d.m.state_rate_var()[0]], 0.0, 1e-9);  // d omega / dt
 }
 

@@ -89,10 +89,14 @@ TEST_P(NloptBackend, NonFiniteResidualsDoNotThrow) {
   SolveReport rep;
   EXPECT_NO_THROW(rep = solver->solve(s, x.data()));
   note(*solver, rep);
+  // Each algorithm's outcome is deterministic and pinned, so that a change of branch fails.
+  const std::map<std::string, bool> converges = {{"nlopt-lbfgs", true}, {"nlopt-slsqp", true}, {"nlopt-sbplx", true}};
+  ASSERT_EQ(rep.converged, converges.at(GetParam())) << rep.brief();
   if (rep.converged) {
     EXPECT_NEAR(x[0], 0.01, 1e-6) << rep.brief();
   } else {
     EXPECT_FALSE(rep.reason.empty());
+    EXPECT_NE(rep.termination, Termination::Converged);
   }
 }
 
