@@ -73,9 +73,42 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   const bool locate = cfg.events == "locate";
   std::vector<double> y_old(ns), g0(hybrid.n_guards()), g1(hybrid.n_guards());
   std::vector<long> limited(ns, 0);
-  // A reset of the hybrid model inside a step: a new mode (nested re-plans by itself when the
-  // system's structure changes with it).
-  auto mode_changed = [&] { ++s.mode_changes; };
+  // Solves the step at time ts; then, while the hybrid model's reset changes something (a stop
+  // reached or released, an element full: the change takes effect where its guard crossed),
+  // solves again in the new mode, at most 4 times (nested re-plans by itself when the system's
+  // structure changes). The report sums the work; convergence, termination, residual and reason
+  // are the last solve's. resets: how many resets it made.
+  auto solve_settled = [&](double ts, int& resets) {
+    solvers::SolveReport r = solver->solve(sys, x.data());
+    for (resets = 0; resets < 4 && r.converged && hybrid.reset(y.data(), x.data(), mode); ++resets) {
+      ++s.mode_changes;
+      sys.set_step(y.data(), ts, &mode, delays.values_at(ts));
+      const solvers::SolveReport again = solver->solve(sys, x.data());
+      r.accumulate(again);
+      r.converged = again.converged;
+      r.termination = again.termination;
+      r.residual_norm = again.residual_norm;
+      r.reason = again.reason;
+    }
+    return r;
+  };
+  auto add_work = [&](const solvers::SolveReport& r) {
+    s.nonlinear_iterations += r.iterations;
+    s.residual_evaluations += r.residual_evaluations;
+    s.jacobian_evaluations += r.jacobian_evaluations;
+    s.linear_solves += r.linear_solves;
+  };
+  // Ends the run as a located failure at time tf of step k (a failed solve counts as a failed step).
+  auto fail = [&](double tf, long k, const std::string& reason, solvers::Termination why, double residual,
+                  bool failed_step) {
+    s.failed = true;
+    if (failed_step) ++s.failed_steps;
+    s.failure_t_s = tf;
+    s.failure_step = static_cast<int>(k);
+    s.failure_reason = cfg.solver + reason;
+    s.failure_termination = solvers::termination_name(why);
+    s.failure_residual = residual;
+  };
 
   for (long k = 0; k <= n_steps; ++k) {
     const double t = cfg.t_start_s + k * cfg.dt_s;
@@ -104,40 +137,17 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       x_prev = x;
     }
     if (cold_guess) x = cold;
-    solvers::SolveReport r = solver->solve(sys, x.data());
-    // The hybrid model's changes (a stop reached or released, an element full) take effect at
-    // the step where their guard crossed: reset, and solve again in the new mode.
-    for (int pass = 0; pass < 4 && r.converged && hybrid.reset(y.data(), x.data(), mode); ++pass) {
-      mode_changed();
-      last_mode_change = k;
-      sys.set_step(y.data(), t, &mode, delays.values_at(t));
-      const solvers::SolveReport again = solver->solve(sys, x.data());
-      r.iterations += again.iterations;
-      r.residual_evaluations += again.residual_evaluations;
-      r.jacobian_evaluations += again.jacobian_evaluations;
-      r.linear_solves += again.linear_solves;
-      r.converged = again.converged;
-      r.termination = again.termination;
-      r.residual_norm = again.residual_norm;
-      r.reason = again.reason;
-    }
+    int resets = 0;
+    const solvers::SolveReport r = solve_settled(t, resets);
+    if (resets > 0) last_mode_change = k;
     if (r.iterations > s.max_step_iterations) {
       s.max_step_iterations = r.iterations;
       s.max_step_iterations_t_s = t;
     }
-    s.nonlinear_iterations += r.iterations;
-    s.residual_evaluations += r.residual_evaluations;
-    s.jacobian_evaluations += r.jacobian_evaluations;
-    s.linear_solves += r.linear_solves;
+    add_work(r);
     if (std::isfinite(r.residual_norm) && r.residual_norm > s.max_scaled_residual) s.max_scaled_residual = r.residual_norm;
     if (!r.converged) {
-      s.failed = true;
-      ++s.failed_steps;
-      s.failure_t_s = t;
-      s.failure_step = static_cast<int>(k);
-      s.failure_reason = cfg.solver + ": " + r.reason;
-      s.failure_termination = solvers::termination_name(r.termination);
-      s.failure_residual = r.residual_norm;
+      fail(t, k, ": " + r.reason, r.termination, r.residual_norm, true);
       break;
     }
     if (k == next_output) {
@@ -150,12 +160,8 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     if (k == n_steps) break;
     if (cfg.max_wall_s > 0 && (k & 255) == 0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > cfg.max_wall_s) {
-      s.failed = true;
-      s.failure_t_s = t;
-      s.failure_step = static_cast<int>(k);
-      s.failure_reason = cfg.solver + ": wall-time limit of " + std::to_string(cfg.max_wall_s) + " s reached";
-      s.failure_termination = solvers::termination_name(solvers::Termination::WallTime);
-      s.failure_residual = r.residual_norm;
+      fail(t, k, ": wall-time limit of " + std::to_string(cfg.max_wall_s) + " s reached", solvers::Termination::WallTime,
+           r.residual_norm, false);
       break;
     }
     delays.record(t, x.data());
@@ -176,30 +182,13 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
         const double te = t + theta * cfg.dt_s;
         m.apply_limits(y.data(), limited.data());
         const bool full = m.update_mode(y.data(), mode);  // the fill may land exactly on 1
-        if (hybrid.reset(y.data(), x.data(), mode) || full) mode_changed();
+        if (hybrid.reset(y.data(), x.data(), mode) || full) ++s.mode_changes;
         sys.set_step(y.data(), te, &mode, delays.values_at(te));
-        solvers::SolveReport e;
-        for (int pass = 0; pass < 5; ++pass) {
-          if (pass > 0) {
-            if (!hybrid.reset(y.data(), x.data(), mode)) break;
-            mode_changed();
-            sys.set_step(y.data(), te, &mode, delays.values_at(te));
-          }
-          e = solver->solve(sys, x.data());
-          s.nonlinear_iterations += e.iterations;
-          s.residual_evaluations += e.residual_evaluations;
-          s.jacobian_evaluations += e.jacobian_evaluations;
-          s.linear_solves += e.linear_solves;
-          if (!e.converged) break;
-        }
+        int event_resets = 0;
+        const solvers::SolveReport e = solve_settled(te, event_resets);
+        add_work(e);
         if (!e.converged) {
-          s.failed = true;
-          ++s.failed_steps;
-          s.failure_t_s = te;
-          s.failure_step = static_cast<int>(k);
-          s.failure_reason = cfg.solver + " (at an event inside the step): " + e.reason;
-          s.failure_termination = solvers::termination_name(e.termination);
-          s.failure_residual = e.residual_norm;
+          fail(te, k, " (at an event inside the step): " + e.reason, e.termination, e.residual_norm, true);
           break;
         }
         for (int j = 0; j < ns; ++j) y[j] += (1.0 - theta) * cfg.dt_s * x[rate[j]];

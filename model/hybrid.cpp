@@ -16,8 +16,9 @@ Hybrid::Hybrid(const EngineModel& m) : m_(m) {
   }
 }
 
-double Hybrid::push(const DiaphragmStop& d, const double* x, int s) {
-  return s * (x[d.Fs] - x[d.Fp] - x[d.Fd]) / (std::abs(x[d.Fp]) + 1.0);
+double Hybrid::push(const DiaphragmStop& d, const double* x, int s, bool at_rest) {
+  const double damping = at_rest ? 0.0 : x[d.Fd];
+  return s * (x[d.Fs] - x[d.Fp] - damping) / (std::abs(x[d.Fp]) + 1.0);
 }
 
 void Hybrid::guards(const double* y, const double* x, const Mode& m, double* g) const {
@@ -58,8 +59,7 @@ bool Hybrid::reset(double* y, const double* x, Mode& m) const {
     if (pos != stop_pos || vel != 0) moved = true;
     pos = stop_pos;
     vel = 0;
-    const double rest_push = side * (x[d.Fs] - x[d.Fp]) / (std::abs(x[d.Fp]) + 1.0);
-    if (rest_push > kRelease) {
+    if (push(d, x, side, true) > kRelease) {
       s = static_cast<int8_t>(side);
       changed = true;
     }

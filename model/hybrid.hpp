@@ -52,7 +52,8 @@ class Hybrid {
  private:
   // The net force on a diaphragm, and how much of it pushes into the stop s (+1 open, -1 closed)
   // relative to its pressure force: a held stop is released when this falls to kRelease.
-  static double push(const DiaphragmStop& d, const double* x, int s);
+  // at_rest: without the damping force (just stopped by an impact, it does not move).
+  static double push(const DiaphragmStop& d, const double* x, int s, bool at_rest = false);
   static constexpr double kRelease = 1e-9;
 
   const EngineModel& m_;
