@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -67,6 +68,21 @@ std::string num(double v) {
   return b;
 }
 }  // namespace
+
+std::string shell_quote(const std::string& a) {
+  if (a.find_first_of(" \t'\"$") == std::string::npos) return a;
+  return "'" + a + "'";
+}
+
+void run_plot_script(const std::string& script, const std::string& dir, const std::string& who, std::ostream& err) {
+  const std::string py = "/usr/bin/python3";
+  if (!std::filesystem::exists(py)) {
+    err << who << ": no " << py << ": plots not drawn\n";
+    return;
+  }
+  const std::string cmd = py + " " + shell_quote(script) + " " + shell_quote(dir);
+  if (std::system(cmd.c_str()) != 0) err << who << ": the plots failed (" << cmd << ")\n";
+}
 
 std::string details_json(const solvers::Details& d) {
   std::ostringstream o;

@@ -1,5 +1,6 @@
 #pragma once
 // What a run leaves behind: the history table (one row per output interval) and the summary.
+#include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -43,6 +44,13 @@ struct RunSummary {
 
 // A back end's run details as the body of a JSON object (RunSummary::extra_json).
 std::string details_json(const solvers::Details& d);
+
+// a as one word for the shell: quoted when it holds a space, a quote or a dollar sign.
+std::string shell_quote(const std::string& a);
+
+// Runs Debian's /usr/bin/python3 (the one with matplotlib) on a plot script with the output
+// folder as its argument; says on err, as `who`, if python is missing or the script fails.
+void run_plot_script(const std::string& script, const std::string& dir, const std::string& who, std::ostream& err);
 
 // s with quotes, backslashes and newlines escaped, for a JSON string.
 std::string json_escape(const std::string& s);

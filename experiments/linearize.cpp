@@ -175,14 +175,7 @@ int linearize_command(const LinearizeRequest& req, std::ostream& out, std::ostre
     err << "lpesim linearize: " << ex.what() << "\n";
     return 2;
   }
-  if (req.plot) {
-    const std::string py = "/usr/bin/python3";
-    const std::string script = std::string(LPESIM_SOURCE_DIR) + "/experiments/plot_bode.py";
-    if (std::filesystem::exists(py)) {
-      const std::string cmd = py + " '" + script + "' '" + req.out_dir + "'";
-      if (std::system(cmd.c_str()) != 0) err << "lpesim linearize: the Bode plot failed (" << cmd << ")\n";
-    }
-  }
+  if (req.plot) run_plot_script(std::string(LPESIM_SOURCE_DIR) + "/experiments/plot_bode.py", req.out_dir, "lpesim linearize", err);
   return 0;
 }
 

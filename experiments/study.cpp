@@ -142,11 +142,6 @@ std::string rel(const std::string& path, const std::string& base) {
   return r.string();
 }
 
-std::string quote(const std::string& a) {
-  if (a.find_first_of(" \t'\"$") == std::string::npos) return a;
-  return "'" + a + "'";
-}
-
 struct Paths {
   std::string engine, scenarios, sweep, exe, source;
 };
@@ -169,7 +164,7 @@ std::string command_text(const Case& c, const Paths& p) {
   cc.sc = &copy;
   for (auto& a : run_args(cc, q, "OUT", 0)) {
     if (a == "--max-wall") break;
-    s += " " + quote(a);
+    s += " " + shell_quote(a);
   }
   return s;
 }
@@ -843,15 +838,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
   fs::create_directories(req.out_dir + "/runs");
   Study st(req, p, std::move(sweep), std::move(scs), out, err);
   int rc = st.run();
-  if (req.plots) {
-    const std::string py = "/usr/bin/python3";
-    if (fs::exists(py)) {
-      std::string cmd = py + " " + quote(p.source + "/experiments/plot_study.py") + " " + quote(req.out_dir);
-      if (std::system(cmd.c_str()) != 0) err << "lpesim study: the plots failed (" << cmd << ")\n";
-    } else {
-      err << "lpesim study: no " << py << ": plots not drawn\n";
-    }
-  }
+  if (req.plots) run_plot_script(p.source + "/experiments/plot_study.py", req.out_dir, "lpesim study", err);
   return rc;
 }
 
