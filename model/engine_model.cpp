@@ -133,7 +133,7 @@ void EngineModel::build() {
     else r.var = n.p_var;
     return r;
   };
-  for (auto& e : el_) { e.p_in = pref(e.node_from); e.p_out = pref(e.node_to); }
+  for (auto& e : el_) { e.p_in = pref(e.node_from); e.p_out = pref(e.node_to); e.dp_ref.var = e.dp; }
   // Equations of the network, with each element's march order recorded for the graph view.
   net_.elements.resize(el_.size());
   network_eq_.clear();
@@ -420,109 +420,22 @@ double EngineModel::reference_residual(int i, const double* x, const double* y, 
   return residual<double>(eqs_[i], PlainX{x, y}, c);
 }
 
-namespace {
-double pressure_value(const PRef& p, const double* x, const double* y) {
-  return p.var >= 0 ? x[p.var] : p.state >= 0 ? y[p.state] : p.value;
-}
-}  // namespace
-
 inline bool EngineModel::solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const {
-  // Closed forms: the laws of the liquid network for whichever unknown the plan asks (the
-  // steps of every loop body, so kept small), and every definition U(v[0]) = f for v[0].
+  // Closed forms (each kind's, next to its laws in model/components/<kind>_residual.hpp): the
+  // laws of the liquid network for whichever unknown the plan asks (the steps of every loop
+  // body, so kept small), and every definition U(v[0]) = f for v[0].
   const Eq& q = eqs_[i];
-  const Mode& md = *c.mode;
   switch (q.kind) {
-    case EqKind::DpDef: {  // dp = p_in - p_out, or p_out - p_in across a pump
-      const Elem& e = el_[q.comp];
-      const bool pump = e.pump_rise;
-      if (var == e.p_out.var) {
-        const double pin = pressure_value(e.p_in, x, y);
-        x[var] = pump ? pin + x[e.dp] : pin - x[e.dp];
-        return true;
-      }
-      if (var == e.dp) {
-        const double pin = pressure_value(e.p_in, x, y), pout = pressure_value(e.p_out, x, y);
-        x[var] = pump ? pout - pin : pin - pout;
-        return true;
-      }
-      if (var == e.p_in.var) {
-        const double pout = pressure_value(e.p_out, x, y);
-        x[var] = pump ? pout - x[e.dp] : pout + x[e.dp];
-        return true;
-      }
-      return false;
-    }
-    case EqKind::Orifice: {
-      const Elem& e = el_[q.comp];
-      if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
-      const double a = e.area >= 0 ? x[e.area] : e.a_fixed;
-      if (var == e.dp) {
-        if (a <= 0) return false;
-        x[var] = orifice::dp_from_flow(x[e.m_in], a, e.rho, e.m_t);
-        return true;
-      }
-      if (var == e.m_in) { x[var] = orifice::flow_from_dp(x[e.dp], a, e.rho, e.m_t); return true; }
-      return false;
-    }
-    case EqKind::PumpRise: {
-      const Elem& e = el_[q.comp];
-      if (!md.active[q.comp]) { if (var != e.m_in) return false; x[var] = 0.0; return true; }
-      if (var == e.dp) { x[var] = e.rho * x[e.H]; return true; }
-      if (var == e.H) { x[var] = x[e.dp] / e.rho; return true; }
-      return false;
-    }
-    case EqKind::Outflow: {
-      const Elem& e = el_[q.comp];
-      if (var == e.m_out) { x[var] = md.filled[q.comp] ? x[e.m_in] : 0.0; return true; }
-      if (var == e.m_in && md.filled[q.comp]) { x[var] = x[e.m_out]; return true; }
-      return false;
-    }
-    case EqKind::NodeBalance: {
-      const Node& n = nd_[q.comp];
-      if (md.wet[q.comp] && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {  // series node
-        x[var] = x[el_[n.in_elem].m_out];
-        return true;
-      }
-      return solve_node_balance(i, var, x, y, c);
-    }
-    case EqKind::PumpQ: {
-      const Elem& e = el_[q.comp];
-      if (var == e.Q) { x[var] = x[e.m_in] / e.rho; return true; }
-      if (var == e.m_in) { x[var] = x[e.Q] * e.rho; return true; }
-      return false;
-    }
+    case EqKind::DpDef: case EqKind::Orifice: case EqKind::Outflow: return line_solve(q, var, x, y, c);
+    case EqKind::PumpRise: case EqKind::PumpQ: return pump_solve(q, var, x, y, c);
+    case EqKind::NodeBalance: return node_solve(i, q, var, x, y, c);
+    case EqKind::StSpout: case EqKind::StRatio: return turbine_solve(q, var, x, y, c);
     case EqKind::ChMach: return false;  // implicit: the nested back end iterates it
-    case EqKind::StSpout: {
-      const Stage& s = st_[q.comp];
-      if (var != s.C) return false;
-      x[var] = gas::spouting_velocity(x[s.W], spec_.smoothing_scale * 1.0);  // the positive root
-      return true;
-    }
-    case EqKind::StRatio: {
-      const Stage& s = st_[q.comp];
-      if (var != s.ratio || x[s.C] == 0.0) return false;
-      x[var] = x[u_] / x[s.C];
-      return true;
-    }
     default:
       if (var != q.v[0]) return false;
       x[var] = defined_value<double>(q, PlainX{x, y}, c);
       return true;
   }
-}
-
-// The balance is linear in each flow (and, dry, in the pressure): one Newton step on it is exact.
-bool EngineModel::solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const {
-  const Eq& q = eqs_[i];
-  const Node& n = nd_[q.comp];
-  auto linear = [&](double coef) {  // r = (... + coef * x_var) / scale
-    x[var] -= residual<double>(q, PlainX{x, y}, c) * q.scale / coef;
-    return true;
-  };
-  if (!(*c.mode).wet[q.comp]) return var == n.p_var ? linear(el_[n.in_elem].m_s / n.p_s) : false;
-  if (var == el_[n.in_elem].m_out) return linear(1.0);
-  for (int o : n.out_elems) if (var == el_[o].m_in) return linear(-1.0);
-  return false;
 }
 
 bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Context& c) const {

@@ -26,15 +26,12 @@ struct Variable {
   double scale = 1, lower = -1e300, upper = 1e300;
 };
 
-enum class EqKind : uint8_t {
-  DpDef, Orifice, PumpRise, Outflow, FillRate, NodeBalance, ValveOpening, ValveArea,
-  PumpQ, PumpA, PumpB, PumpHead, PumpEta, PumpPhyd, PumpPower, PumpTorque,
-  StabFp, StabFs, StabFd, StabXRate, StabVRate,
-  Delayed, ChIn, ChOF, ChProp, ChGammaFn, ChOut, ChGasMass, ChMassRate, ChPRate,
-  ChMach, ChPe, ChCf, ChThrust, ChIsp,
-  TurbU, StWork, StSpout, StRatio, StEta, StPower, StTorque, StarterFlow, StarterP,
-  TurbPower, ShaftNet, ShaftRate, EngOF, EngIsp,
-};
+// The kind of an equation; its kinds are the components' (model/components/parts.hpp).
+enum class EqKind : uint8_t;
+// The kind of a prepared op (model/components/parts.hpp).
+enum class OpKind : uint8_t;
+// A pressure that is an unknown, a state or a constant (model/components/parts.hpp).
+struct PRef;
 
 constexpr int kMaxEqVars = 10, kMaxEqStates = 4;
 
@@ -52,11 +49,6 @@ struct Eq {
   std::array<double, 4> k{};
 };
 
-// A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
-struct PRef {
-  int var = -1, state = -1;
-  double value = 0;
-};
 
 struct Mode {
   std::vector<uint8_t> active, filled;  // per element: liquid at its inlet; liquid through it
@@ -72,49 +64,15 @@ struct Mode {
   }
 };
 
-// One step "solve equation eq for unknown out" of a nested plan, compiled by
-// EngineModel::prepare: the kind of closed form and every index and constant it reads, so the
-// inner loops of the nested back end run without looking up the equation, its element or its
-// spec, and without comparing unknown indices. Steps whose form depends on the mode read the
-// mode's flag for their component at run time (a plan may outlive a mode in tests).
+// One step "solve equation eq for unknown out" of a nested plan, or one equation's residual,
+// compiled by EngineModel::prepare: what its law reads (every index and constant), so the inner
+// loops of the nested back end run without looking up the equation, its element or its spec.
+// A plain record that only the model reads: what each kind computes is the law of its
+// component (OpKind, model/components/parts.hpp); the op holds no arithmetic of its own. Steps
+// whose form depends on the mode read the mode's flag for their component at run time (a plan
+// may outlive a mode in tests).
 struct PreparedOp {
-  enum Kind : uint8_t {
-    Linear,       // x[out] = A + sign * B; A, B each an unknown, a state or a constant (DpDef)
-    LinearUU,     // Linear with A = x[a], B = x[b] (most drops and pressures)
-    OrificeDp,    // active: dp from flow m = x[a], area x[b] (b >= 0) or k[0]; else no closed form
-    OrificeFlow,  // active: flow from dp = x[a], area as above; inactive: 0
-    Divide,       // x[out] = x[a] / k[0]                      (Q = m / rho)
-    Multiply,     // x[out] = x[a] * k[0]                      (m = Q rho, dp = rho H)
-    PumpHead,     // x[out] = a + b Q - C Q^2 with a, b, Q = x[a], x[b], x[c] and C = k[0]
-    SeriesNode,   // wet: x[out] = x[a]; dry: the general form
-    OutflowOut,   // x[out] = filled ? x[a] : 0
-    // The hottest definitions, each in the same floating-point operations as defined_value:
-    Product,      // x[out] = x[a] * x[b]                      (P_hyd = m H)
-    Product3,     // x[out] = x[a] * x[b] * x[c]               (stage power)
-    Sum,          // x[out] = x[a] + x[b]                      (chamber inflow)
-    KState,       // x[out] = k[0] * y[a]                      (pump B, turbine u)
-    KStateSq,     // x[out] = k[0] * y[a] * y[a]               (pump A)
-    Copy,         // x[out] = x[a]                             (undelayed injector flow)
-    DelayedPast,  // x[out] = c.delayed[a]
-    DivWeff,      // x[out] = x[a] / smooth_max(y[b], k[0], k[1]) (torques; k[1] the width)
-    FillRate,     // x[out] = active && !filled ? x[a] / k[0] : 0
-    ChProp,       // x[out] = k[0] * table column c at (y[a], x[b])
-    ChOut,        // lit: x[out] = y[a] * k[0] / x[b]; unlit: x[c]
-    ChGasMass,    // x[out] = y[a] * k[0] / (x[b] * x[c])
-    ChMassRate,   // lit: x[out] = x[a] - x[b]; unlit: 0
-    ChPRate,      // g = x[a] x[b]: x[out] = g g / k[0] * x[c]
-    Spout,        // x[out] = spouting velocity of the work x[a], floor width k[0]  (turbine stage C)
-    Ratio,        // x[out] = x[a] / x[b], none if x[b] = 0       (stage u/C)
-    Defined,      // x[out] = defined_value of the equation
-    General,      // anything else: EngineModel::solve_for
-    // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
-    ROrifice,     // active: (2 rho a^2 x[b] - x[a] (|x[a]| + m_t)) rs, area as OrificeDp; else x[a] (ka + m_t) rs
-    RNodeWet,     // wet: (x[a] - x[b] - x[c]) rs, c < 0 for one outflow; dry: the general form
-    RSpout,       // (x[a]^2 - (2 smooth_max(x[b], 0, k[0]) + 1)) rs   (C^2 = 2 W)
-    RRatio,       // (x[a] x[b] - x[c]) rs                            (u/C multiplied out)
-    KindCount
-  };
-  Kind kind = General;
+  OpKind kind{};  // General: no closed form prepared (EngineModel::solve_for)
   // Linear: 0 unknown, 1 state, 2 constant (in ka / kb). ChProp: 1 the first of a chamber's
   // run of lookups (it interpolates every column at once), 2 a later one of that run.
   uint8_t a_src = 0, b_src = 0;
@@ -283,24 +241,37 @@ class EngineModel {
   [[gnu::always_inline]] inline T shaft_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
   [[gnu::always_inline]] inline T performance_value(const Eq& q, const X& x, const Context& c) const;
+  // The laws that define no unknown, in residual form before the 1/scale (<kind>_residual.hpp):
+  // the drop's definition and the orifice law, the pump's rise, a node's balance, the nozzle's
+  // Mach relation, the stage's spouting velocity and velocity ratio.
   template <class T, class X>
-  T w_eff(const X& x) const;  // the shaft speed in the torques, bounded below
+  [[gnu::always_inline]] inline T line_law(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T pump_law(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T node_law(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T chamber_law(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T turbine_law(const Eq& q, const X& x, const Context& c) const;
+  // Their closed forms (<kind>_residual.hpp), inlined into solve_closed_form.
+  [[gnu::always_inline]] inline bool line_solve(const Eq& q, int var, double* x, const double* y, const Context& c) const;
+  [[gnu::always_inline]] inline bool pump_solve(const Eq& q, int var, double* x, const double* y, const Context& c) const;
+  [[gnu::always_inline]] inline bool node_solve(int i, const Eq& q, int var, double* x, const double* y, const Context& c) const;
+  [[gnu::always_inline]] inline bool turbine_solve(const Eq& q, int var, double* x, const double* y, const Context& c) const;
+  // The arrangement of the drop's definition that gives unknown var (line_residual.hpp).
+  [[gnu::always_inline]] inline bool drop_form(const Elem& e, int var, const PRef*& a, double& sign, const PRef*& b) const;
+  template <class T, class X>
+  T w_eff(const X& x) const;  // the shaft speed in the torques, bounded below (shaft_residual.hpp)
   void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare
-  // What one pass over prepared ops reads of the mode, and its last run of table lookups.
-  struct OpScratch {
-    const uint8_t *active, *filled, *wet, *lit;
-    double props[4];
-    bool have_props = false;
-    explicit OpScratch(const Mode& m)
-        : active(m.active.data()), filled(m.filled.data()), wet(m.wet.data()), lit(m.lit.data()) {}
-  };
-  template <PreparedOp::Kind K>
+  struct OpScratch;  // what one pass over prepared ops reads of the mode (parts.hpp)
+  template <OpKind K>
   bool op_value(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s, double& v) const;
-  template <PreparedOp::Kind K>
+  template <OpKind K>
   double residual_of(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s) const;
   void prepare_residuals();  // res_ops_, res_groups_
   [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;
-  [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;
+  [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;  // node.cpp
 
   EngineSpec spec_;
   CombustionTable table_;
@@ -310,7 +281,7 @@ class EngineModel {
   // templated residual<double> is the reference they reproduce bit for bit.
   std::vector<PreparedOp> res_ops_;
   struct OpGroup {
-    PreparedOp::Kind kind;
+    OpKind kind;
     int begin, end;  // res_ops_[begin, end) are of this kind
   };
   std::vector<OpGroup> res_groups_;
@@ -321,39 +292,10 @@ class EngineModel {
   Network net_;
   std::vector<DelaySource> delays_;
 
-  struct Elem {
-    const ElementSpec* spec;
-    double rho = 0, m_t = 0, m_s = 1, dp_s = 1, a_fixed = 0;
-    double power_width = 0;  // pumps: 1e-3 of the design hydraulic power (PumpPower's smooth join)
-    bool pump_rise = false;  // the drop is a rise: p_out - p_in
-    int node_from = -1, node_to = -1;
-    PRef p_in, p_out;
-    int m_in = -1, m_out = -1, dp = -1, opening = -1, area = -1;
-    int Q = -1, H = -1, acoef = -1, bcoef = -1, eta = -1, phyd = -1, power = -1, torque = -1;
-    int Fp = -1, Fs = -1, Fd = -1, x_state = -1, v_state = -1, xrate = -1, vrate = -1, meter_dp = -1;
-    int fill_state = -1, fill_rate = -1;
-  };
-  struct Node {
-    std::string name;
-    int tank = -1, chamber = -1;
-    int p_var = -1, eq = -1, in_elem = -1;
-    std::vector<int> out_elems;
-    std::vector<int> term_states;  // chamber pressure states downstream (dry-node pressure)
-    double p_s = 1;
-  };
-  struct Chamber {
-    const ChamberSpec* spec;
-    int p_state = -1, ox_inj = -1, fu_inj = -1;  // injectors of the oxidizer and the fuel (roles)
-    int delay_slot[2] = {-1, -1};                 // their delay_sources() entries
-    int m_ox_del, m_fu_del, m_in, of, T, cstar, k, R, Gam, m_out, m_gas, mrate, prate;
-    int Me = -1, pe = -1, Cf = -1, F = -1, Isp = -1;
-    double Vc = 0;
-    double corr[4] = {1, 1, 1, 1};  // the input's factors on the table's T, c*, k, R
-  };
-  struct Stage {
-    int chamber = -1;  // gas generator index, or -1 for the starter
-    int W, C, ratio, eta, power, torque;
-  };
+
+
+
+
   std::vector<Elem> el_;
   std::vector<Node> nd_;
   std::vector<Chamber> ch_;

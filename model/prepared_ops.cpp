@@ -1,7 +1,9 @@
 // Prepared ops: the plan's steps "solve equation e for unknown v" and every equation's
 // residual, compiled once into flat records (PreparedOp) that run without looking up the
-// equation, its element or its spec. Each computes bit for bit what the templated residual and
-// solve_for compute; the tests compare them.
+// equation, its element or its spec. A record holds the indices and constants its law reads;
+// the law itself is the component's (model/components/<kind>_residual.hpp), the one function
+// the templated residual and solve_for call too, so an op computes bit for bit what they
+// compute (the tests check it).
 #include <algorithm>
 #include <cmath>
 
@@ -11,19 +13,20 @@
 namespace lpesim::model {
 
 // The kinds that assign an unknown, for dispatch by kind (op_value, residual_of below).
-#define LPESIM_ASSIGN_KINDS(X)                                                                             \
-  X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Divide) X(Multiply) X(PumpHead) X(SeriesNode) X(OutflowOut)     \
-  X(Product) X(Product3) X(Sum) X(KState) X(KStateSq) X(Copy) X(DelayedPast) X(DivWeff) X(FillRate)       \
-  X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate) X(Spout) X(Ratio) X(Defined)
+#define LPESIM_ASSIGN_KINDS(X)                                                                              \
+  X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Outflow) X(FillRate) X(SeriesNode) X(ValveArea)         \
+  X(PumpRiseDp) X(PumpRiseHead) X(PumpVolume) X(PumpMass) X(PumpHead) X(PumpA) X(PumpB) X(PumpPhyd) X(Torque) \
+  X(ShaftRate) X(DelayedPast) X(Copy) X(ChIn) X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate)        \
+  X(TurbU) X(StPower) X(Spout) X(Ratio) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
-static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == PreparedOp::KindCount,
-              "LPESIM_ASSIGN_KINDS must list every assigning kind of PreparedOp (all but General and the R kinds)");
+static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == static_cast<int>(OpKind::KindCount),
+              "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General and the R kinds)");
 #undef LPESIM_COUNT_KIND
 
 PreparedOp EngineModel::prepare(int i, int var) const {
-  // Mirrors solve_closed_form case by case: the same test picks the same formula, so a prepared
-  // step computes bit for bit what solve_for computes. What depends on the mode is not decided
-  // here (see PreparedOp): those steps check their flag when they run.
+  // Mirrors solve_closed_form case by case: the same test picks the same law on the same
+  // operands, so a prepared step computes bit for bit what solve_for computes. What depends on
+  // the mode is not decided here (see PreparedOp): those steps check their flag when they run.
   const Eq& q = eqs_[i];
   PreparedOp op;
   op.eq = i;
@@ -33,28 +36,20 @@ PreparedOp EngineModel::prepare(int i, int var) const {
     else if (p.state >= 0) { src = 1; idx = p.state; }
     else { src = 2; k = p.value; }
   };
-  auto linear = [&](const PRef& A, const PRef& B, double sign) {
-    op.kind = PreparedOp::Linear;
-    ref(A, op.a_src, op.a, op.ka);
-    ref(B, op.b_src, op.b, op.kb);
-    op.sign = sign;
-    if (op.a_src == 0 && op.b_src == 0) op.kind = PreparedOp::LinearUU;
-  };
   switch (q.kind) {
     case EqKind::DpDef: {
-      const Elem& e = el_[q.comp];
-      const bool pump = e.pump_rise;
-      PRef dp;
-      dp.var = e.dp;
-      if (var == e.p_out.var) linear(e.p_in, dp, pump ? 1.0 : -1.0);
-      else if (var == e.dp) pump ? linear(e.p_out, e.p_in, -1.0) : linear(e.p_in, e.p_out, -1.0);
-      else if (var == e.p_in.var) linear(e.p_out, dp, pump ? -1.0 : 1.0);
+      const PRef *A = nullptr, *B = nullptr;
+      if (!drop_form(el_[q.comp], var, A, op.sign, B)) return op;
+      op.kind = OpKind::Linear;
+      ref(*A, op.a_src, op.a, op.ka);
+      ref(*B, op.b_src, op.b, op.kb);
+      if (op.a_src == 0 && op.b_src == 0) op.kind = OpKind::LinearUU;
       return op;
     }
     case EqKind::Orifice: {
       const Elem& e = el_[q.comp];
       if (var != e.dp && var != e.m_in) return op;
-      op.kind = var == e.dp ? PreparedOp::OrificeDp : PreparedOp::OrificeFlow;
+      op.kind = var == e.dp ? OpKind::OrificeDp : OpKind::OrificeFlow;
       op.a = var == e.dp ? e.m_in : e.dp;
       op.b = e.area;
       op.comp = q.comp;
@@ -67,19 +62,19 @@ PreparedOp EngineModel::prepare(int i, int var) const {
       const Elem& e = el_[q.comp];
       op.comp = q.comp;
       op.k[0] = e.rho;
-      if (var == e.dp) { op.kind = PreparedOp::Multiply; op.a = e.H; }
-      else if (var == e.H) { op.kind = PreparedOp::Divide; op.a = e.dp; }
+      if (var == e.dp) { op.kind = OpKind::PumpRiseDp; op.a = e.H; }
+      else if (var == e.H) { op.kind = OpKind::PumpRiseHead; op.a = e.dp; }
       return op;
     }
     case EqKind::Outflow: {
       const Elem& e = el_[q.comp];
-      if (var == e.m_out) { op.kind = PreparedOp::OutflowOut; op.a = e.m_in; op.comp = q.comp; }
+      if (var == e.m_out) { op.kind = OpKind::Outflow; op.a = e.m_in; op.comp = q.comp; }
       return op;
     }
     case EqKind::NodeBalance: {
       const Node& n = nd_[q.comp];
       if (n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
-        op.kind = PreparedOp::SeriesNode;
+        op.kind = OpKind::SeriesNode;
         op.a = el_[n.in_elem].m_out;
         op.comp = q.comp;
       }
@@ -88,73 +83,65 @@ PreparedOp EngineModel::prepare(int i, int var) const {
     case EqKind::PumpQ: {
       const Elem& e = el_[q.comp];
       op.k[0] = e.rho;
-      if (var == e.Q) { op.kind = PreparedOp::Divide; op.a = e.m_in; }
-      else if (var == e.m_in) { op.kind = PreparedOp::Multiply; op.a = e.Q; }
+      if (var == e.Q) { op.kind = OpKind::PumpVolume; op.a = e.m_in; }
+      else if (var == e.m_in) { op.kind = OpKind::PumpMass; op.a = e.Q; }
       return op;
     }
     case EqKind::StSpout: {
       const Stage& st = st_[q.comp];
-      if (var == st.C) { op.kind = PreparedOp::Spout; op.a = st.W; op.k[0] = spec_.smoothing_scale * 1.0; }
+      if (var == st.C) { op.kind = OpKind::Spout; op.a = st.W; op.k[0] = spec_.smoothing_scale * 1.0; }
       return op;
     }
     case EqKind::StRatio: {
       const Stage& st = st_[q.comp];
-      if (var == st.ratio) { op.kind = PreparedOp::Ratio; op.a = u_; op.b = st.C; }
+      if (var == st.ratio) { op.kind = OpKind::Ratio; op.a = u_; op.b = st.C; }
       return op;
     }
     case EqKind::ChMach:
       return op;
-    case EqKind::PumpHead:
-      if (var == q.v[0]) {
-        const Elem& e = el_[q.comp];
-        op.kind = PreparedOp::PumpHead;
-        op.a = e.acoef;
-        op.b = e.bcoef;
-        op.c = e.Q;
-        op.k[0] = e.spec->pump.C;
-      }
-      return op;
     default:
       if (var != q.v[0]) return op;
-      op.kind = PreparedOp::Defined;
+      op.kind = OpKind::Defined;
       prepare_definition(q, op);
       return op;
   }
 }
 
 void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
-  // Each form below is written as defined_value writes it (same operands, same order), so the
-  // op computes bit for bit what defined_value<double> computes; the rest stay Defined.
-  using K = PreparedOp;
+  // The operands and constants of each definition's law, as defined_value passes them (constants
+  // that defined_value computes from the spec are computed here once, to the same double); the
+  // rest stay Defined and run defined_value itself.
+  using K = OpKind;
   switch (q.kind) {
     case EqKind::FillRate: {
       const Elem& e = el_[q.comp];
       op.kind = K::FillRate; op.a = e.m_in; op.comp = q.comp; op.k[0] = e.rho * e.spec->volume_m3;
       return;
     }
-    case EqKind::ValveArea: {  // a_fixed * U(opening): the product commutes exactly
+    case EqKind::ValveArea: {
       const Elem& e = el_[q.comp];
-      op.kind = K::Multiply; op.a = e.opening; op.comp = -1; op.k[0] = e.a_fixed;
+      op.kind = K::ValveArea; op.a = e.opening; op.k[0] = e.a_fixed;
+      return;
+    }
+    case EqKind::PumpHead: {
+      const Elem& e = el_[q.comp];
+      op.kind = K::PumpHead; op.a = e.acoef; op.b = e.bcoef; op.c = e.Q; op.k[0] = e.spec->pump.C;
       return;
     }
     case EqKind::PumpA:
-      op.kind = K::KStateSq; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.A;
+      op.kind = K::PumpA; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.A;
       return;
     case EqKind::PumpB:
-      op.kind = K::KState; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.B;
+      op.kind = K::PumpB; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.B;
       return;
     case EqKind::PumpPhyd: {
       const Elem& e = el_[q.comp];
-      op.kind = K::Product; op.a = e.m_in; op.b = e.H;
+      op.kind = K::PumpPhyd; op.a = e.m_in; op.b = e.H;
       return;
     }
-    case EqKind::PumpTorque:
-      op.kind = K::DivWeff; op.a = el_[q.comp].power; op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s;
-      op.k[1] = spec_.smoothing_scale * 1.0;
-      return;
-    case EqKind::StTorque:
-      op.kind = K::DivWeff; op.a = st_[q.comp].power; op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s;
-      op.k[1] = spec_.smoothing_scale * 1.0;
+    case EqKind::PumpTorque: case EqKind::StTorque:  // w_eff's bound and width
+      op.kind = K::Torque; op.a = q.kind == EqKind::PumpTorque ? el_[q.comp].power : st_[q.comp].power;
+      op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s; op.k[1] = spec_.smoothing_scale * 1.0;
       return;
     case EqKind::Delayed: {
       const Chamber& ch = ch_[q.comp];
@@ -164,7 +151,7 @@ void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
     }
     case EqKind::ChIn: {
       const Chamber& ch = ch_[q.comp];
-      op.kind = K::Sum; op.a = ch.m_ox_del; op.b = ch.m_fu_del;
+      op.kind = K::ChIn; op.a = ch.m_ox_del; op.b = ch.m_fu_del;
       return;
     }
     case EqKind::ChProp: {
@@ -194,34 +181,34 @@ void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
       op.k[0] = ch.spec->Lstar_m * ch.spec->throat_area_m2;
       return;
     }
-    case EqKind::TurbU:  // (0.5 * D) * w, as written
-      op.kind = K::KState; op.a = w_state_; op.k[0] = 0.5 * spec_.turbine.mean_diameter_m;
+    case EqKind::TurbU:
+      op.kind = K::TurbU; op.a = w_state_; op.k[0] = 0.5 * spec_.turbine.mean_diameter_m;
       return;
     case EqKind::StPower: {
       const Stage& s = st_[q.comp];
-      op.kind = K::Product3; op.a = s.chamber >= 0 ? ch_[s.chamber].m_out : m3_; op.b = s.W; op.c = s.eta;
+      op.kind = K::StPower; op.a = s.chamber >= 0 ? ch_[s.chamber].m_out : m3_; op.b = s.W; op.c = s.eta;
       return;
     }
     case EqKind::ShaftRate:
-      op.kind = K::Divide; op.a = TQ_net_; op.comp = -1; op.k[0] = spec_.shaft.inertia_kg_m2;
+      op.kind = K::ShaftRate; op.a = TQ_net_; op.k[0] = spec_.shaft.inertia_kg_m2;
       return;
     default:
       return;
   }
 }
 
-// The value each kind of op assigns to x[o.out]; false where the op holds no closed form for
-// the mode (the caller then takes the general path). One function per kind, so that a loop over
-// ops of one kind (residuals) runs without dispatch.
-template <PreparedOp::Kind K>
+// The value each kind of op assigns to x[o.out]: its law on its operands; false where the op
+// holds no closed form for the mode (the caller then takes the general path). One function per
+// kind, so that a loop over ops of one kind (residuals) runs without dispatch.
+template <OpKind K>
 [[gnu::always_inline]] inline bool EngineModel::op_value(const PreparedOp& o, const double* x, const double* y,
                                                          const Context& c, OpScratch& s, double& v) const {
-  using P = PreparedOp;
+  using P = OpKind;
   if constexpr (K == P::LinearUU) {
-    v = x[o.a] + o.sign * x[o.b];
+    v = line::linear_form(x[o.a], o.sign, x[o.b]);
   } else if constexpr (K == P::Linear) {
     auto src = [&](uint8_t from, int i, double k) { return from == 0 ? x[i] : from == 1 ? y[i] : k; };
-    v = src(o.a_src, o.a, o.ka) + o.sign * src(o.b_src, o.b, o.kb);
+    v = line::linear_form(src(o.a_src, o.a, o.ka), o.sign, src(o.b_src, o.b, o.kb));
   } else if constexpr (K == P::OrificeDp || K == P::OrificeFlow) {
     if (!s.active[o.comp]) return false;
     const double a = o.b >= 0 ? x[o.b] : o.k[0];
@@ -231,62 +218,70 @@ template <PreparedOp::Kind K>
       if (a <= 0) return false;
       v = orifice::dp_from_flow(x[o.a], a, o.k[1], o.k[2]);
     }
-  } else if constexpr (K == P::Divide) {
-    if (o.comp >= 0 && !s.active[o.comp]) return false;
-    v = x[o.a] / o.k[0];
-  } else if constexpr (K == P::Multiply) {
-    if (o.comp >= 0 && !s.active[o.comp]) return false;
-    v = x[o.a] * o.k[0];
-  } else if constexpr (K == P::PumpHead) {
-    v = pump::head(x[o.a], x[o.b], o.k[0], x[o.c]);
+  } else if constexpr (K == P::Outflow) {
+    v = line::outflow(s.filled[o.comp], x[o.a]);
+  } else if constexpr (K == P::FillRate) {
+    v = line::fill_rate(s.active[o.comp] && !s.filled[o.comp], x[o.a], o.k[0]);
   } else if constexpr (K == P::SeriesNode) {
     if (!s.wet[o.comp]) return false;
     v = x[o.a];
-  } else if constexpr (K == P::OutflowOut) {
-    v = s.filled[o.comp] ? x[o.a] : 0.0;
-  } else if constexpr (K == P::Product) {
-    v = x[o.a] * x[o.b];
-  } else if constexpr (K == P::Product3) {
-    v = x[o.a] * x[o.b] * x[o.c];
-  } else if constexpr (K == P::Sum) {
-    v = x[o.a] + x[o.b];
-  } else if constexpr (K == P::KState) {
-    v = o.k[0] * y[o.a];
-  } else if constexpr (K == P::KStateSq) {
-    const double w = y[o.a];
-    v = o.k[0] * w * w;
-  } else if constexpr (K == P::Copy) {
-    v = x[o.a];
+  } else if constexpr (K == P::ValveArea) {
+    v = valve::area(o.k[0], x[o.a]);
+  } else if constexpr (K == P::PumpRiseDp) {
+    if (!s.active[o.comp]) return false;
+    v = pump::rise(o.k[0], x[o.a]);
+  } else if constexpr (K == P::PumpRiseHead) {
+    if (!s.active[o.comp]) return false;
+    v = pump::head_of_rise(x[o.a], o.k[0]);
+  } else if constexpr (K == P::PumpVolume) {
+    v = pump::volume_flow(x[o.a], o.k[0]);
+  } else if constexpr (K == P::PumpMass) {
+    v = pump::mass_flow(x[o.a], o.k[0]);
+  } else if constexpr (K == P::PumpHead) {
+    v = pump::head(x[o.a], x[o.b], o.k[0], x[o.c]);
+  } else if constexpr (K == P::PumpA) {
+    v = pump::coef_a(o.k[0], y[o.a]);
+  } else if constexpr (K == P::PumpB) {
+    v = pump::coef_b(o.k[0], y[o.a]);
+  } else if constexpr (K == P::PumpPhyd) {
+    v = pump::hydraulic_power(x[o.a], x[o.b]);
+  } else if constexpr (K == P::Torque) {
+    v = shaft::torque(x[o.a], shaft::speed_in_torque(y[o.b], o.k[0], o.k[1]));
+  } else if constexpr (K == P::ShaftRate) {
+    v = shaft::acceleration(x[o.a], o.k[0]);
   } else if constexpr (K == P::DelayedPast) {
     v = c.delayed[o.a];
-  } else if constexpr (K == P::DivWeff) {
-    v = x[o.a] / smooth_max(y[o.b], o.k[0], o.k[1]);
-  } else if constexpr (K == P::FillRate) {
-    v = s.active[o.comp] && !s.filled[o.comp] ? x[o.a] / o.k[0] : 0.0;
+  } else if constexpr (K == P::Copy) {
+    v = x[o.a];
+  } else if constexpr (K == P::ChIn) {
+    v = chamber::inflow(x[o.a], x[o.b]);
   } else if constexpr (K == P::ChProp) {
     if (o.a_src == 0) {
-      v = o.k[0] * table_.lookup(o.c, y[o.a], x[o.b]);
+      v = chamber::property(o.k[0], table_.lookup(o.c, y[o.a], x[o.b]));
     } else {
       if (o.a_src == 1 || !s.have_props) {  // a run's first lookup (or a run entered midway)
         table_.lookup_all(y[o.a], x[o.b], s.props);
         s.have_props = true;
       }
-      v = o.k[0] * s.props[o.c];
+      v = chamber::property(o.k[0], s.props[o.c]);
     }
   } else if constexpr (K == P::ChOut) {
-    v = s.lit[o.comp] ? y[o.a] * o.k[0] / x[o.b] : x[o.c];
+    v = chamber::outflow(s.lit[o.comp], y[o.a], o.k[0], x[o.b], x[o.c]);
   } else if constexpr (K == P::ChGasMass) {
-    v = y[o.a] * o.k[0] / (x[o.b] * x[o.c]);
+    v = chamber::gas_mass(y[o.a], o.k[0], x[o.b], x[o.c]);
   } else if constexpr (K == P::ChMassRate) {
-    v = s.lit[o.comp] ? x[o.a] - x[o.b] : 0.0;
+    v = chamber::mass_rate(s.lit[o.comp], x[o.a], x[o.b]);
   } else if constexpr (K == P::ChPRate) {
-    const double g = x[o.a] * x[o.b];
-    v = g * g / o.k[0] * x[o.c];
+    v = chamber::pressure_rate(x[o.a], x[o.b], o.k[0], x[o.c]);
+  } else if constexpr (K == P::TurbU) {
+    v = turbine::blade_speed(o.k[0], y[o.a]);
+  } else if constexpr (K == P::StPower) {
+    v = turbine::stage_power(x[o.a], x[o.b], x[o.c]);
   } else if constexpr (K == P::Spout) {
     v = gas::spouting_velocity(x[o.a], o.k[0]);
   } else if constexpr (K == P::Ratio) {
     if (x[o.b] == 0.0) return false;
-    v = x[o.a] / x[o.b];
+    v = turbine::velocity_ratio(x[o.a], x[o.b]);
   } else if constexpr (K == P::Defined) {
     v = defined_value<double>(eqs_[o.eq], PlainX{x, y}, c);
   } else {
@@ -303,7 +298,7 @@ template <PreparedOp::Kind K>
     double v;
     bool done = false;
     switch (o.kind) {
-#define LPESIM_CASE(K) case PreparedOp::K: done = op_value<PreparedOp::K>(o, x, y, c, s, v); break;
+#define LPESIM_CASE(K) case OpKind::K: done = op_value<OpKind::K>(o, x, y, c, s, v); break;
       LPESIM_ASSIGN_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
       default: break;
@@ -317,23 +312,22 @@ template <PreparedOp::Kind K>
 
 // The residual of an op of kind K, (x[out] - value) / scale as its rs says; an op without a
 // form for the mode falls back to the templated residual.
-template <PreparedOp::Kind K>
+template <OpKind K>
 [[gnu::always_inline]] inline double EngineModel::residual_of(const PreparedOp& o, const double* x, const double* y,
                                                               const Context& c, OpScratch& s) const {
-  using P = PreparedOp;
-  if constexpr (K == P::ROrifice) {  // as residual(): Eqs. 24-26 with the laminar floor
-    if (!s.active[o.comp]) return x[o.a] * (o.ka + o.k[1]) * o.rs;
-    const double a = o.c >= 0 ? x[o.c] : o.k[2];
-    return (2.0 * o.k[0] * a * a * x[o.b] - orifice::flow_term(x[o.a], o.k[1])) * o.rs;
-  } else if constexpr (K == P::RSpout) {  // as residual(): C^2 = 2 W + 1
-    return (x[o.a] * x[o.a] - (2.0 * smooth_max(x[o.b], 0.0, o.k[0]) + 1.0)) * o.rs;
+  using P = OpKind;
+  if constexpr (K == P::ROrifice) {  // as line_law
+    if (!s.active[o.comp]) return orifice::closed_residual(x[o.a], o.ka, o.k[1]) * o.rs;
+    return orifice::residual(x[o.a], x[o.b], o.c >= 0 ? x[o.c] : o.k[2], o.k[0], o.k[1]) * o.rs;
+  } else if constexpr (K == P::RSpout) {  // as turbine_law
+    return turbine::spout_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
   } else if constexpr (K == P::RRatio) {
-    return (x[o.a] * x[o.b] - x[o.c]) * o.rs;
-  } else if constexpr (K == P::RNodeWet) {
-    if (s.wet[o.comp]) {
+    return turbine::ratio_residual(x[o.a], x[o.b], x[o.c]) * o.rs;
+  } else if constexpr (K == P::RNodeWet) {  // as node_law
+    if (s.wet[o.comp]) {  // node::net_inflow on at most two outflows
       double v = x[o.a];
-      if (o.b >= 0) v = v - x[o.b];
-      if (o.c >= 0) v = v - x[o.c];
+      if (o.b >= 0) v = node::drain(v, x[o.b]);
+      if (o.c >= 0) v = node::drain(v, x[o.c]);
       return v * o.rs;
     }
   } else {
@@ -353,12 +347,12 @@ template <PreparedOp::Kind K>
     const PreparedOp *o = ops + g.begin, *end = ops + g.end;
     switch (g.kind) {
 #define LPESIM_CASE(K) \
-  case PreparedOp::K:  \
-    for (; o != end; ++o) r[o->eq] = residual_of<PreparedOp::K>(*o, x, y, c, s); \
+  case OpKind::K:  \
+    for (; o != end; ++o) r[o->eq] = residual_of<OpKind::K>(*o, x, y, c, s); \
     break;
       LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
-      case PreparedOp::KindCount: break;
+      case OpKind::KindCount: break;
     }
   }
 }
@@ -367,10 +361,10 @@ template <PreparedOp::Kind K>
   OpScratch s(*c.mode);
   const PreparedOp& o = res_ops_[res_pos_[i]];
   switch (o.kind) {
-#define LPESIM_CASE(K) case PreparedOp::K: return residual_of<PreparedOp::K>(o, x, y, c, s);
+#define LPESIM_CASE(K) case OpKind::K: return residual_of<OpKind::K>(o, x, y, c, s);
     LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
-    case PreparedOp::KindCount: break;
+    case OpKind::KindCount: break;
   }
   return reference_residual(i, x, y, c);
 }
@@ -378,10 +372,10 @@ template <PreparedOp::Kind K>
 void EngineModel::link_lookups(PreparedOp* ops, int n) {
   for (int k = 0; k < n; ++k) {
     PreparedOp& o = ops[k];
-    if (o.kind != PreparedOp::ChProp) continue;
+    if (o.kind != OpKind::ChProp) continue;
     const PreparedOp* prev = k > 0 ? &ops[k - 1] : nullptr;
-    const bool follows = prev && prev->kind == PreparedOp::ChProp && prev->a == o.a && prev->b == o.b;
-    const bool followed = k + 1 < n && ops[k + 1].kind == PreparedOp::ChProp && ops[k + 1].a == o.a && ops[k + 1].b == o.b;
+    const bool follows = prev && prev->kind == OpKind::ChProp && prev->a == o.a && prev->b == o.b;
+    const bool followed = k + 1 < n && ops[k + 1].kind == OpKind::ChProp && ops[k + 1].a == o.a && ops[k + 1].b == o.b;
     o.a_src = follows ? 2 : followed ? 1 : 0;
   }
 }
@@ -402,7 +396,7 @@ void EngineModel::prepare_residuals() {
         op.rs = q.inv_scale;
         break;
       case EqKind::Orifice:
-        op.kind = PreparedOp::ROrifice;
+        op.kind = OpKind::ROrifice;
         op.comp = q.comp;
         op.a = q.v[0];
         op.b = q.v[1];
@@ -415,7 +409,7 @@ void EngineModel::prepare_residuals() {
         break;
       case EqKind::NodeBalance:
         if (q.nv <= 4) {
-          op.kind = PreparedOp::RNodeWet;
+          op.kind = OpKind::RNodeWet;
           op.comp = q.comp;
           op.a = q.v[1];
           op.b = q.nv > 2 ? q.v[2] : -1;
@@ -424,14 +418,14 @@ void EngineModel::prepare_residuals() {
         }
         break;
       case EqKind::StSpout:
-        op.kind = PreparedOp::RSpout;
+        op.kind = OpKind::RSpout;
         op.a = st_[q.comp].C;
         op.b = st_[q.comp].W;
         op.k[0] = spec_.smoothing_scale * 1.0;  // the floor's width, as residual() has it
         op.rs = q.inv_scale;
         break;
       case EqKind::StRatio:
-        op.kind = PreparedOp::RRatio;
+        op.kind = OpKind::RRatio;
         op.a = st_[q.comp].ratio;
         op.b = st_[q.comp].C;
         op.c = u_;

@@ -1,9 +1,45 @@
 #pragma once
 // A chamber, thrust chamber or gas generator (components/chamber.cpp): Eqs. 14-23 and the nozzle.
-// f of each equation that defines its first unknown, U(v[0]) = f: written once, templated on
-// the scalar (EngineModel::defined_value dispatches here; engine_residual.hpp).
+// Each law is written once below (or in components/gas.hpp), templated on the scalar, and
+// called by the templated residual (double and ceres::Jet, EngineModel::defined_value dispatches
+// here; engine_residual.hpp), by the closed-form solves and by the prepared ops alike.
+#include "model/components/gas.hpp"
 
 namespace lpesim::model {
+
+namespace chamber {
+// Eq. 15: what enters, oxidizer plus fuel (each as it arrives, tau late).
+template <class T>
+[[gnu::always_inline]] inline T inflow(const T& m_ox, const T& m_fu) { return m_ox + m_fu; }
+// A gas property: the table's value v at (p, O/F) times the input's correction factor.
+template <class T>
+[[gnu::always_inline]] inline T property(double corr, const T& v) { return corr * v; }
+// Eq. 16: the throat flow p A_t / c*; an unlit chamber passes what enters it.
+template <class T>
+[[gnu::always_inline]] inline T outflow(bool lit, const T& p, double A_t, const T& cstar, const T& m_in) {
+  return lit ? T(p * A_t / cstar) : m_in;
+}
+// Eq. 17 with V = L* A_t (Eq. 19): the gas mass p V / (R T).
+template <class T>
+[[gnu::always_inline]] inline T gas_mass(const T& p, double V, const T& R, const T& Tgas) { return p * V / (R * Tgas); }
+// Eq. 15: the gas mass accumulates what enters and does not leave (not before ignition).
+template <class T>
+[[gnu::always_inline]] inline T mass_rate(bool lit, const T& m_in, const T& m_out) {
+  return lit ? T(m_in - m_out) : T(0.0);
+}
+// Eq. 22 solved for dP/dt (with Eq. 15 this is Eq. 23): (Gamma c*)^2 / (L* A_t) times the
+// mass rate.
+template <class T>
+[[gnu::always_inline]] inline T pressure_rate(const T& Gam, const T& cstar, double LA_t, const T& mrate) {
+  T g = Gam * cstar;
+  return g * g / LA_t * mrate;
+}
+// The isentropic area-Mach relation at the nozzle's exit (supersonic root), as a residual.
+template <class T>
+[[gnu::always_inline]] inline T mach_residual(const T& M, const T& k, double area_ratio) {
+  return gas::area_ratio(M, k) - area_ratio;
+}
+}  // namespace chamber
 
 template <class T, class X>
 T EngineModel::chamber_value(const Eq& q, const X& x, const Context& c) const {
@@ -16,7 +52,7 @@ T EngineModel::chamber_value(const Eq& q, const X& x, const Context& c) const {
       int src = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in;
       return ch.spec->delay_s > 0 ? T(c.delayed[ch.delay_slot[q.aux]]) : U(src);
     }
-    case EqKind::ChIn: { const Chamber& ch = ch_[q.comp]; return U(ch.m_ox_del) + U(ch.m_fu_del); }
+    case EqKind::ChIn: { const Chamber& ch = ch_[q.comp]; return chamber::inflow(U(ch.m_ox_del), U(ch.m_fu_del)); }
     case EqKind::ChOF: {
       const Chamber& ch = ch_[q.comp];
       const double eps = 1e-6 * ch.spec->design_flow_kg_s;
@@ -25,25 +61,24 @@ T EngineModel::chamber_value(const Eq& q, const X& x, const Context& c) const {
     }
     case EqKind::ChProp: {  // table lookup at (p, O/F) times the input's correction factors
       const Chamber& ch = ch_[q.comp];
-      return ch.corr[q.aux] * table_.lookup(q.aux, x.y(ch.p_state), U(ch.of));
+      return chamber::property(ch.corr[q.aux], T(table_.lookup(q.aux, x.y(ch.p_state), U(ch.of))));
     }
     case EqKind::ChGammaFn: return gas::Gamma(U(ch_[q.comp].k));
     case EqKind::ChOut: {  // Eq. 16; an unlit chamber passes what enters it
       const Chamber& ch = ch_[q.comp];
-      return md.lit[q.comp] ? T(x.y(ch.p_state) * ch.spec->throat_area_m2 / U(ch.cstar)) : U(ch.m_in);
+      return chamber::outflow<T>(md.lit[q.comp], x.y(ch.p_state), ch.spec->throat_area_m2, U(ch.cstar), U(ch.m_in));
     }
     case EqKind::ChGasMass: {  // Eq. 17 with V = L* A_t (Eq. 19)
       const Chamber& ch = ch_[q.comp];
-      return x.y(ch.p_state) * ch.Vc / (U(ch.R) * U(ch.T));
+      return chamber::gas_mass<T>(x.y(ch.p_state), ch.Vc, U(ch.R), U(ch.T));
     }
     case EqKind::ChMassRate: {  // Eq. 15
       const Chamber& ch = ch_[q.comp];
-      return md.lit[q.comp] ? T(U(ch.m_in) - U(ch.m_out)) : T(0.0);
+      return chamber::mass_rate<T>(md.lit[q.comp], U(ch.m_in), U(ch.m_out));
     }
     case EqKind::ChPRate: {  // Eq. 22 solved for dP/dt (with Eq. 15 this is Eq. 23)
       const Chamber& ch = ch_[q.comp];
-      T g = U(ch.Gam) * U(ch.cstar);
-      return g * g / (ch.spec->Lstar_m * ch.spec->throat_area_m2) * U(ch.mrate);
+      return chamber::pressure_rate(U(ch.Gam), U(ch.cstar), ch.spec->Lstar_m * ch.spec->throat_area_m2, U(ch.mrate));
     }
     case EqKind::ChPe: {
       const Chamber& ch = ch_[q.comp];
@@ -67,6 +102,14 @@ T EngineModel::chamber_value(const Eq& q, const X& x, const Context& c) const {
     default:
       return T(0.0);
   }
+}
+
+// The nozzle's area-Mach relation (residual form, before the equation's 1/scale): implicit in
+// M, so no closed form; the nested back end iterates it.
+template <class T, class X>
+T EngineModel::chamber_law(const Eq& q, const X& x, const Context&) const {
+  const Chamber& ch = ch_[q.comp];
+  return chamber::mach_residual(T(x.u(ch.Me)), T(x.u(ch.k)), ch.spec->area_ratio);
 }
 
 }  // namespace lpesim::model

@@ -24,10 +24,15 @@ T adiabatic_work(const T& k, const T& R, const T& Tgas, const T& p, double p_exi
 
 // C2 = sqrt(2 W) (nomenclature), kept finite and differentiable at W = 0 (1 m/s floor; the
 // floor's smooth_max is `width` J/kg wide).
+// Its square, C2^2 = 2 W + 1 m^2/s^2 (the turbine stage's residual is C^2 minus this).
 template <class T>
-T spouting_velocity(const T& W, double width = 1.0) {
+[[gnu::always_inline]] inline T spouting_velocity_squared(const T& W, double width = 1.0) {
+  return 2.0 * smooth_max(W, 0.0, width) + 1.0;
+}
+template <class T>
+[[gnu::always_inline]] inline T spouting_velocity(const T& W, double width = 1.0) {
   using std::sqrt;
-  return sqrt(2.0 * smooth_max(W, 0.0, width) + 1.0);
+  return sqrt(spouting_velocity_squared(W, width));
 }
 
 // Eq. 12 generalised: eta = c0 + c1 (u/C) + c2 (u/C)^2, not below zero (smooth floor).

@@ -4,6 +4,7 @@
 
 #include "model/engine_input.hpp"
 #include "model/engine_model.hpp"
+#include "model/plain_x.hpp"
 
 namespace lpesim::model {
 
@@ -38,6 +39,24 @@ void EngineModel::add_node_equation(int ni) {
   eqs_.push_back(q);
   eq_names_.push_back(n.name + ": mass balance (dry: downstream pressure)");
   n.eq = nn.eq = static_cast<int>(eqs_.size()) - 1;
+}
+
+}  // namespace lpesim::model
+
+namespace lpesim::model {
+
+// The balance is linear in each flow (and, dry, in the pressure): one Newton step on it is exact.
+bool EngineModel::solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const {
+  const Eq& q = eqs_[i];
+  const Node& n = nd_[q.comp];
+  auto linear = [&](double coef) {  // r = (... + coef * x_var) / scale
+    x[var] -= residual<double>(q, PlainX{x, y}, c) * q.scale / coef;
+    return true;
+  };
+  if (!(*c.mode).wet[q.comp]) return var == n.p_var ? linear(el_[n.in_elem].m_s / n.p_s) : false;
+  if (var == el_[n.in_elem].m_out) return linear(1.0);
+  for (int o : n.out_elems) if (var == el_[o].m_in) return linear(-1.0);
+  return false;
 }
 
 }  // namespace lpesim::model

@@ -12,14 +12,24 @@ namespace lpesim::model::orifice {
 
 // Flow term m (|m| + m_t); the residual is 2 rho a^2 dp - flow_term.
 template <class T>
-T flow_term(const T& m, double m_t) { return m * (abs_of(m) + m_t); }
+[[gnu::always_inline]] inline T flow_term(const T& m, double m_t) { return m * (abs_of(m) + m_t); }
 
-inline double dp_from_flow(double m, double a, double rho, double m_t) {
+// Eq. 26 as the model's residual (before its 1/scale): 2 rho a^2 dp - m (|m| + m_t), zero on
+// the law; written in dp so that a closed valve (a = 0) leaves it finite.
+template <class T>
+[[gnu::always_inline]] inline T residual(const T& m, const T& dp, const T& a, double rho, double m_t) {
+  return 2.0 * rho * a * a * dp - flow_term(m, m_t);
+}
+// With no liquid at its inlet nothing flows: m (m_s + m_t) = 0, scaled like the law.
+template <class T>
+[[gnu::always_inline]] inline T closed_residual(const T& m, double m_s, double m_t) { return m * (m_s + m_t); }
+
+[[gnu::always_inline]] inline double dp_from_flow(double m, double a, double rho, double m_t) {
   return m * (std::abs(m) + m_t) / (2.0 * rho * a * a);
 }
 
 // The exact inverse of dp_from_flow: solves m (|m| + m_t) = 2 rho a^2 dp for m.
-inline double flow_from_dp(double dp, double a, double rho, double m_t) {
+[[gnu::always_inline]] inline double flow_from_dp(double dp, double a, double rho, double m_t) {
   double c = 2.0 * rho * a * a * std::abs(dp);
   double m = 2.0 * c / (m_t + std::sqrt(m_t * m_t + 4.0 * c));  // cancellation-free root
   return dp >= 0 ? m : -m;

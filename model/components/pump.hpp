@@ -23,7 +23,38 @@ inline double b2_tan_beta2(double q_p, double H_p, double Q_p, double w_p, doubl
 
 // Eq. 1 (times g): H = a + b Q - c Q^2.
 template <class T>
-T head(const T& a, const T& b, double C, const T& Q) { return a + b * Q - C * Q * Q; }
+[[gnu::always_inline]] inline T head(const T& a, const T& b, double C, const T& Q) { return a + b * Q - C * Q * Q; }
+
+// Eqs. 2 and 5: a = A w^2, b = B w.
+template <class T>
+[[gnu::always_inline]] inline T coef_a(double A, const T& w) { return A * w * w; }
+template <class T>
+[[gnu::always_inline]] inline T coef_b(double B, const T& w) { return B * w; }
+
+// Volume flow Q = m / rho, and its inverse.
+template <class T>
+[[gnu::always_inline]] inline T volume_flow(const T& m, double rho) { return m / rho; }
+[[gnu::always_inline]] inline double mass_flow(double Q, double rho) { return Q * rho; }
+
+// The pressure rise of a head H (J/kg): dp = rho H, and its inverse.
+template <class T>
+[[gnu::always_inline]] inline T rise(double rho, const T& H) { return rho * H; }
+[[gnu::always_inline]] inline double head_of_rise(double dp, double rho) { return dp / rho; }
+// With no liquid at its inlet nothing flows through the pump: m (dp_s / m_s) = 0.
+template <class T>
+[[gnu::always_inline]] inline T closed_rise_residual(const T& m, double dp_s_over_m_s) { return m * dp_s_over_m_s; }
+
+// Hydraulic power P_hyd = m H.
+template <class T>
+[[gnu::always_inline]] inline T hydraulic_power(const T& m, const T& H) { return m * H; }
+
+// Shaft power: P_hyd / eta while the pump works the liquid; a pump driven by the liquid
+// (negative head at low speed) returns only eta of it. The two branches are joined C1
+// (smooth_max + smooth_min of the same argument add up to it exactly) over `width` W.
+template <class T>
+[[gnu::always_inline]] inline T shaft_power(const T& ph, const T& eta, double width) {
+  return smooth_max(ph, 0.0, width) / eta + smooth_min(ph, 0.0, width) * eta;
+}
 
 // Efficiency, a parabola in the flow coefficient phi = Q/w peaking at the design point,
 // floored so that the torque of Eq. 13 stays finite at shut-off.

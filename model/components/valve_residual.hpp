@@ -5,6 +5,12 @@
 
 namespace lpesim::model {
 
+namespace valve {
+// The effective area Cd*A: the full area times the opening.
+template <class T>
+[[gnu::always_inline]] inline T area(double a_full, const T& opening) { return a_full * opening; }
+}  // namespace valve
+
 template <class T, class X>
 T EngineModel::valve_value(const Eq& q, const X& x, const Context& c) const {
   auto U = [&](int i) -> T { return x.u(i); };
@@ -17,7 +23,7 @@ T EngineModel::valve_value(const Eq& q, const X& x, const Context& c) const {
       }
       return T(e.spec->opening.at(c.t));
     }
-    case EqKind::ValveArea: { const Elem& e = el_[q.comp]; return e.a_fixed * U(e.opening); }
+    case EqKind::ValveArea: { const Elem& e = el_[q.comp]; return valve::area(e.a_fixed, U(e.opening)); }
     default:
       return T(0.0);
   }

@@ -1,0 +1,132 @@
+#pragma once
+// The model's private parts (included by engine_residual.hpp, after EngineModel): the equation
+// kinds, the prepared-op kinds, and what the model keeps of each element, node, chamber and
+// turbine stage. Nothing outside model/ reads these; engine_model.hpp only names them.
+//
+// Adding a component kind: its EqKinds here (and its fields in Elem, or a struct of its own),
+// its formulas and closed forms in components/<kind>_residual.hpp, its unknowns, states and
+// equations in components/<kind>.cpp, and one line in each dispatch (EngineModel::build,
+// defined_value / residual in engine_residual.hpp, solve_closed_form in engine_model.cpp).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "model/engine_spec.hpp"
+
+namespace lpesim::model {
+
+enum class EqKind : uint8_t {
+  DpDef, Orifice, PumpRise, Outflow, FillRate, NodeBalance, ValveOpening, ValveArea,
+  PumpQ, PumpA, PumpB, PumpHead, PumpEta, PumpPhyd, PumpPower, PumpTorque,
+  StabFp, StabFs, StabFd, StabXRate, StabVRate,
+  Delayed, ChIn, ChOF, ChProp, ChGammaFn, ChOut, ChGasMass, ChMassRate, ChPRate,
+  ChMach, ChPe, ChCf, ChThrust, ChIsp,
+  TurbU, StWork, StSpout, StRatio, StEta, StPower, StTorque, StarterFlow, StarterP,
+  TurbPower, ShaftNet, ShaftRate, EngOF, EngIsp,
+};
+
+// What a PreparedOp computes (prepared_ops.cpp). Every kind calls one law of its component's
+// header (components/<kind>_residual.hpp) on the operands it names, the same function the
+// templated residual and the closed-form solve call: the op holds indices and constants only.
+enum class OpKind : uint8_t {
+  General = 0,  // anything else: EngineModel::solve_for (a value-initialised op is General)
+  // Line, orifice (line_residual.hpp):
+  Linear,       // DpDef: x[out] = line::linear_form(A, sign, B); A, B an unknown, a state or a constant
+  LinearUU,     // Linear with A = x[a], B = x[b] (most drops and pressures)
+  OrificeDp,    // active: orifice::dp_from_flow(m = x[a], area x[b] (b >= 0) or k[0]); else none
+  OrificeFlow,  // active: orifice::flow_from_dp(dp = x[a], area as above); else none
+  Outflow,      // line::outflow(filled, x[a])
+  FillRate,     // line::fill_rate(active && !filled, x[a], k[0] = rho V)
+  // Node (node_residual.hpp):
+  SeriesNode,   // wet: x[out] = x[a] (one inflow, one outflow); dry: the general form
+  // Valve (valve_residual.hpp):
+  ValveArea,    // valve::area(k[0] = a_fixed, x[a])
+  // Pump (pump_residual.hpp):
+  PumpRiseDp,   // active: pump::rise(k[0] = rho, x[a] = H); else none
+  PumpRiseHead, // active: pump::head_of_rise(x[a] = dp, k[0]); else none
+  PumpVolume,   // pump::volume_flow(x[a] = m, k[0] = rho)
+  PumpMass,     // pump::mass_flow(x[a] = Q, k[0] = rho)
+  PumpHead,     // pump::head(x[a], x[b], k[0] = C, x[c])
+  PumpA,        // pump::coef_a(k[0], y[a])
+  PumpB,        // pump::coef_b(k[0], y[a])
+  PumpPhyd,     // pump::hydraulic_power(x[a], x[b])
+  // Shaft (shaft_residual.hpp):
+  Torque,       // shaft::torque(x[a], shaft::speed_in_torque(y[b], k[0], k[1]))  (pumps, stages)
+  ShaftRate,    // shaft::acceleration(x[a], k[0])
+  // Chamber (chamber_residual.hpp):
+  DelayedPast,  // x[out] = c.delayed[a]
+  Copy,         // x[out] = x[a]  (undelayed injector flow)
+  ChIn,         // chamber::inflow(x[a], x[b])
+  ChProp,       // chamber::property(k[0], table column c at (y[a], x[b]))
+  ChOut,        // chamber::outflow(lit, y[a], k[0], x[b], x[c])
+  ChGasMass,    // chamber::gas_mass(y[a], k[0], x[b], x[c])
+  ChMassRate,   // chamber::mass_rate(lit, x[a], x[b])
+  ChPRate,      // chamber::pressure_rate(x[a], x[b], k[0], x[c])
+  // Turbine (turbine_residual.hpp):
+  TurbU,        // turbine::blade_speed(k[0] = D/2, y[a])
+  StPower,      // turbine::stage_power(x[a], x[b], x[c])
+  Spout,        // gas::spouting_velocity(x[a], k[0])
+  Ratio,        // turbine::velocity_ratio(x[a], x[b]); none if x[b] = 0
+  Defined,      // x[out] = defined_value of the equation
+  // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
+  ROrifice,     // orifice::residual(x[a], x[b], area x[c] or k[2], k[0], k[1]); closed: orifice::closed_residual
+  RNodeWet,     // wet: node::net_inflow of x[a] less x[b], x[c] (node::drain), c < 0 for one outflow; dry: the general form
+  RSpout,       // turbine::spout_residual(x[a], x[b], k[0])
+  RRatio,       // turbine::ratio_residual(x[a], x[b], x[c])
+  KindCount
+};
+
+// A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
+struct PRef {
+  int var = -1, state = -1;
+  double value = 0;
+};
+
+struct EngineModel::Elem {
+  const ElementSpec* spec;
+  double rho = 0, m_t = 0, m_s = 1, dp_s = 1, a_fixed = 0;
+  double power_width = 0;  // pumps: 1e-3 of the design hydraulic power (PumpPower's smooth join)
+  bool pump_rise = false;  // the drop is a rise: p_out - p_in
+  int node_from = -1, node_to = -1;
+  PRef p_in, p_out;
+  PRef dp_ref;             // the drop as a PRef (var = dp), for drop_form
+  int m_in = -1, m_out = -1, dp = -1, opening = -1, area = -1;
+  int Q = -1, H = -1, acoef = -1, bcoef = -1, eta = -1, phyd = -1, power = -1, torque = -1;
+  int Fp = -1, Fs = -1, Fd = -1, x_state = -1, v_state = -1, xrate = -1, vrate = -1, meter_dp = -1;
+  int fill_state = -1, fill_rate = -1;
+};
+
+struct EngineModel::Node {
+  std::string name;
+  int tank = -1, chamber = -1;
+  int p_var = -1, eq = -1, in_elem = -1;
+  std::vector<int> out_elems;
+  std::vector<int> term_states;  // chamber pressure states downstream (dry-node pressure)
+  double p_s = 1;
+};
+
+struct EngineModel::Chamber {
+  const ChamberSpec* spec;
+  int p_state = -1, ox_inj = -1, fu_inj = -1;  // injectors of the oxidizer and the fuel (roles)
+  int delay_slot[2] = {-1, -1};                 // their delay_sources() entries
+  int m_ox_del, m_fu_del, m_in, of, T, cstar, k, R, Gam, m_out, m_gas, mrate, prate;
+  int Me = -1, pe = -1, Cf = -1, F = -1, Isp = -1;
+  double Vc = 0;
+  double corr[4] = {1, 1, 1, 1};  // the input's factors on the table's T, c*, k, R
+};
+
+struct EngineModel::Stage {
+  int chamber = -1;  // gas generator index, or -1 for the starter
+  int W, C, ratio, eta, power, torque;
+};
+
+// What one pass over prepared ops reads of the mode, and its last run of table lookups.
+struct EngineModel::OpScratch {
+  const uint8_t *active, *filled, *wet, *lit;
+  double props[4];
+  bool have_props = false;
+  explicit OpScratch(const Mode& m)
+      : active(m.active.data()), filled(m.filled.data()), wet(m.wet.data()), lit(m.lit.data()) {}
+};
+
+}  // namespace lpesim::model
