@@ -30,6 +30,8 @@ struct Variable {
 enum class EqKind : uint8_t;
 // The kind of a prepared op (model/components/parts.hpp).
 enum class OpKind : uint8_t;
+// OpKind::General (parts.hpp checks it): no closed form prepared; a default PreparedOp's kind.
+inline constexpr OpKind kOpGeneral = static_cast<OpKind>(31);
 // A pressure that is an unknown, a state or a constant (model/components/parts.hpp).
 struct PRef;
 
@@ -72,7 +74,7 @@ struct Mode {
 // whose form depends on the mode read the mode's flag for their component at run time (a plan
 // may outlive a mode in tests).
 struct PreparedOp {
-  OpKind kind{};  // General: no closed form prepared (EngineModel::solve_for)
+  OpKind kind = kOpGeneral;  // no closed form prepared (EngineModel::solve_for)
   // Linear: 0 unknown, 1 state, 2 constant (in ka / kb). ChProp: 1 the first of a chamber's
   // run of lookups (it interpolates every column at once), 2 a later one of that run.
   uint8_t a_src = 0, b_src = 0;

@@ -296,14 +296,16 @@ template <OpKind K>
   for (; k < n; ++k) {
     const PreparedOp& o = ops[k];
     double v;
-    bool done = false;
+    // Each case stores its own value (one jump back to the loop per op, not two).
     switch (o.kind) {
-#define LPESIM_CASE(K) case OpKind::K: done = op_value<OpKind::K>(o, x, y, c, s, v); break;
+#define LPESIM_CASE(K)                                                        \
+  case OpKind::K:                                                             \
+    if (op_value<OpKind::K>(o, x, y, c, s, v)) { x[o.out] = v; continue; }   \
+    break;
       LPESIM_ASSIGN_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
       default: break;
     }
-    if (done) { x[o.out] = v; continue; }
     // The mode asks for a form the op does not hold (or it holds none): the unprepared path.
     if (!solve_for(o.eq, o.out, x, y, c)) return k;
   }

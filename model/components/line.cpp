@@ -1,7 +1,8 @@
 // A line, orifice or injector (and the liquid part of every element): its flows, its pressure
 // drop, and, with a volume, its fill fraction. Equations: the orifice law (Eqs. 24-26 with the
 // laminar floor, components/orifice.hpp), the drop's definition, the outflow rule while it
-// fills (assumption 18) and the fill rate (Eq. 27). The residuals are engine_residual.hpp's.
+// fills (assumption 18) and the fill rate (Eq. 27). Their formulas and closed forms are
+// line_residual.hpp's (the orifice law's, orifice.hpp's).
 #include <cmath>
 
 #include "model/engine_model.hpp"

@@ -3,10 +3,22 @@
 // kinds, the prepared-op kinds, and what the model keeps of each element, node, chamber and
 // turbine stage. Nothing outside model/ reads these; engine_model.hpp only names them.
 //
-// Adding a component kind: its EqKinds here (and its fields in Elem, or a struct of its own),
-// its formulas and closed forms in components/<kind>_residual.hpp, its unknowns, states and
-// equations in components/<kind>.cpp, and one line in each dispatch (EngineModel::build,
-// defined_value / residual in engine_residual.hpp, solve_closed_form in engine_model.cpp).
+// Adding a component kind K (a regulator, say):
+//   1. here: its EqKinds (and its fields in Elem, or a struct of its own next to Elem's);
+//   2. components/K_residual.hpp: its laws as [[gnu::always_inline]] functions templated on the
+//      scalar (namespace K), then EngineModel::K_value<T> (the definitions U(v[0]) = f, calling
+//      them), and, for laws that define no unknown, K_law<T> and their closed forms K_solve;
+//      included by engine_residual.hpp;
+//   3. components/K.cpp (listed in model/CMakeLists.txt): add_K_unknowns / add_K_equations
+//      (add_var, add_state, add_eq with the unknowns and states each equation reads: its
+//      sparsity), declared next to the others in EngineModel's private section;
+//   4. one line in each dispatch: EngineModel::build (engine_model.cpp) calls add_K_*;
+//      defined_value (and residual, for K_law) in engine_residual.hpp; solve_closed_form
+//      (engine_model.cpp), for K_solve.
+// Nothing more is needed: a definition without an OpKind of its own runs as a Defined op
+// (defined_value itself), a law without one falls back to the templated residual. An OpKind
+// (below, prepared_ops.cpp's prepare and op_value) is only for a law hot enough to skip the
+// lookups, and it calls the same law function with the indices and constants it resolved.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -29,7 +41,6 @@ enum class EqKind : uint8_t {
 // header (components/<kind>_residual.hpp) on the operands it names, the same function the
 // templated residual and the closed-form solve call: the op holds indices and constants only.
 enum class OpKind : uint8_t {
-  General = 0,  // anything else: EngineModel::solve_for (a value-initialised op is General)
   // Line, orifice (line_residual.hpp):
   Linear,       // DpDef: x[out] = line::linear_form(A, sign, B); A, B an unknown, a state or a constant
   LinearUU,     // Linear with A = x[a], B = x[b] (most drops and pressures)
@@ -68,6 +79,7 @@ enum class OpKind : uint8_t {
   Spout,        // gas::spouting_velocity(x[a], k[0])
   Ratio,        // turbine::velocity_ratio(x[a], x[b]); none if x[b] = 0
   Defined,      // x[out] = defined_value of the equation
+  General,      // anything else: EngineModel::solve_for (a default PreparedOp's kind, kOpGeneral)
   // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
   ROrifice,     // orifice::residual(x[a], x[b], area x[c] or k[2], k[0], k[1]); closed: orifice::closed_residual
   RNodeWet,     // wet: node::net_inflow of x[a] less x[b], x[c] (node::drain), c < 0 for one outflow; dry: the general form
@@ -75,6 +87,9 @@ enum class OpKind : uint8_t {
   RRatio,       // turbine::ratio_residual(x[a], x[b], x[c])
   KindCount
 };
+// After every assigning kind, so that the dispatch of solve_prepared sends it to its default
+// by the range check, without an entry in its jump table.
+static_assert(OpKind::General == kOpGeneral, "engine_model.hpp's kOpGeneral must be OpKind::General");
 
 // A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
 struct PRef {
