@@ -16,8 +16,13 @@ EngineDae::EngineDae(const model::EngineModel& m, History& h, double t_end, bool
       nested_reinit_(nested_reinit) {
   for (auto& s : m.states()) scales_.push_back(s.scale);
   for (auto& v : m.unknowns()) scales_.push_back(v.scale);
+  // [controller]: the sample at t0, then IDA stops at every later one (a time event whose
+  // reset, Hybrid::sample, on_event applies).
+  hybrid_.sample(t0, y0_.data());
   for (double b : m.breakpoints())
     if (b > t0 && b < t_end) breakpoints_.push_back(b);
+  for (double b : hybrid_.sample_times(y0_.data(), t0, t_end)) breakpoints_.push_back(b);
+  std::sort(breakpoints_.begin(), breakpoints_.end());
   // Pattern over w = [y; x]: state rows touch y_k (through y') and their rate unknown;
   // algebraic rows touch the states and unknowns of their equation.
   const auto& sx = sys_.sparsity();
@@ -93,6 +98,7 @@ void EngineDae::events(double t, const double* w, double* g) { hybrid_.guards(w,
 void EngineDae::on_event(double t, double* w) {
   double* x = w + ns_;
   const model::Mode before = mode_;
+  hybrid_.sample(t, w);  // [controller]: a sample instant (a breakpoint); IDACalcIC follows
   // The resets of the guards that crossed, then the unknowns of the new mode; these move the
   // diaphragm forces, so a stop may have to be released (or taken) at once: were it left held
   // with its force already reversed, its release guard would start negative and never cross.

@@ -117,6 +117,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       if (k > 0) ++s.mode_changes;
       last_mode_change = k;  // nested re-plans by itself: the system's structure changed
     }
+    hybrid.sample(t, y.data());  // [controller]: a sample due at the step's start (model/hybrid.hpp)
     sys.set_step(y.data(), t, &mode, delays.values_at(t));
     if (quadratic && k >= last_mode_change + 3) {  // through the last three solutions
       for (size_t i = 0; i < x.size(); ++i) {
@@ -172,16 +173,22 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
       // (The guards at the start only where one is down at the end: most steps cross none.)
       hybrid.guards(y.data(), x.data(), mode, g1.data());
       double theta = 1.0;
-      if (*std::min_element(g1.begin(), g1.end()) <= 0) {
+      if (!g1.empty() && *std::min_element(g1.begin(), g1.end()) <= 0) {
         hybrid.guards(y_old.data(), x.data(), mode, g0.data());
         for (size_t j = 0; j < g0.size(); ++j)
           if (g0[j] > 0 && g1[j] <= 0) theta = std::min(theta, g0[j] / (g0[j] - g1[j]));
       }
+      // A [controller] sample strictly inside the step splits it there too (one at its end or
+      // start is taken at the start of a step). A guard crossing first takes the split; the
+      // sample then waits for the next step's start (late by less than dt).
+      const double t_sample = hybrid.next_sample(y_old.data());
+      if (t_sample > t + 1e-9 && t_sample < t + cfg.dt_s - 1e-9) theta = std::min(theta, (t_sample - t) / cfg.dt_s);
       if (theta < 1.0) {
         for (int j = 0; j < ns; ++j) y[j] = y_old[j] + theta * cfg.dt_s * x[rate[j]];
         const double te = t + theta * cfg.dt_s;
         m.apply_limits(y.data(), limited.data());
         const bool full = m.update_mode(y.data(), mode);  // the fill may land exactly on 1
+        hybrid.sample(te, y.data());  // [controller], if the split is at its sample instant
         if (hybrid.reset(y.data(), x.data(), mode) || full) ++s.mode_changes;
         sys.set_step(y.data(), te, &mode, delays.values_at(te));
         int event_resets = 0;

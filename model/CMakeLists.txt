@@ -7,6 +7,7 @@ add_library(lpesim_model STATIC
   engine_model.cpp
   prepared_ops.cpp
   hybrid.cpp
+  controller.cpp
   engine_loader.cpp
   components/line.cpp
   components/valve.cpp

@@ -83,6 +83,56 @@ void read_turbopump(const Reader& rd, const toml::table& root, EngineSpec& s) {
   s.shaft.min_speed_in_torque_rad_s = rd.num(tp, "turbopump", "min_speed_in_torque_rad_s", 10.0, 1e-6);
 }
 
+// [controller] (model/controller.hpp): after the elements and chambers, which it names.
+void read_controller(const Reader& rd, const toml::table& root, EngineSpec& s) {
+  const toml::node* node = root.get("controller");
+  if (!node) return;
+  const toml::table& t = rd.table(root, "", "controller", true);
+  const std::string p = "controller";
+  rd.only(t, p, {"name", "element", "chamber", "kp_1_Pa", "ki_1_Pa_s", "sample_s", "sensor_tau_s", "actuator_tau_s",
+                 "rate_limit_1_s", "u_min", "u_max", "start_s", "setpoint"});
+  ControllerSpec& c = s.controller;
+  c.enabled = true;
+  c.line = static_cast<int>(t.source().begin.line);
+  const std::string def_name = "controller";
+  c.name = rd.str(t, p, "name", &def_name);
+  c.element = rd.str(t, p, "element");
+  c.chamber = rd.str(t, p, "chamber");
+  const ElementSpec* el = nullptr;
+  for (auto& e : s.elements) if (e.name == c.element) el = &e;
+  if (!el) rd.fail(t.get("element"), p + ".element", "no element named '" + c.element + "'");
+  if (el->type != ElementType::Valve)
+    rd.fail(t.get("element"), p + ".element", "element '" + c.element + "' is not a valve (the controller sets a valve's opening)");
+  bool chamber = false;
+  for (auto& ch : s.chambers) chamber = chamber || ch.name == c.chamber;
+  if (!chamber) rd.fail(t.get("chamber"), p + ".chamber", "no chamber named '" + c.chamber + "'");
+  c.kp_1_Pa = rd.req(t, p, "kp_1_Pa", 0.0, 1e-3);
+  c.ki_1_Pa_s = rd.req(t, p, "ki_1_Pa_s", 0.0, 1e-2);
+  c.sample_s = rd.num(t, p, "sample_s", 5e-3, 1e-6, 1.0);
+  c.sensor_tau_s = rd.num(t, p, "sensor_tau_s", 5e-3, 1e-6, 10.0);
+  c.actuator_tau_s = rd.num(t, p, "actuator_tau_s", 20e-3, 1e-6, 10.0);
+  c.rate_limit_1_s = rd.num(t, p, "rate_limit_1_s", 2.0, 1e-6, 1e6);
+  c.u_min = rd.num(t, p, "u_min", 0.05, 0.0, 1.0);
+  c.u_max = rd.num(t, p, "u_max", 1.0, 0.0, 1.0);
+  if (c.u_min >= c.u_max) rd.fail(t.get("u_max") ? t.get("u_max") : &t, p + ".u_max", "must be greater than u_min");
+  c.start_s = rd.num(t, p, "start_s", 0.0, 0.0);
+  // The setpoint: pressures, not openings, so not TomlReader::schedule (which bounds to [0, 1]).
+  const toml::node* sp = t.get("setpoint");
+  if (!sp) rd.fail(&t, p + ".setpoint", "required schedule [[t_s, p_Pa], ...] is missing");
+  const toml::array* a = sp->as_array();
+  if (!a || a->empty()) rd.fail(sp, p + ".setpoint", "expected a non-empty array of [t_s, p_Pa] pairs");
+  for (auto& e : *a) {
+    const toml::array* pr = e.as_array();
+    if (!pr || pr->size() != 2 || !pr->get(0)->value<double>() || !pr->get(1)->value<double>())
+      rd.fail(&e, p + ".setpoint", "each point must be [t_s, p_Pa]");
+    const double tt = *pr->get(0)->value<double>(), v = *pr->get(1)->value<double>();
+    if (!c.setpoint.points.empty() && tt < c.setpoint.points.back().first)
+      rd.fail(&e, p + ".setpoint", "times must not decrease");
+    if (!(v > 0.0) || !std::isfinite(v)) rd.fail(&e, p + ".setpoint", "a pressure setpoint must be > 0 Pa");
+    c.setpoint.points.push_back({tt, v});
+  }
+}
+
 }  // namespace
 
 EngineSpec read_engine_file(const std::string& path) {
@@ -99,7 +149,7 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
   EngineSpec s;
   s.source_path = path;
   rd.only(root, "", {"engine", "simulation", "propellants", "tank", "element", "chamber", "turbine", "starter",
-                     "turbopump", "design", "solver"});
+                     "turbopump", "design", "solver", "controller"});
 
   const toml::table& en = rd.table(root, "", "engine", true);
   rd.only(en, "engine", {"name", "combustion_table", "ambient_pressure_Pa", "gravity_m_s2", "laminar_transition_fraction",
@@ -311,6 +361,8 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
     }
   }
 
+  read_controller(rd, root, s);
+
   // Cross-references: every design key and every metering reference must name something.
   std::set<std::string> elem_names;
   for (auto& e : s.elements) elem_names.insert(e.name);
@@ -408,6 +460,16 @@ std::string echo_engine(const EngineSpec& s) {
   root.insert("design", toml::table{{"node_pressure_Pa", num_table(s.design_node_pressure)},
                                     {"chamber_pressure_Pa", num_table(s.design_chamber_pressure)},
                                     {"injector_flow_kg_s", num_table(s.design_injector_flow)}});
+  if (s.controller.enabled) {
+    const ControllerSpec& c = s.controller;
+    toml::array sp;
+    for (auto& [t, v] : c.setpoint.points) sp.push_back(toml::array{t, v});
+    root.insert("controller", toml::table{{"name", c.name}, {"element", c.element}, {"chamber", c.chamber},
+                                          {"kp_1_Pa", c.kp_1_Pa}, {"ki_1_Pa_s", c.ki_1_Pa_s}, {"sample_s", c.sample_s},
+                                          {"sensor_tau_s", c.sensor_tau_s}, {"actuator_tau_s", c.actuator_tau_s},
+                                          {"rate_limit_1_s", c.rate_limit_1_s}, {"u_min", c.u_min},
+                                          {"u_max", c.u_max}, {"start_s", c.start_s}, {"setpoint", sp}});
+  }
   if (!s.solver_options.empty()) {
     toml::table so;
     for (auto& [name, kv] : s.solver_options) {

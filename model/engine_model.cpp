@@ -106,6 +106,7 @@ void EngineModel::build() {
   ch_.resize(s.chambers.size());
   for (size_t i = 0; i < s.chambers.size(); ++i) add_chamber_state(static_cast<int>(i));
   for (auto& n : nd_) if (n.chamber >= 0) n.p_s = ch_[n.chamber].spec->design_pressure_Pa;
+  add_controller_states();  // [controller], if the file has one
   std::function<void(int, std::vector<int>&)> downstream = [&](int ni, std::vector<int>& out) {
     if (nd_[ni].chamber >= 0) {
       int st = ch_[nd_[ni].chamber].p_state;
@@ -161,6 +162,7 @@ void EngineModel::build() {
 
   // ---- chambers ----
   for (size_t ci = 0; ci < ch_.size(); ++ci) add_chamber(static_cast<int>(ci));
+  add_controller_equations();  // [controller]
 
   if (s.turbopump) build_turbopump();
 
@@ -341,6 +343,7 @@ std::vector<double> EngineModel::initial_states() const {
   for (auto& c : ch_) y[c.p_state] = spec_.p_amb_Pa;
   for (auto& e : el_)
     if (e.x_state >= 0) y[e.x_state] = e.spec->stabilizer.stroke_m;  // spring holds it open at rest
+  controller_initial(y.data(), false);  // [controller]
   return y;
 }
 
@@ -395,6 +398,7 @@ std::vector<double> EngineModel::design_states() const {
     y[e.x_state] = e.spec->stabilizer.design_opening * e.spec->stabilizer.stroke_m;
     y[e.v_state] = 0.0;
   }
+  controller_initial(y.data(), true);  // [controller]
   return y;
 }
 
@@ -560,6 +564,10 @@ std::vector<EngineModel::HistoryColumn> EngineModel::history_columns() const {
   for (auto& c : ch_) {
     h.push_back({"T_" + c.spec->name + "_K", c.T, -1});
     h.push_back({"of_" + c.spec->name, c.of, -1});
+  }
+  if (ctrl_.elem >= 0) {  // [controller]: the held setpoint and the driven valve's opening
+    h.push_back({"p_" + ch_[ctrl_.chamber].spec->name + "_setpoint_Pa", -1, ctrl_.setpoint});
+    h.push_back({el_[ctrl_.elem].spec->name + "_opening", el_[ctrl_.elem].opening, -1});
   }
   for (size_t k = 0; k < states_.size(); ++k) {
     if (static_cast<int>(k) == w_state_) continue;

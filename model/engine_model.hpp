@@ -34,6 +34,8 @@ enum class EqKind : uint8_t {
   ChMach, ChPe, ChCf, ChThrust, ChIsp,
   TurbU, StWork, StSpout, StRatio, StEta, StPower, StTorque, StarterFlow, StarterP,
   TurbPower, ShaftNet, ShaftRate, EngOF, EngIsp,
+  // [controller] (model/controller.cpp, components/controller_residual.hpp)
+  CtrlSensorRate, CtrlActRate, CtrlHold,
 };
 
 constexpr int kMaxEqVars = 10, kMaxEqStates = 4;
@@ -283,6 +285,18 @@ class EngineModel {
   [[gnu::always_inline]] inline T shaft_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
   [[gnu::always_inline]] inline T performance_value(const Eq& q, const X& x, const Context& c) const;
+  // ---- [controller] (model/controller.cpp, components/controller_residual.hpp) ----
+  void add_controller_states();     // after the chambers' states, before the valves' equations
+  void add_controller_equations();
+  void controller_initial(double* y, bool design) const;  // its states at rest or at design
+  template <class T, class X>
+  [[gnu::always_inline]] inline T controller_value(const Eq& q, const X& x, const Context& c) const;
+  struct Ctrl {
+    int elem = -1, chamber = -1;    // the valve it drives, the chamber it measures
+    int p_meas = -1, pos = -1, integral = -1, command = -1, setpoint = -1, t_sample = -1;  // states
+  };
+  Ctrl ctrl_;
+  // ---- end [controller] ----
   template <class T, class X>
   T w_eff(const X& x) const;  // the shaft speed in the torques, bounded below
   void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare

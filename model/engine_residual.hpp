@@ -109,6 +109,8 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
       return shaft_value<T>(q, x, c);
     case EqKind::EngOF: case EqKind::EngIsp:
       return performance_value<T>(q, x, c);
+    case EqKind::CtrlSensorRate: case EqKind::CtrlActRate: case EqKind::CtrlHold:  // [controller]
+      return controller_value<T>(q, x, c);
     default:  // the kinds written out in residual define nothing
       return T(0.0);
   }
@@ -125,3 +127,4 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
 #include "model/components/starter_residual.hpp"
 #include "model/components/shaft_residual.hpp"
 #include "model/components/performance_residual.hpp"
+#include "model/components/controller_residual.hpp"

@@ -88,6 +88,23 @@ struct ShaftSpec {
   double min_speed_in_torque_rad_s = 10.0;
 };
 
+// [controller]: a digital PI controller of a chamber's pressure acting on a valve's opening
+// (model/controller.hpp has its law, its states and how its default gains were chosen).
+struct ControllerSpec {
+  bool enabled = false;
+  std::string name = "controller";
+  std::string element, chamber;      // the valve it drives, the chamber whose pressure it measures
+  double kp_1_Pa = 0, ki_1_Pa_s = 0; // opening per Pa of error; per Pa s
+  double sample_s = 5e-3;            // Ts: sampled and held (zero-order hold) at t0 + k Ts
+  double sensor_tau_s = 5e-3;        // first-order lag of the pressure transducer
+  double actuator_tau_s = 20e-3;     // first-order position lag of the valve actuator
+  double rate_limit_1_s = 2.0;       // |d opening / dt| of the actuator at most this
+  double u_min = 0.05, u_max = 1.0;  // command limits (anti-windup: integrator clamping)
+  double start_s = 0.0;              // closed loop from here; before it the valve's own schedule
+  Schedule setpoint;                 // (t_s, p_Pa), piecewise linear, held outside its points
+  int line = 0;
+};
+
 struct SimulationSpec {
   double dt_s = 1e-4, t_end_s = 5.0, output_interval_s = 1e-3;
 };
@@ -118,6 +135,7 @@ struct EngineSpec {
   StarterSpec starter;
   ShaftSpec shaft;
   SimulationSpec simulation;
+  ControllerSpec controller;
   std::map<std::string, double> design_node_pressure, design_chamber_pressure, design_injector_flow;
   // Solver options from [solver.NAME] tables, as strings.
   std::map<std::string, std::map<std::string, std::string>> solver_options;

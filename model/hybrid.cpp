@@ -1,6 +1,9 @@
 #include "model/hybrid.hpp"
 
 #include <cmath>
+#include <limits>
+
+#include "model/controller.hpp"
 
 namespace lpesim::model {
 
@@ -14,6 +17,46 @@ Hybrid::Hybrid(const EngineModel& m) : m_(m) {
                         m.find_unknown(n + ".force_spring_N"), m.find_unknown(n + ".force_pressure_N"),
                         m.find_unknown(n + ".force_damping_N"), els[e].stabilizer.stroke_m});
   }
+  const ControllerSpec& c = m.spec().controller;
+  if (c.enabled) {
+    ctl_.p_meas = m.find_state(c.name + ".p_meas_Pa");
+    ctl_.integral = m.find_state(c.name + ".integral");
+    ctl_.command = m.find_state(c.name + ".command");
+    ctl_.setpoint = m.find_state(c.name + ".setpoint_Pa");
+    ctl_.t_sample = m.find_state(c.name + ".t_sample_s");
+    ctl_.spec = &c;
+    for (auto& e : els) if (e.name == c.element) ctl_.open_loop = &e.opening;
+  }
+}
+
+double Hybrid::next_sample(const double* y) const {
+  if (!ctl_.spec) return std::numeric_limits<double>::infinity();
+  const double last = y[ctl_.t_sample];
+  return last < -1e29 ? -std::numeric_limits<double>::infinity() : last + ctl_.spec->sample_s;
+}
+
+bool Hybrid::sample(double t, double* y) const {
+  const double next = next_sample(y);
+  if (!(t >= next - kSampleTol)) return false;
+  const ControllerSpec& c = *ctl_.spec;
+  const PiSample s = pi_sample(c, t, y[ctl_.p_meas], c.setpoint.at(t), y[ctl_.integral], ctl_.open_loop->at(t));
+  y[ctl_.integral] = s.integral;
+  y[ctl_.command] = s.command;
+  y[ctl_.setpoint] = c.setpoint.at(t);
+  // On the grid t_0 + k Ts (the first sample sets t_0): no drift from where a step landed.
+  y[ctl_.t_sample] = std::isfinite(next) ? next : t;
+  return true;
+}
+
+std::vector<double> Hybrid::sample_times(const double* y, double t0, double t1) const {
+  std::vector<double> ts;
+  if (!ctl_.spec) return ts;
+  double last = y[ctl_.t_sample] < -1e29 ? t0 : y[ctl_.t_sample];
+  for (double t = last + ctl_.spec->sample_s; t < t1; t = last + ctl_.spec->sample_s) {
+    if (t > t0) ts.push_back(t);
+    last = t;
+  }
+  return ts;
 }
 
 double Hybrid::push(const DiaphragmStop& d, const double* x, int s, bool at_rest) {

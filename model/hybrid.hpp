@@ -13,6 +13,12 @@
 //                                                        held if the net force pushes into it
 //   stop release guard  pushing force (held stop)      reset none; mode: free, so it moves off
 //
+//   sample      time event at t_k = t_0 + k Ts of [controller] (model/controller.hpp): reset
+//               integral, command and setpoint by the discrete PI law, t_sample_s = t_k. These
+//               states have zero rate, so between samples they hold (the zero-order hold).
+//               The Euler loop samples at the start of each step and splits a step at a sample
+//               inside it; IDA stops at each (sample_times) and re-initialises there.
+//
 // Valve schedules and the starter's ignition and burn-out are functions of time (Schedule,
 // StarterSpec::flow_at); their corners are EngineModel::breakpoints(), where IDA stops and
 // restarts. Fixed-step Euler steps over them, as the paper does.
@@ -49,6 +55,15 @@ class Hybrid {
 
   const std::vector<DiaphragmStop>& stops() const { return stops_; }
 
+  // [controller] time events. next_sample: the next sample instant after the last one taken
+  // in y (-inf: none taken yet, due now; +inf: no controller).
+  double next_sample(const double* y) const;
+  // Takes the sample due at t, if one is (t >= next_sample(y) - 1e-9 s): sets the held states by
+  // the law (pi_sample). True if it took one (the algebraic unknowns must then be solved again).
+  bool sample(double t, double* y) const;
+  // The sample instants in (t0, t1) after the last one in y, as sample() will take them.
+  std::vector<double> sample_times(const double* y, double t0, double t1) const;
+
  private:
   // The net force on a diaphragm, and how much of it pushes into the stop s (+1 open, -1 closed)
   // relative to its pressure force: a held stop is released when this falls to kRelease.
@@ -59,6 +74,13 @@ class Hybrid {
   const EngineModel& m_;
   std::vector<FillGuard> fills_;
   std::vector<DiaphragmStop> stops_;
+  struct Sampler {
+    int p_meas = -1, integral = -1, command = -1, setpoint = -1, t_sample = -1;
+    const ControllerSpec* spec = nullptr;
+    const Schedule* open_loop = nullptr;  // the driven valve's own schedule
+  };
+  Sampler ctl_;
+  static constexpr double kSampleTol = 1e-9;  // s: a sample due within this is due now
 };
 
 }  // namespace lpesim::model

@@ -14,7 +14,8 @@ void EngineModel::add_valve_unknowns(int i) {
 void EngineModel::add_valve_equations(int i) {
   const Elem& e = el_[i];
   const std::string& nm = e.spec->name;
-  add_eq(EqKind::ValveOpening, i, {e.opening}, {e.x_state}, 1.0, nm + ": opening (schedule or diaphragm)");
+  add_eq(EqKind::ValveOpening, i, {e.opening}, {e.x_state, i == ctrl_.elem ? ctrl_.pos : -1}, 1.0,
+         nm + ": opening (schedule, diaphragm or [controller] actuator)");
   add_eq(EqKind::ValveArea, i, {e.area, e.opening}, {}, e.spec->a_m2, nm + ": effective area Cd*A");
 }
 

@@ -15,6 +15,7 @@ T EngineModel::valve_value(const Eq& q, const X& x, const Context& c) const {
         T open = x.y(e.x_state) / e.spec->stabilizer.stroke_m;
         return min_of(max_of(open, e.spec->stabilizer.min_opening), 1.0);
       }
+      if (q.comp == ctrl_.elem) return x.y(ctrl_.pos);  // [controller]: its actuator's position
       return T(e.spec->opening.at(c.t));
     }
     case EqKind::ValveArea: { const Elem& e = el_[q.comp]; return e.a_fixed * U(e.opening); }
