@@ -6,6 +6,7 @@ add_executable(lpesim_tests
   backends_engine_test.cpp
   chamber_test.cpp
   components_test.cpp
+  control_test.cpp
   design_point_test.cpp
   engines_test.cpp
   diagnose_test.cpp
