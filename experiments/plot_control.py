@@ -53,14 +53,14 @@ def steps(h, pcol, scol, start):
 
 
 def main():
-    ap = argparse.ArgumentParser(usage=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__.replace("%", "%%"), formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("history"); ap.add_argument("png"); ap.add_argument("md"); ap.add_argument("csv")
     ap.add_argument("--nominal", type=float, required=True)
     ap.add_argument("--start", type=float, required=True)
     ap.add_argument("--chamber", default="cc"); ap.add_argument("--valve", default="rv")
     ap.add_argument("--label", default="digital PI")
     ap.add_argument("more", nargs="*", help="further HISTORY_CSV LABEL pairs, plotted only")
-    a = ap.parse_args()
+    a = ap.parse_intermixed_args()
     pcol, scol, ucol = f"p_{a.chamber}_Pa", f"p_{a.chamber}_setpoint_Pa", f"{a.valve}_opening"
     h = read(a.history)
     for c in (pcol, scol, ucol):

@@ -39,12 +39,17 @@ bool Hybrid::sample(double t, double* y) const {
   const double next = next_sample(y);
   if (!(t >= next - kSampleTol)) return false;
   const ControllerSpec& c = *ctl_.spec;
-  const PiSample s = pi_sample(c, t, y[ctl_.p_meas], c.setpoint.at(t), y[ctl_.integral], ctl_.open_loop->at(t));
+  // On the grid t_0 + k Ts (the first sample sets t_0): no drift from where a step landed. The
+  // inputs are read just after the nominal instant, so that a setpoint step (or start_s) placed
+  // on a sample instant is taken at it by every integrator, whichever side of it rounding put
+  // the time it stopped at.
+  const double tk = std::isfinite(next) ? next : t, tr = tk + kSampleTol;
+  const double r = c.setpoint.at(tr);
+  const PiSample s = pi_sample(c, tr, y[ctl_.p_meas], r, y[ctl_.integral], ctl_.open_loop->at(tr));
   y[ctl_.integral] = s.integral;
   y[ctl_.command] = s.command;
-  y[ctl_.setpoint] = c.setpoint.at(t);
-  // On the grid t_0 + k Ts (the first sample sets t_0): no drift from where a step landed.
-  y[ctl_.t_sample] = std::isfinite(next) ? next : t;
+  y[ctl_.setpoint] = r;
+  y[ctl_.t_sample] = tk;
   return true;
 }
 
