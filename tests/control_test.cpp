@@ -139,6 +139,20 @@ TEST(ScenarioControl, ReachesEachSetpointWithinHalfPercentOnEulerAndIda) {
   EXPECT_DOUBLE_EQ(at(h, 4.99, "p_cc_setpoint_Pa"), 6.3e6);
   EXPECT_DOUBLE_EQ(at(h, 0.5, "rv_opening"), 0.7);  // open loop: the valve's schedule
   EXPECT_LT(at(h, 4.99, "rv_opening"), 0.6);        // closed loop: less GG flow for 90 %
+  // A step that does not divide Ts is split at each sample inside it: the samples stay on the
+  // 5 ms grid, and the trajectory agrees with the finer run.
+  experiments::RunConfig coarse;
+  coarse.dt_s = 3e-4;
+  coarse.output_interval_s = 3e-3;
+  coarse.t_end_s = 3.0;
+  experiments::History hc;
+  ASSERT_TRUE(experiments::run_euler(*m, coarse, hc).converged);
+  for (double t : {1.5, 2.4, 2.99}) {
+    const double ts = at(hc, t, "pc_ctrl.t_sample_s");
+    EXPECT_NEAR(ts / 5e-3, std::round(ts / 5e-3), 1e-6) << t;
+    EXPECT_GT(ts, t - 5e-3 - 3e-3);
+  }
+  EXPECT_NEAR(at(hc, 2.99, "p_cc_Pa"), at(h, 2.99, "p_cc_Pa"), 1e-3 * 7.0e6);
   // IDA runs the same controller (its samples are breakpoints where it re-initialises).
   cfg.solver = "ida";
   cfg.t_end_s = 3.0;
