@@ -12,6 +12,7 @@
 #include "model/controller.hpp"
 #include "model/engine_loader.hpp"
 #include "model/hybrid.hpp"
+#include "tests/residual_match.hpp"
 
 namespace lpesim {
 namespace {
@@ -115,6 +116,40 @@ TEST(Controller, SampleInstantsAreTimeEventsOfTheHybridModel) {
   ASSERT_EQ(ts.size(), 4u);  // 0.01, 0.015, 0.02, 0.025
   EXPECT_NEAR(ts.front(), 0.01, 1e-15);
   EXPECT_NEAR(ts.back(), 0.025, 1e-15);
+}
+
+// The controller's rate equations: zero at the design point (the sensor reads p_c, the actuator
+// sits at its command, the held states hold); the actuator's rate limited; prepared residuals
+// bit for bit the templated ones.
+TEST(Controller, RateEquationsAtDesignAndUnderTheRateLimit) {
+  const std::string p = testing::scratch_path("control") + "/rates.toml";
+  std::ofstream(p) << control_text();
+  auto m = model::load_engine(p);
+  std::vector<double> y = m->design_states(), x = m->design_unknowns();
+  const model::Mode mode = m->mode_from_states(y.data());
+  model::Context c{&mode, m->design_time(), nullptr};
+  std::vector<double> delayed(m->delay_sources().size(), 0.0);
+  c.delayed = delayed.data();
+  const int pos = m->find_state("pc_ctrl.position"), cmd = m->find_state("pc_ctrl.command");
+  ASSERT_GE(pos, 0);
+  ASSERT_GE(cmd, 0);
+  EXPECT_DOUBLE_EQ(y[pos], 0.7);  // the valve's design opening
+  EXPECT_DOUBLE_EQ(x[m->find_unknown("rv.opening")], 0.7);
+  for (int i = 0; i < m->n_unknowns(); ++i)
+    if (m->equation_names()[i].rfind("pc_ctrl:", 0) == 0)
+      EXPECT_EQ(m->reference_residual(i, x.data(), y.data(), c), 0.0) << m->equation_names()[i];
+  std::string first;
+  EXPECT_EQ(testing::mismatches(*m, y, x, mode, c.t, &first), 0) << first;
+  // Command 1, position 0.2: (1 - 0.2) / 20 ms = 40 /s, limited to 2 /s.
+  y[cmd] = 1.0;
+  y[pos] = 0.2;
+  const int rate = m->state_rate_var()[pos];
+  for (int i = 0; i < m->n_unknowns(); ++i)
+    if (m->equations()[i].kind == model::EqKind::CtrlActRate) {
+      ASSERT_TRUE(m->solve_for(i, rate, x.data(), y.data(), c));
+      EXPECT_DOUBLE_EQ(x[rate], 2.0);
+    }
+  EXPECT_EQ(testing::mismatches(*m, y, x, mode, c.t, &first), 0) << first;
 }
 
 double at(const experiments::History& h, double t, const std::string& col) {
