@@ -135,9 +135,11 @@ TEST(Controller, RateEquationsAtDesignAndUnderTheRateLimit) {
   ASSERT_GE(cmd, 0);
   EXPECT_DOUBLE_EQ(y[pos], 0.7);  // the valve's design opening
   EXPECT_DOUBLE_EQ(x[m->find_unknown("rv.opening")], 0.7);
-  for (int i = 0; i < m->n_unknowns(); ++i)
-    if (m->equation_names()[i].rfind("pc_ctrl:", 0) == 0)
+  for (int i = 0; i < m->n_unknowns(); ++i) {
+    if (m->equation_names()[i].rfind("pc_ctrl:", 0) == 0) {
       EXPECT_EQ(m->reference_residual(i, x.data(), y.data(), c), 0.0) << m->equation_names()[i];
+    }
+  }
   std::string first;
   EXPECT_EQ(testing::mismatches(*m, y, x, mode, c.t, &first), 0) << first;
   // Command 1, position 0.2: (1 - 0.2) / 20 ms = 40 /s, limited to 2 /s.
