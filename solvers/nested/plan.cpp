@@ -13,6 +13,11 @@ class Builder {
   Plan build() {
     Plan p;
     plan_ = &p;
+    // Inflows of every node that is no boundary: more than one is a merge (branches that divided
+    // upstream and meet again, as inside a regulator with a pilot branch).
+    inflows_.assign(g_.nodes.size(), {});
+    for (size_t e = 0; e < g_.elements.size(); ++e)
+      if (!g_.nodes[g_.elements[e].to].boundary) inflows_[g_.elements[e].to].push_back(static_cast<int>(e));
     std::vector<Step> network, dry;
     for (size_t n = 0; n < g_.nodes.size(); ++n) {
       const auto& node = g_.nodes[n];
@@ -79,11 +84,16 @@ class Builder {
   }
 
   // Everything downstream of a dry node: no liquid, so no flow, and the downstream pressure.
+  // A merge node is reached once per inflow: its pressure and what lies below it are assigned
+  // on the first, after which every branch into it only has its own flow and drop.
   void dry_tree(int node, std::vector<Step>& dry) {
     const auto& n = g_.nodes[node];
     if (n.boundary) return;
+    if (dry_done_.empty()) dry_done_.assign(g_.nodes.size(), 0);
+    if (dry_done_[node]++) return;
     dry.push_back({Step::Assign, n.eq, n.p_var, -1});
     for (int e : n.out_elems) {
+      if (!visited_.empty() && visited_[e]) continue;  // a branch into a merge already assigned
       visit(e);
       const auto& el = g_.elements[e];
       dry.push_back({Step::Assign, el.flow_eq, el.m_in, -1});
@@ -94,10 +104,32 @@ class Builder {
     }
   }
 
+  // At a merge node `node` whose pressure the body has just set: every other inflow whose
+  // upstream pressure is known there (it leaves the dividing node `division` where this
+  // branch began) lies between two known pressures, so it is solved directly, before the
+  // balance at the merge is used. A merge of branches that divided elsewhere has no such order.
+  void side_branches(int node, int through, int division, std::vector<Step>& body) {
+    for (int s : inflows_[node]) {
+      if (s == through) continue;
+      const auto& el = g_.elements[s];
+      if (el.from != division)
+        throw PlanError("nested plan: element '" + el.name + "' merges at '" + g_.nodes[node].name +
+                        "' with a branch that did not divide from its node '" + g_.nodes[el.from].name + "'");
+      visit(s);
+      body.push_back({Step::Assign, el.dp_eq, el.dp, -1});
+      for (auto& [q, v] : el.internal) body.push_back({Step::Assign, q, v, -1});
+      body.push_back({Step::Assign, el.flow_eq, el.m_in, -1});
+      if (el.outflow_eq >= 0) body.push_back({Step::Assign, el.outflow_eq, el.m_out, -1});
+    }
+  }
+
   // A segment starts at a wet node with element e0 and follows the liquid: through filled
   // elements and single-outlet nodes, to (A) the element being filled, (B) a boundary
-  // (chamber), or (C) a dividing node, whose branches become loops nested in this one.
+  // (chamber), or (C) a dividing node, whose branches become loops nested in this one. Where
+  // it passes a merge (a node with other inflows from the node it started at), those side
+  // branches are solved directly inside it (side_branches).
   void segment(int e0, std::vector<Step>& out, std::vector<Step>& dry, int depth) {
+    if (!visited_.empty() && visited_[e0]) return;  // a side branch of a sibling's merge
     std::vector<int> chain{e0};
     visit(e0);
     while (true) {
@@ -142,6 +174,7 @@ class Builder {
       const bool closes_here = i + 1 == chain.size() && !junction;
       if (!closes_here) L.body.push_back({Step::Assign, e.dp_eq, g_.nodes[e.to].p_var, -1});
       if (e.outflow_eq >= 0) L.body.push_back({Step::Assign, e.outflow_eq, e.m_out, -1});
+      if (!closes_here && inflows_[e.to].size() > 1) side_branches(e.to, chain[i], first.from, L.body);
     }
     std::ostringstream d;
     d << "loop on " << sys_.variable_name(L.var) << " through";
@@ -166,7 +199,8 @@ class Builder {
   const FlowGraph& g_;
   const AlgebraicSystem& sys_;
   Plan* plan_ = nullptr;
-  std::vector<int> visited_;
+  std::vector<int> visited_, dry_done_;
+  std::vector<std::vector<int>> inflows_;
 };
 
 void describe_steps(const Plan& p, const std::vector<Step>& steps, const AlgebraicSystem& sys, int indent,

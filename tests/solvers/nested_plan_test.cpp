@@ -166,3 +166,47 @@ TEST(NestedPlan, SolvesANetworkItWasNotWrittenFor) {
   EXPECT_NEAR(x[net.m(2)], x[net.m(3)] + x[net.m(4)], 1e-8);
   EXPECT_GT(x[net.m(0)], 0.0);
 }
+
+TEST(NestedPlan, AMergeInsideABranchMakesAThirdLevelFromTheTopology) {
+  // The shape of a regulator with a pilot branch (issue 11): n0 (tank, 10) -e0-> n1, which
+  // divides: -e1-> n2 (sink 1), and -e2-> n3, which divides again inside the "regulator" into a
+  // main port -e3-> n4 and a pilot -e4-> n4 that meet again at n4; -e5-> n5 (sink 0).
+  Network net({10, 0, 1, 0, 0, 0}, {true, false, true, false, false, true},
+              {{0, 1, 1.0}, {1, 2, 2.0}, {1, 3, 0.5}, {3, 4, 1.5}, {3, 4, 6.0}, {4, 5, 1.0}});
+  nested::NestedSolver ns;
+  ns.plan_for(net);
+  // Root loop (m0) closed at n1; the branch e2 is a loop (m2) closed by the balance at the inner
+  // division n3; the main port's loop (m3) runs on through the merge to the sink, with the pilot
+  // e4 solved directly between the known p3 and p4: three levels, from the graph alone.
+  ASSERT_EQ(ns.plan().loops.size(), 3u) << ns.plan().describe(net);
+  int depth[3] = {0, 0, 0};
+  for (auto& L : ns.plan().loops) ++depth[L.depth];
+  EXPECT_EQ(depth[0], 1);
+  EXPECT_EQ(depth[1], 1);
+  EXPECT_EQ(depth[2], 1) << ns.plan().describe(net);
+  std::vector<double> x(net.size(), 0.1);
+  auto rep = ns.solve(net, x.data());
+  ASSERT_TRUE(rep.converged) << rep.reason;
+  // Independent check by the resistance laws: the main and pilot ports see the same drop
+  // p3 - p4, so their flows split as 1/sqrt(K): m4 / m3 = sqrt(1.5 / 6) = 0.5; they sum to the
+  // flows of e2 and e5; p4 = K5 m5^2 (sink at 0); e0 carries both branches of n1.
+  EXPECT_NEAR(x[net.m(4)] / x[net.m(3)], 0.5, 1e-8);
+  EXPECT_NEAR(x[net.m(2)], x[net.m(3)] + x[net.m(4)], 1e-8);
+  EXPECT_NEAR(x[net.m(5)], x[net.m(3)] + x[net.m(4)], 1e-8);
+  EXPECT_NEAR(x[net.m(0)], x[net.m(1)] + x[net.m(2)], 1e-8);
+  // Series-parallel: main || pilot is K_par = 1 / (1/sqrt(1.5) + 1/sqrt(6))^2; then e2 and e5 in
+  // series with it (K = 0.5 + K_par + 1) between p1 and 0, and e1 from p1 to 1.
+  const double Kpar = 1.0 / std::pow(1.0 / std::sqrt(1.5) + 1.0 / std::sqrt(6.0), 2);
+  const double p1 = 10.0 - 1.0 * x[net.m(0)] * x[net.m(0)];
+  EXPECT_NEAR(x[net.m(2)], std::sqrt(p1 / (0.5 + Kpar + 1.0)), 1e-8);
+  EXPECT_NEAR(x[net.m(1)], std::sqrt((p1 - 1.0) / 2.0), 1e-8);
+}
+
+TEST(NestedPlan, AMergeOfBranchesFromDifferentNodesIsAPlanError) {
+  // n0 (tank) -e0-> n1 -e1-> n3;  n0 -e2-> n2 -e3-> n3 -e4-> n4 (sink): n3 merges branches that
+  // did not divide at one node inside a loop, so there is no order in which to solve them.
+  Network net({10, 0, 0, 0, 0}, {true, false, false, false, true},
+              {{0, 1, 1.0}, {1, 3, 1.0}, {0, 2, 1.0}, {2, 3, 1.0}, {3, 4, 1.0}});
+  nested::NestedSolver ns;
+  EXPECT_THROW(ns.plan_for(net), nested::PlanError);
+}
