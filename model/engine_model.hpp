@@ -243,6 +243,18 @@ class EngineModel {
   [[gnu::always_inline]] inline T shaft_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
   [[gnu::always_inline]] inline T performance_value(const Eq& q, const X& x, const Context& c) const;
+  // ---- [controller] (model/controller.cpp, components/controller_residual.hpp) ----
+  void add_controller_states();     // after the chambers' states, before the valves' equations
+  void add_controller_equations();
+  void controller_initial(double* y, bool design) const;  // its states at rest or at design
+  template <class T, class X>
+  [[gnu::always_inline]] inline T controller_value(const Eq& q, const X& x, const Context& c) const;
+  struct Ctrl {
+    int elem = -1, chamber = -1;    // the valve it drives, the chamber it measures
+    int p_meas = -1, pos = -1, integral = -1, command = -1, setpoint = -1, t_sample = -1;  // states
+  };
+  Ctrl ctrl_;
+  // ---- end [controller] ----
   // The laws that define no unknown, in residual form before the 1/scale (<kind>_residual.hpp):
   // the drop's definition and the orifice law, the pump's rise, a node's balance, the nozzle's
   // Mach relation, the stage's spouting velocity and velocity ratio.

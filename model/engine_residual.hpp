@@ -20,6 +20,7 @@
 #include "model/components/turbine_residual.hpp"
 #include "model/components/starter_residual.hpp"
 #include "model/components/performance_residual.hpp"
+#include "model/components/controller_residual.hpp"
 
 namespace lpesim::model {
 
@@ -65,6 +66,8 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
       return shaft_value<T>(q, x, c);
     case EqKind::EngOF: case EqKind::EngIsp:
       return performance_value<T>(q, x, c);
+    case EqKind::CtrlSensorRate: case EqKind::CtrlActRate: case EqKind::CtrlHold:  // [controller]
+      return controller_value<T>(q, x, c);
     default:  // the laws (residual) define nothing
       return T(0.0);
   }

@@ -35,6 +35,8 @@ enum class EqKind : uint8_t {
   ChMach, ChPe, ChCf, ChThrust, ChIsp,
   TurbU, StWork, StSpout, StRatio, StEta, StPower, StTorque, StarterFlow, StarterP,
   TurbPower, ShaftNet, ShaftRate, EngOF, EngIsp,
+  // [controller] (model/controller.cpp, components/controller_residual.hpp)
+  CtrlSensorRate, CtrlActRate, CtrlHold,
 };
 
 // What a PreparedOp computes (prepared_ops.cpp). Every kind calls one law of its component's
