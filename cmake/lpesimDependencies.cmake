@@ -18,6 +18,7 @@ _lpesim_dependency(Eigen3 3.4 NO_MODULE)      # solvers/backends/sparse_lu.hpp: 
 _lpesim_dependency(Ceres)                     # ceres back end; Jets in experiments/ (PRIVATE)
 _lpesim_dependency(NLopt)                     # nlopt back end (PRIVATE)
 _lpesim_dependency(SUNDIALS)                  # KINSOL, IDA, KLU (PRIVATE)
+_lpesim_dependency(nlohmann_json 3)          # summary.json, linearization.json in experiments/ (PRIVATE)
 _lpesim_dependency(PkgConfig)
 
 # cminpack (PRIVATE): Debian's has only a pkg-config file.

@@ -21,10 +21,11 @@ add_library(lpesim::experiments ALIAS lpesim_experiments)
 set_target_properties(lpesim_experiments PROPERTIES EXPORT_NAME experiments)
 lpesim_layer_include_tree(lpesim_experiments PUBLIC experiments)
 # PUBLIC: the headers of experiments/ include model/ and solvers/ headers. PRIVATE: Ceres' Jet
-# (engine_system.cpp, nls/mgh_problems.cpp) and Eigen's dense LU (diagnose.cpp), in .cpp only.
+# (engine_system.cpp, nls/mgh_problems.cpp), Eigen's dense LU (diagnose.cpp) and nlohmann_json
+# (the JSON files: history.cpp, linearize.cpp), in .cpp only.
 target_link_libraries(lpesim_experiments
   PUBLIC lpesim::model lpesim::solvers
-  PRIVATE Ceres::ceres Eigen3::Eigen)
+  PRIVATE Ceres::ceres Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 add_executable(lpesim lpesim_main.cpp)
 target_link_libraries(lpesim PRIVATE lpesim::experiments)

@@ -201,7 +201,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     }
   }
   if (show) std::fprintf(stderr, "\r%60s\r", "");
-  s.extra_json = details_json(solver->run_details());
+  s.backend = solver->run_details();
   for (int k = 0; k < ns; ++k)
     if (limited[k]) s.limited_states.emplace_back(m.states()[k].name, limited[k]);
   s.converged = !s.failed;

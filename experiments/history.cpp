@@ -11,6 +11,8 @@
 #include <type_traits>
 #include <variant>
 
+#include <nlohmann/json.hpp>
+
 namespace lpesim::experiments {
 
 double History::at(int row, const std::string& col) const {
@@ -50,25 +52,6 @@ void History::write_csv(const std::string& path) const {
   write_file_atomically(path, text);
 }
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (c == '\n') { o += "\\n"; continue; }
-    o += c;
-  }
-  return o;
-}
-
-namespace {
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
-}  // namespace
-
 std::string shell_quote(const std::string& a) {
   if (a.find_first_of(" \t'\"$") == std::string::npos) return a;
   return "'" + a + "'";
@@ -84,64 +67,91 @@ void run_plot_script(const std::string& script, const std::string& dir, const st
   if (std::system(cmd.c_str()) != 0) err << who << ": the plots failed (" << cmd << ")\n";
 }
 
-std::string details_json(const solvers::Details& d) {
-  std::ostringstream o;
-  for (size_t i = 0; i < d.size(); ++i) {
-    o << (i ? ", " : "") << "\"" << json_escape(d[i].key) << "\": ";
+namespace {
+
+using Json = nlohmann::ordered_json;  // keys in the order written, as README documents them
+
+// A non-finite number is written as null (JSON has no NaN); nlohmann_json does that itself, and
+// writes every finite double with the shortest digits that read back to the same bits.
+Json details_value(const solvers::Details& d) {
+  Json o = Json::object();
+  for (const solvers::Detail& e : d)
     std::visit(
         [&](const auto& v) {
           using V = std::decay_t<decltype(v)>;
-          if constexpr (std::is_same_v<V, std::string>) o << "\"" << json_escape(v) << "\"";
-          else if constexpr (std::is_same_v<V, bool>) o << (v ? "true" : "false");
-          else if constexpr (std::is_same_v<V, double>) o << num(v);
-          else if constexpr (std::is_same_v<V, long>) o << v;
-          else {
-            o << "[";
-            for (size_t k = 0; k < v.size(); ++k) o << (k ? ", " : "") << "{" << details_json(v[k]) << "}";
-            o << "]";
+          if constexpr (std::is_same_v<V, std::vector<solvers::Details>>) {
+            Json a = Json::array();
+            for (const solvers::Details& rec : v) a.push_back(details_value(rec));
+            o[e.key] = std::move(a);
+          } else {
+            o[e.key] = v;
           }
         },
-        d[i].value);
-  }
-  return o.str();
+        e.value);
+  return o;
 }
 
-std::string RunSummary::limited_json() const {
-  std::ostringstream o;
-  for (size_t i = 0; i < limited_states.size(); ++i)
-    o << (i ? ", " : "") << "\"" << json_escape(limited_states[i].first) << "\": " << limited_states[i].second;
-  return o.str();
-}
+}  // namespace
 
 std::string RunSummary::to_json() const {
-  std::ostringstream o;
-  o << "{\n"
-    << "  \"solver\": \"" << json_escape(solver) << "\",\n"
-    << "  \"converged\": " << (converged ? "true" : "false") << ",\n"
-    << "  \"t_end_s\": " << num(t_end_s) << ",\n"
-    << "  \"steps\": " << steps << ",\n"
-    << "  \"nonlinear_iterations\": " << nonlinear_iterations << ",\n"
-    << "  \"residual_evaluations\": " << residual_evaluations << ",\n"
-    << "  \"jacobian_evaluations\": " << jacobian_evaluations << ",\n"
-    << "  \"linear_solves\": " << linear_solves << ",\n"
-    << "  \"failed_steps\": " << failed_steps << ",\n"
-    << "  \"max_scaled_residual\": " << num(max_scaled_residual) << ",\n"
-    << "  \"wall_time_s\": " << num(wall_time_s) << ",\n"
-    << "  \"n_unknowns\": " << n_unknowns << ",\n"
-    << "  \"n_states\": " << n_states << ",\n"
-    << "  \"mode_changes\": " << mode_changes << ",\n"
-    << "  \"limited_states\": {" << limited_json() << "},\n"
-    << "  \"max_step_iterations\": " << max_step_iterations << ",\n"
-    << "  \"max_step_iterations_t_s\": " << num(max_step_iterations_t_s) << ",\n";
-  if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";
+  Json j;
+  j["solver"] = solver;
+  j["converged"] = converged;
+  j["t_end_s"] = t_end_s;
+  j["steps"] = steps;
+  j["nonlinear_iterations"] = nonlinear_iterations;
+  j["residual_evaluations"] = residual_evaluations;
+  j["jacobian_evaluations"] = jacobian_evaluations;
+  j["linear_solves"] = linear_solves;
+  j["failed_steps"] = failed_steps;
+  j["max_scaled_residual"] = max_scaled_residual;
+  j["wall_time_s"] = wall_time_s;
+  j["n_unknowns"] = n_unknowns;
+  j["n_states"] = n_states;
+  j["mode_changes"] = mode_changes;
+  Json limited = Json::object();
+  for (const auto& [name, count] : limited_states) limited[name] = count;
+  j["limited_states"] = std::move(limited);
+  j["max_step_iterations"] = max_step_iterations;
+  j["max_step_iterations_t_s"] = max_step_iterations_t_s;
+  if (!backend.empty()) j["backend"] = details_value(backend);
   if (failed)
-    o << "  \"failure\": {\"t_s\": " << num(failure_t_s) << ", \"step\": " << failure_step << ", \"reason\": \""
-      << json_escape(failure_reason) << "\", \"termination\": \"" << failure_termination
-      << "\", \"max_scaled_residual\": " << num(failure_residual) << "}\n";
+    j["failure"] = Json{{"t_s", failure_t_s},
+                        {"step", failure_step},
+                        {"reason", failure_reason},
+                        {"termination", failure_termination},
+                        {"max_scaled_residual", failure_residual}};
   else
-    o << "  \"failure\": null\n";
-  o << "}\n";
-  return o.str();
+    j["failure"] = nullptr;  // README: "failure: null" when the run did not fail
+  // error_handler::replace: a reason quoting bytes that are not UTF-8 (a library's message)
+  // is written with U+FFFD instead of making the summary unwritable.
+  return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
+}
+
+namespace {
+std::string field_text(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();  // numbers with every digit they were written with; true / false
+}
+}  // namespace
+
+std::map<std::string, std::string> read_summary_fields(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot read");
+  Json j;
+  try {
+    j = Json::parse(in);
+  } catch (const Json::parse_error& e) {
+    throw std::runtime_error(path + ": not a summary (" + e.what() + ")");
+  }
+  if (!j.is_object()) throw std::runtime_error(path + ": not a summary (not a JSON object)");
+  std::map<std::string, std::string> f;
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!it->is_structured()) f[it.key()] = field_text(*it);
+  if (auto fl = j.find("failure"); fl != j.end() && fl->is_object())
+    for (auto it = fl->begin(); it != fl->end(); ++it) f["failure." + it.key()] = field_text(*it);
+  return f;
 }
 
 }  // namespace lpesim::experiments

@@ -1,5 +1,6 @@
 #pragma once
 // What a run leaves behind: the history table (one row per output interval) and the summary.
+#include <map>
 #include <ostream>
 #include <string>
 #include <utility>
@@ -37,13 +38,16 @@ struct RunSummary {
   std::string failure_reason;
   std::string failure_termination;  // solvers::termination_name of why it failed
   double failure_residual = 0;
-  std::string extra_json;           // back-end specific counters, a JSON object body or empty
+  solvers::Details backend;         // the back end's own counters: summary.json's "backend" object
+  // summary.json (README's format), written by nlohmann_json: numbers that read back to the
+  // same doubles, non-finite ones as null, "failure": null when the run did not fail.
   std::string to_json() const;
-  std::string limited_json() const;  // the body of summary.json's "limited_states" object
 };
 
-// A back end's run details as the body of a JSON object (RunSummary::extra_json).
-std::string details_json(const solvers::Details& d);
+// The scalar fields of a summary.json, read by nlohmann_json: the top level's by their key,
+// the failure's as "failure.KEY"; a number as the digits written, a flag as true / false, a
+// null as "". Throws std::runtime_error naming the file if it cannot be read or parsed.
+std::map<std::string, std::string> read_summary_fields(const std::string& path);
 
 // a as one word for the shell: quoted when it holds a space, a quote or a dollar sign.
 std::string shell_quote(const std::string& a);
@@ -51,9 +55,6 @@ std::string shell_quote(const std::string& a);
 // Runs Debian's /usr/bin/python3 (the one with matplotlib) on a plot script with the output
 // folder as its argument; says on err, as `who`, if python is missing or the script fails.
 void run_plot_script(const std::string& script, const std::string& dir, const std::string& who, std::ostream& err);
-
-// s with quotes, backslashes and newlines escaped, for a JSON string.
-std::string json_escape(const std::string& s);
 
 // Writes text to path atomically (path + ".part", then rename); throws std::runtime_error.
 void write_file_atomically(const std::string& path, const std::string& text);

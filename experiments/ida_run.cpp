@@ -32,12 +32,12 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
   s.jacobian_evaluations = r.jacobian_evaluations;
   s.max_scaled_residual = dae.max_output_residual();
   s.mode_changes = dae.mode_changes();
-  s.extra_json = details_json({{"error_test_failures", static_cast<long>(r.error_test_failures)},
-                               {"nonlinear_convergence_failures", static_cast<long>(r.nonlinear_convergence_failures)},
-                               {"events", static_cast<long>(r.events)},
-                               {"reinitialisations", static_cast<long>(r.reinitialisations)},
-                               {"reinit_guess", reinit},
-                               {"reinit_guess_failures", static_cast<long>(dae.reinit_failures())}});
+  s.backend = {{"error_test_failures", static_cast<long>(r.error_test_failures)},
+               {"nonlinear_convergence_failures", static_cast<long>(r.nonlinear_convergence_failures)},
+               {"events", static_cast<long>(r.events)},
+               {"reinitialisations", static_cast<long>(r.reinitialisations)},
+               {"reinit_guess", reinit},
+               {"reinit_guess_failures", static_cast<long>(dae.reinit_failures())}};
   if (!r.converged) {
     s.failed = true;
     s.failed_steps = 1;

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include <toml++/toml.h>
+#include <nlohmann/json.hpp>
 
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
@@ -37,11 +37,6 @@ std::string csv(const Eigen::MatrixXd& M) {
   return o.str();
 }
 
-toml::array names(const std::vector<std::string>& v) {
-  toml::array a;
-  for (auto& s : v) a.push_back(s);
-  return a;
-}
 
 }  // namespace
 
@@ -104,25 +99,26 @@ void write_linearization(const EngineLinearization& e, const std::string& dir) {
   write_file_atomically(dir + "/B.csv", csv(e.lm.B));
   write_file_atomically(dir + "/C.csv", csv(e.lm.C));
   write_file_atomically(dir + "/D.csv", csv(e.lm.D));
-  toml::table j;
-  j.insert("t_s", e.t_s);
-  j.insert("states", names(e.states));
-  j.insert("frozen_states", names(e.frozen));
-  j.insert("inputs", names(e.inputs));
-  j.insert("outputs", names(e.outputs));
-  toml::array poles;
-  for (auto p : e.lm.poles) poles.push_back(toml::array{p.real(), p.imag()});
-  j.insert("poles_re_im", poles);
-  toml::array dc;
+  // nlohmann_json: every double written with the digits that read back to it (a pole or a gain
+  // of the file is the computed one), NaN or infinity as null.
+  nlohmann::ordered_json j;
+  j["t_s"] = e.t_s;
+  j["states"] = e.states;
+  j["frozen_states"] = e.frozen;
+  j["inputs"] = e.inputs;
+  j["outputs"] = e.outputs;
+  nlohmann::ordered_json poles = nlohmann::ordered_json::array();
+  for (auto p : e.lm.poles) poles.push_back({p.real(), p.imag()});
+  j["poles_re_im"] = std::move(poles);
+  nlohmann::ordered_json dc = nlohmann::ordered_json::array();
   for (int o = 0; o < e.lm.dc_gain.rows(); ++o) {
-    toml::array row;
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
     for (int i = 0; i < e.lm.dc_gain.cols(); ++i) row.push_back(e.lm.dc_gain(o, i));
-    dc.push_back(row);
+    dc.push_back(std::move(row));
   }
-  j.insert("dc_gain", dc);  // rows: outputs, columns: inputs; empty if A is singular
-  std::ostringstream o;
-  o << toml::json_formatter{j} << "\n";
-  write_file_atomically(dir + "/linearization.json", o.str());
+  j["dc_gain"] = std::move(dc);  // rows: outputs, columns: inputs; empty if A is singular
+  write_file_atomically(dir + "/linearization.json",
+                        j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n");
 }
 
 int linearize_command(const LinearizeRequest& req, std::ostream& out, std::ostream& err) {

@@ -140,7 +140,12 @@ int list_solvers() {
   for (auto& b : solvers::backends()) {
     const char* kind = b.kind == solvers::BackendKind::Dae ? "dae" : b.kind == solvers::BackendKind::Nested ? "nested" : "algebraic";
     std::printf("%-18s %-9s %s\n", b.name.c_str(), kind, b.summary.c_str());
-    for (auto& o : b.options) std::printf("%-18s   --solver-option %s=%s  %s\n", "", o.key.c_str(), o.default_value.c_str(), o.help.c_str());
+    // From each option's one declaration (solvers/options.hpp): key, default, what is allowed, meaning.
+    for (auto& o : b.options) {
+      const std::string allowed = o.type == solvers::OptionType::Text ? "" : " [" + o.allowed() + "]";
+      std::printf("%-18s   --solver-option %s=%s%s  %s\n", "", o.key.c_str(), o.default_value.c_str(), allowed.c_str(),
+                  o.help.c_str());
+    }
   }
   return 0;
 }

@@ -67,46 +67,38 @@ bool read_row(const std::string& path, Row& r) {
   return !r.empty();
 }
 
-// ---- summary.json of `lpesim run` (the flat format history.cpp writes) ------------------------
-std::string json_field(const std::string& text, const std::string& key, size_t from = 0) {
-  const std::string pat = "\"" + key + "\": ";
-  size_t p = text.find(pat, from);
-  if (p == std::string::npos) return "";
-  p += pat.size();
-  if (text[p] == '"') {
-    std::string s;
-    for (size_t i = p + 1; i < text.size() && text[i] != '"'; ++i) {
-      if (text[i] == '\\' && i + 1 < text.size()) {
-        ++i;
-        s += text[i] == 'n' ? ' ' : text[i];
-      } else {
-        s += text[i];
-      }
-    }
-    return s;
-  }
-  size_t e = text.find_first_of(",}\n", p);
-  std::string v = text.substr(p, e - p);
-  return v == "null" ? "" : v;
+// ---- summary.json of `lpesim run` (history.cpp writes and reads it with nlohmann_json) ---------
+// A row holds one line per field (row.tsv): a reason's tabs and newlines become spaces.
+std::string one_line(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\t' || c == '\r') c = ' ';
+  return s;
 }
 
 void read_summary(const std::string& path, Row& r) {
-  std::ifstream in(path);
-  if (!in) return;
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string t = ss.str();
+  if (!std::filesystem::exists(path)) return;  // the run died before its summary: no "summary" field
+  std::map<std::string, std::string> f;
+  try {
+    f = read_summary_fields(path);
+  } catch (const std::runtime_error& e) {
+    // Not a result (summaries are written atomically, so this is a foreign file): said, not read.
+    r["converged"] = "false";
+    r["failure_reason"] = one_line(e.what());
+    return;
+  }
   r["summary"] = "yes";
-  const size_t fpos = t.find("\"failure\": ");
-  const std::string top = t.substr(0, fpos);
+  auto get = [&](const std::string& k) {
+    auto it = f.find(k);
+    return it == f.end() ? std::string() : it->second;
+  };
   for (const char* k : {"converged", "t_end_s", "steps", "nonlinear_iterations", "residual_evaluations",
                         "jacobian_evaluations", "linear_solves", "failed_steps", "max_scaled_residual", "wall_time_s",
                         "max_step_iterations", "max_step_iterations_t_s", "mode_changes"})
-    r[k == std::string("t_end_s") ? "t_reached_s" : k] = json_field(top, k);
-  if (fpos != std::string::npos && t.compare(fpos + 11, 4, "null") != 0) {
-    r["failure_t_s"] = json_field(t, "t_s", fpos);
-    r["failure_step"] = json_field(t, "step", fpos);
-    r["failure_reason"] = json_field(t, "reason", fpos);
+    r[k == std::string("t_end_s") ? "t_reached_s" : k] = get(k);
+  if (f.count("failure.t_s")) {
+    r["failure_t_s"] = get("failure.t_s");
+    r["failure_step"] = get("failure.step");
+    r["failure_reason"] = one_line(get("failure.reason"));
   }
 }
 

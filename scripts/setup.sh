@@ -3,7 +3,7 @@
 set -euo pipefail
 PKGS=(g++ cmake ninja-build pkg-config
       libeigen3-dev libceres-dev libnlopt-dev libnlopt-cxx-dev libsundials-dev
-      libbenchmark-dev libgtest-dev libgmock-dev libtomlplusplus-dev libcminpack-dev
+      libbenchmark-dev libgtest-dev libgmock-dev libtomlplusplus-dev libcminpack-dev nlohmann-json3-dev
       python3-matplotlib)
 missing=()
 for p in "${PKGS[@]}"; do

@@ -17,9 +17,17 @@ const std::vector<BackendInfo>& backends() {
 }
 
 void check_options(const BackendInfo& b, const OptionMap& o) {
-  o.check_known(b.name, b.options);
-  if (b.make) (void)b.make(o);  // builds nothing a library keeps: the adapters set up at the first solve
-  else if (b.read_options) b.read_options(o);
+  // What the declarations say (keys, types, ranges, allowed values), then what only the back end
+  // can judge: values against each other and the library's own check (Ceres' Options::IsValid).
+  validate_options(b.name, b.options, o);
+  try {
+    if (b.make) (void)b.make(o);  // builds nothing a library keeps: the adapters set up at the first solve
+    else if (b.read_options) b.read_options(o);
+  } catch (const OptionError& e) {
+    const std::string what = e.what();
+    if (what.rfind("solver '", 0) == 0) throw;
+    throw OptionError("solver '" + b.name + "': " + what);
+  }
 }
 
 const BackendInfo* find_backend(const std::string& name) {

@@ -16,7 +16,7 @@ struct BackendInfo {
   std::string name;
   BackendKind kind;
   std::string summary;               // one line for `lpesim solvers`
-  std::vector<OptionDoc> options;    // every option with its default
+  std::vector<OptionDoc> options;    // every option declared once: type, default, allowed values, meaning
   // For Algebraic back ends: builds one from checked options. Empty for the others.
   std::function<std::unique_ptr<AlgebraicSolver>(const OptionMap&)> make;
   // For back ends without make (ida): reads the options as a run would, throwing OptionError.
@@ -24,8 +24,9 @@ struct BackendInfo {
 };
 
 // Checks options for back end b before anything runs (after ceres::Solver::Options::IsValid):
-// unknown keys (naming the nearest known one) and every value as the back end reads it (type
-// and range). Throws OptionError naming the key.
+// unknown keys (naming the nearest known one), every value against its declaration (type,
+// range, allowed values), then the back end's own checks of values together. Throws
+// OptionError naming the back end, the key, the value and what is allowed.
 void check_options(const BackendInfo& b, const OptionMap& o);
 
 const std::vector<BackendInfo>& backends();

@@ -22,10 +22,12 @@ add_executable(lpesim_tests
   scenario_test.cpp
   study_metrics_test.cpp
   study_test.cpp
+  summary_json_test.cpp
   table_input_test.cpp
 )
 lpesim_layer_include_tree(lpesim_tests PRIVATE tests)
-target_link_libraries(lpesim_tests PRIVATE lpesim::experiments GTest::gtest_main)
+# nlohmann_json: the tests parse summary.json as a reader would.
+target_link_libraries(lpesim_tests PRIVATE lpesim::experiments GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself
@@ -50,6 +52,7 @@ add_executable(lpesim_solver_tests
   solvers/newton_test.cpp
   solvers/nlopt_test.cpp
   solvers/option_defaults_test.cpp
+  solvers/options_test.cpp
   solvers/ptc_test.cpp
   solvers/report_test.cpp
   solvers/time_varying_system_test.cpp

@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
 #include "tests/engine_fixture.hpp"
@@ -101,5 +103,7 @@ TEST(GlobalStartup, AFailingBackEndEndsTheRunWithALocatedReason) {
   EXPECT_LE(s.failure_t_s, 1.0);
   EXPECT_NE(s.failure_reason.find("newton: "), std::string::npos) << s.failure_reason;
   EXPECT_GT(s.failure_residual, 1e-8);
-  EXPECT_NE(s.to_json().find("\"failure\": {\"t_s\""), std::string::npos);
+  const nlohmann::json failure = nlohmann::json::parse(s.to_json()).at("failure");
+  ASSERT_TRUE(failure.is_object());
+  EXPECT_EQ(failure.at("t_s").get<double>(), s.failure_t_s);
 }

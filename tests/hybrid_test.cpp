@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
 #include "experiments/study_metrics.hpp"
@@ -158,7 +160,7 @@ TEST(StartupHybrid, EveryLimitingIsCountedPerState) {
     }
     if (std::string(events) == "step") {
       EXPECT_EQ(fill_limits, 18) << "each fill once";
-      EXPECT_NE(s.to_json().find("\"limited_states\": {\"dv10.fill\": 1"), std::string::npos) << s.to_json();
+      EXPECT_EQ(nlohmann::json::parse(s.to_json()).at("limited_states").value("dv10.fill", 0L), 1) << s.to_json();
     } else {
       EXPECT_LE(fill_limits, 18);
     }

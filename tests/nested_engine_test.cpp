@@ -4,7 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <regex>
+
+#include <nlohmann/json.hpp>
 
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
@@ -185,12 +186,13 @@ TEST(Startup, RecordsTheWorkOfEveryLoop) {
   experiments::RunSummary s;
   nominal_startup(&s);
   ASSERT_FALSE(s.failed) << s.failure_reason;
-  ASSERT_NE(s.extra_json.find("\"loops\": [{\"loop\": \"loop on "), std::string::npos) << s.extra_json;
+  const nlohmann::json backend = nlohmann::json::parse(s.to_json()).at("backend");
+  ASSERT_TRUE(backend.at("loops").is_array()) << backend.dump();
   long sum = 0;
   int loops = 0;
-  const std::regex it("\"iterations\": ([0-9]+)");
-  for (auto m = std::sregex_iterator(s.extra_json.begin(), s.extra_json.end(), it); m != std::sregex_iterator(); ++m) {
-    sum += std::stol((*m)[1]);
+  for (const auto& loop : backend.at("loops")) {
+    EXPECT_EQ(loop.at("loop").get<std::string>().rfind("loop on ", 0), 0u) << loop.dump();
+    sum += loop.at("iterations").get<long>();
     ++loops;
   }
   EXPECT_GE(loops, 6);
@@ -198,9 +200,7 @@ TEST(Startup, RecordsTheWorkOfEveryLoop) {
   // A plan per liquid network the run went through: the first, and one after each of the 18
   // fills at least; the stops' modes (hybrid.hpp) change no network, so no more than one per
   // mode change.
-  std::smatch pm;
-  ASSERT_TRUE(std::regex_search(s.extra_json, pm, std::regex("\"plans\": ([0-9]+)"))) << s.extra_json;
-  const int plans = std::stoi(pm[1]);
+  const int plans = backend.at("plans").get<int>();
   EXPECT_GE(plans, 1 + 18);
   EXPECT_LE(plans, s.mode_changes + 1);
   EXPECT_LT(s.nonlinear_iterations, s.steps);

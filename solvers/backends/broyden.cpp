@@ -18,7 +18,7 @@
 
 #include "solvers/backends/backends.hpp"
 #include "solvers/backends/line_search.hpp"
-#include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/scaled_system.hpp"
 #include "solvers/backends/sparse_lu.hpp"
 
 namespace lpesim::solvers {
@@ -43,9 +43,9 @@ class BroydenSolver final : public AlgebraicSolver {
   SolveReport solve(AlgebraicSystem& system, double* x) override {
     const auto t0 = Clock::now();
     auto bound = P_.bind(system);
-    if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
+    if (bound == ScaledSystem::Bind::Invalid) return invalid_system(P_.error());
     const int n = P_.n();
-    if (bound == ScaledUnknowns::Bind::Rebuilt) {
+    if (bound == ScaledSystem::Bind::Rebuilt) {
       for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &q_, &hy_, &s_, &dxbar_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       W_.assign(static_cast<size_t>(n) * c_.max_updates, 0.0);
@@ -104,7 +104,7 @@ class BroydenSolver final : public AlgebraicSolver {
           for (int i = 0; i < n; ++i) d_[i] = -d_[i];
           have_dir = true;
         }
-        if (!nwt::all_finite(d_.data(), n)) {
+        if (!scaled::all_finite(d_.data(), n)) {
           if (c_.jacobian_on_failure && !fresh) {
             have_lu_ = false;
             ++restarts;
@@ -119,7 +119,7 @@ class BroydenSolver final : public AlgebraicSolver {
           ls = natural_search(P_, c_.ls, c_.tolerance, hist_, z_, d_, zt_, rt_, dxbar_,
                               [this, n](const double* b, double* out) {
                                 apply_h(b, out);  // counts the solve
-                                return nwt::all_finite(out, n);
+                                return scaled::all_finite(out, n);
                               });
         } else {
           ls = backtracking_search(P_, c_.ls, nonmonotone ? nm_.ref() : 0.0, nonmonotone && nm_.free_left > 0, z_, r_,
@@ -138,7 +138,12 @@ class BroydenSolver final : public AlgebraicSolver {
         }
         ++it;
         fresh = false;
-        for (int i = 0; i < n; ++i) s_[i] = ls.lambda * d_[i];
+        // The step taken: lambda d, or where the bounds cut it (project), the projected difference,
+        // so that the update's secant condition holds for the step the iteration made.
+        for (int i = 0; i < n; ++i) {
+          s_[i] = ls.lambda * d_[i];
+          if (zt_[i] != z_[i] + s_[i]) s_[i] = zt_[i] - z_[i];
+        }
         std::swap(z_, zt_);
         std::swap(r_, rt_);
         if (nonmonotone) nm_.accepted(c_.ls, ls.free, z_, r_);
@@ -217,7 +222,7 @@ class BroydenSolver final : public AlgebraicSolver {
   std::string nm_words() const { return c_.ls.kind == Globalisation::Nonmonotone ? nm_.words() : ""; }
 
   BroydenConfig c_;
-  ScaledUnknowns P_;
+  ScaledSystem P_;
   SparseJacobianLU lu_;
   bool have_lu_ = false;
   int m_ = 0, nsolve_ = 0;
@@ -229,14 +234,15 @@ class BroydenSolver final : public AlgebraicSolver {
 
 std::vector<OptionDoc> broyden_docs() {
   std::vector<OptionDoc> d = newton_docs();
-  d.push_back({"jacobian_on_failure", "true",
-               "when the damping fails (or the step is not finite) with an updated matrix, recompute the "
-               "exact Jacobian at the current point and retry"});
-  d.push_back({"reuse_jacobian_across_solves", "false",
-               "true: start a solve from the factorised Jacobian and the rank-one updates left by the previous "
-               "solve; false: exact Jacobian at the start of every solve"});
-  d.push_back({"max_updates", "30",
-               "rank-one updates stored (2 vectors each) before the Jacobian is recomputed at the current point"});
+  d.push_back(bool_option("jacobian_on_failure", "true",
+                           "when the damping fails (or the step is not finite) with an updated matrix, recompute the "
+                           "exact Jacobian at the current point and retry"));
+  d.push_back(bool_option("reuse_jacobian_across_solves", "false",
+                          "true: start a solve from the factorised Jacobian and the rank-one updates left by the "
+                          "previous solve; false: exact Jacobian at the start of every solve"));
+  d.push_back(integer_option("max_updates", "30", at_least(1),
+                             "rank-one updates stored (2 vectors each) before the Jacobian is recomputed at the "
+                             "current point"));
   return d;
 }
 
@@ -250,15 +256,15 @@ BackendInfo broyden_backend() {
       "good Broyden on the inverse (product form over a sparse LU of an exact Jacobian), natural monotonicity "
       "test with the current inverse (or Armijo, nonmonotone GLL, or full steps), Jacobian restarts";
   b.options = broyden_docs();
-  b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
-    o.check_known("broyden", docs);
+  b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues o("broyden", docs, m);
     BroydenConfig c;
-    c.tolerance = positive_option(o, "tolerance", 1e-8);
-    c.max_iterations = count_option(o, "max_iterations", 50, 1);
+    c.tolerance = o.real("tolerance");
+    c.max_iterations = o.integer("max_iterations");
     c.ls = read_line_search(o);
-    c.jacobian_on_failure = o.get_bool("jacobian_on_failure", true);
-    c.reuse_jacobian_across_solves = o.get_bool("reuse_jacobian_across_solves", false);
-    c.max_updates = count_option(o, "max_updates", 30, 1);
+    c.jacobian_on_failure = o.flag("jacobian_on_failure");
+    c.reuse_jacobian_across_solves = o.flag("reuse_jacobian_across_solves");
+    c.max_updates = o.integer("max_updates");
     return std::make_unique<BroydenSolver>(c);
   };
   return b;

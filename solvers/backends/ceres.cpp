@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
-#include "solvers/backends/scaled_problem.hpp"
+#include "solvers/backends/scaled_system.hpp"
 
 namespace lpesim::solvers {
 namespace {
@@ -47,7 +47,7 @@ class CeresSolver final : public AlgebraicSolver {
     SolveReport rep;
     bool rebuilt = false;
     const double* z0 = nullptr;
-    if (lsq::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return note(rep);
+    if (scaled::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return note(rep);
     if (rebuilt || !problem_) build();
 
     std::copy(z0, z0 + P_.n(), z_.begin());
@@ -109,7 +109,7 @@ class CeresSolver final : public AlgebraicSolver {
   // Ends the solve at the end of the iteration in which a solution was captured: Ceres' own
   // tests know nothing of our max-norm tolerance.
   struct StopWhenSolved final : ceres::IterationCallback {
-    const lsq::ScaledProblem* P = nullptr;
+    const scaled::ScaledSystem* P = nullptr;
     ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
       return P->solved() ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
     }
@@ -193,7 +193,7 @@ class CeresSolver final : public AlgebraicSolver {
 
   CeresConfig cfg_;
   ceres::Context* context_;  // owned; reused so that Ceres does not create one per Solve
-  lsq::ScaledProblem P_;
+  scaled::ScaledSystem P_;
   Prepare prepare_;
   StopWhenSolved stop_;
   std::vector<double> z_;
@@ -204,36 +204,58 @@ class CeresSolver final : public AlgebraicSolver {
   bool eval_ok_ = false, zero_j_ = false;
 };
 
+// Ceres' names of its linear solvers (ceres::StringToLinearSolverType, either case); which of
+// them this build and the method accept is Options::IsValid's to say, in make.
+OptionDoc linear_solver_doc() {
+  OptionDoc d = choice_option(
+      "linear_solver", "sparse_normal_cholesky",
+      {"dense_normal_cholesky", "dense_qr", "sparse_normal_cholesky", "dense_schur", "sparse_schur", "iterative_schur",
+       "cgnr"},
+      "Ceres linear solver (a Ceres name: sparse_normal_cholesky, dense_qr, dense_normal_cholesky, ...); "
+      "the default falls back to dense_qr, noted in every reason, if this Ceres build has no sparse library; "
+      "an explicit choice Ceres rejects for this method is an option error");
+  d.ignore_case = true;
+  return d;
+}
+
 std::vector<OptionDoc> ceres_docs(bool dogleg) {
   std::vector<OptionDoc> d = {
-      lsq::tolerance_doc(),
-      {"max_iterations", "50",
-       "cap on trust-region iterations per solve (Ceres max_num_iterations; 50 is Ceres' default, kept as "
-       "ours). A sweep may choose a larger cap: Levenberg-Marquardt needs a few hundred at the engine's "
-       "first hard step"},
-      {"linear_solver", "sparse_normal_cholesky",
-       "Ceres linear solver (a Ceres name: sparse_normal_cholesky, dense_qr, dense_normal_cholesky, ...); "
-       "the default falls back to dense_qr, noted in every reason, if this Ceres build has no sparse library; "
-       "an explicit choice Ceres rejects for this method is an option error"},
-      {"function_tolerance", "1e-14", "Ceres relative cost-change stop; tight so that `tolerance` decides"},
-      {"gradient_tolerance", "1e-14", "Ceres projected-gradient max-norm stop; tight so that `tolerance` decides"},
-      {"parameter_tolerance", "1e-14", "Ceres relative step stop; tight so that `tolerance` decides"},
-      {"initial_trust_region_radius", "1e4", "initial trust-region radius, in scaled unknowns"},
-      {"use_nonmonotonic_steps", "false",
-       "Ceres use_nonmonotonic_steps (Ceres' default false): also accept a step that raises the cost, as long "
-       "as it improves on a reference cost over the last max_consecutive_nonmonotonic_steps steps (Conn, Gould "
-       "& Toint's nonmonotonic trust region); it can get along a narrow curved valley where a descent method "
-       "crawls. Ceres still returns the point of least cost it saw"},
-      {"max_consecutive_nonmonotonic_steps", "5",
-       "Ceres max_consecutive_nonmonotonic_steps (Ceres' default 5): the window of the nonmonotonic step "
-       "acceptance, >= 1; has an effect only with use_nonmonotonic_steps = true"},
-      {"jacobi_scaling", "true",
-       "Ceres jacobi_scaling (Ceres' default true): multiply each Jacobian column by 1 / (1 + its norm at the "
-       "start point) for the whole solve, to condition the linear solves. Ceres' LM damping and dogleg region "
-       "are normalised by the column norms either way, so with a direct linear solver this mostly changes "
-       "rounding; false leaves only the adapter's scaling by variable_scales"},
+      scaled::tolerance_doc(),
+      integer_option("max_iterations", "50", at_least(1),
+                     "cap on trust-region iterations per solve (Ceres max_num_iterations; 50 is Ceres' default, "
+                     "kept as ours). A sweep may choose a larger cap: Levenberg-Marquardt needs a few hundred at "
+                     "the engine's first hard step"),
+      linear_solver_doc(),
+      real_option("function_tolerance", "1e-14", nonnegative(),
+                  "Ceres relative cost-change stop; tight so that `tolerance` decides"),
+      real_option("gradient_tolerance", "1e-14", nonnegative(),
+                  "Ceres projected-gradient max-norm stop; tight so that `tolerance` decides"),
+      real_option("parameter_tolerance", "1e-14", nonnegative(),
+                  "Ceres relative step stop; tight so that `tolerance` decides"),
+      // Ceres' own upper limit is max_trust_region_radius (1e16 by default), checked in make.
+      real_option("initial_trust_region_radius", "1e4", positive(), "initial trust-region radius, in scaled unknowns"),
+      bool_option("use_nonmonotonic_steps", "false",
+                  "Ceres use_nonmonotonic_steps (Ceres' default false): also accept a step that raises the cost, as "
+                  "long as it improves on a reference cost over the last max_consecutive_nonmonotonic_steps steps "
+                  "(Conn, Gould & Toint's nonmonotonic trust region); it can get along a narrow curved valley where "
+                  "a descent method crawls. Ceres still returns the point of least cost it saw"),
+      // Ceres checks the window only when nonmonotonic steps are on; a window of 0 is an error
+      // here either way, so that a value that would be refused later is refused now.
+      integer_option("max_consecutive_nonmonotonic_steps", "5", at_least(1),
+                     "Ceres max_consecutive_nonmonotonic_steps (Ceres' default 5): the window of the nonmonotonic "
+                     "step acceptance, >= 1; has an effect only with use_nonmonotonic_steps = true"),
+      bool_option("jacobi_scaling", "true",
+                  "Ceres jacobi_scaling (Ceres' default true): multiply each Jacobian column by 1 / (1 + its norm at "
+                  "the start point) for the whole solve, to condition the linear solves. Ceres' LM damping and "
+                  "dogleg region are normalised by the column norms either way, so with a direct linear solver "
+                  "this mostly changes rounding; false leaves only the adapter's scaling by variable_scales"),
   };
-  if (dogleg) d.push_back({"dogleg_type", "traditional_dogleg", "traditional_dogleg or subspace_dogleg"});
+  if (dogleg) {
+    OptionDoc t = choice_option("dogleg_type", "traditional_dogleg", {"traditional_dogleg", "subspace_dogleg"},
+                                "traditional_dogleg or subspace_dogleg");
+    t.ignore_case = true;  // Ceres' StringToDoglegType takes either case
+    d.push_back(t);
+  }
   return d;
 }
 
@@ -246,44 +268,41 @@ BackendInfo ceres_info(bool dogleg) {
   b.options = ceres_docs(dogleg);
   const std::string name = b.name;
   const std::vector<OptionDoc> docs = b.options;
-  b.make = [name, docs, dogleg](const OptionMap& opts) -> std::unique_ptr<AlgebraicSolver> {
-    opts.check_known(name, docs);
+  b.make = [name, docs, dogleg](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues opts(name, docs, m);
     CeresConfig c;
     c.name = name;
-    c.tolerance = positive_option(opts, "tolerance", 1e-8);
+    c.tolerance = opts.real("tolerance");
     ceres::Solver::Options& o = c.options;
     o.minimizer_type = ceres::TRUST_REGION;
     o.trust_region_strategy_type = dogleg ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
     if (dogleg) {
-      std::string t = opts.get_string("dogleg_type", "traditional_dogleg");
-      if (!ceres::StringToDoglegType(t, &o.dogleg_type))
-        throw OptionError("option 'dogleg_type': '" + t + "' is not traditional_dogleg or subspace_dogleg");
+      const std::string t = opts.text("dogleg_type");
+      if (!ceres::StringToDoglegType(t, &o.dogleg_type)) throw opts.error("dogleg_type", "not a Ceres dogleg type");
     }
-    o.max_num_iterations = count_option(opts, "max_iterations", 50, 1);
-    o.function_tolerance = nonnegative_option(opts, "function_tolerance", 1e-14);
-    o.gradient_tolerance = nonnegative_option(opts, "gradient_tolerance", 1e-14);
-    o.parameter_tolerance = nonnegative_option(opts, "parameter_tolerance", 1e-14);
-    o.initial_trust_region_radius = positive_option(opts, "initial_trust_region_radius", 1e4);
-    o.use_nonmonotonic_steps = opts.get_bool("use_nonmonotonic_steps", false);
-    // Ceres checks the window only when nonmonotonic steps are on; a window of 0 is an error
-    // here either way, so that a value that would be refused later is refused now.
-    o.max_consecutive_nonmonotonic_steps = count_option(opts, "max_consecutive_nonmonotonic_steps", 5, 1);
-    o.jacobi_scaling = opts.get_bool("jacobi_scaling", true);
+    o.max_num_iterations = opts.integer("max_iterations");
+    o.function_tolerance = opts.real("function_tolerance");
+    o.gradient_tolerance = opts.real("gradient_tolerance");
+    o.parameter_tolerance = opts.real("parameter_tolerance");
+    o.initial_trust_region_radius = opts.real("initial_trust_region_radius");
+    o.use_nonmonotonic_steps = opts.flag("use_nonmonotonic_steps");
+    o.max_consecutive_nonmonotonic_steps = opts.integer("max_consecutive_nonmonotonic_steps");
+    o.jacobi_scaling = opts.flag("jacobi_scaling");
     o.logging_type = ceres::SILENT;
     o.minimizer_progress_to_stdout = false;
     o.num_threads = 1;
-    std::string ls = opts.get_string("linear_solver", "sparse_normal_cholesky");
+    const std::string ls = opts.text("linear_solver");
     if (!ceres::StringToLinearSolverType(ls, &o.linear_solver_type))
-      throw OptionError("option 'linear_solver': '" + ls + "' is not a Ceres linear solver type");
+      throw opts.error("linear_solver", "not a Ceres linear solver type");
     if (o.initial_trust_region_radius > o.max_trust_region_radius)
-      throw OptionError("option 'initial_trust_region_radius': above Ceres' maximum radius");
+      throw opts.error("initial_trust_region_radius", "above Ceres' max_trust_region_radius");
     std::string why;
     if (!o.IsValid(&why)) {
-      if (opts.values().count("linear_solver")) throw OptionError("option 'linear_solver': " + why);
+      if (opts.given("linear_solver")) throw opts.error("linear_solver", "refused by Ceres: " + why);
       ceres::LinearSolverType wanted = o.linear_solver_type;
       o.linear_solver_type = ceres::DENSE_QR;
       std::string why2;
-      if (!o.IsValid(&why2)) throw OptionError(name + ": invalid Ceres options: " + why2);
+      if (!o.IsValid(&why2)) throw OptionError("solver '" + name + "': invalid Ceres options: " + why2);
       c.fallback_note = std::string("DENSE_QR: ") + ceres::LinearSolverTypeToString(wanted) + " unavailable: " + why;
     }
     return std::make_unique<CeresSolver>(std::move(c));

@@ -51,14 +51,14 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
-#include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/scaled_system.hpp"
 #include "solvers/backends/sparse_lu.hpp"
 
 namespace lpesim::solvers {
 namespace {
 
-using nwt::sci;
-using nwt::ScaledUnknowns;
+using scaled::sci;
+using scaled::ScaledSystem;
 using Clock = std::chrono::steady_clock;
 
 // lambda with enough digits to tell close steps apart.
@@ -96,14 +96,14 @@ class HomotopySolver final : public AlgebraicSolver {
     const auto t0 = Clock::now();
     SolveReport rep;
     auto bound = P_.bind(system);
-    if (bound == ScaledUnknowns::Bind::Invalid) {
+    if (bound == ScaledSystem::Bind::Invalid) {
       rep.converged = false;
       rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
       rep.conclude(Termination::InvalidInput, "invalid system: " + P_.error());
       return rep;
     }
     const int n = P_.n();
-    if (bound == ScaledUnknowns::Bind::Rebuilt) {
+    if (bound == ScaledSystem::Bind::Rebuilt) {
       for (auto* v : {&z_, &r0_, &t_, &zprev_, &zc_, &h_, &d_, &negh_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       lu_.build(P_.pattern());
@@ -144,6 +144,7 @@ class HomotopySolver final : public AlgebraicSolver {
           } else {
             for (int i = 0; i < n; ++i) zc_[i] = z_[i] + dl * t_[i];
           }
+          P_.project(zc_.data());  // the bounds, in scaled units (scaled_system.hpp)
           ++steps;
           int used = 0;
           std::string cfail;
@@ -181,7 +182,7 @@ class HomotopySolver final : public AlgebraicSolver {
       }
     }
     // z_ is the last accepted point (z0 if none): report there.
-    nwt::finish_report(P_, z_.data(), x, c_.tolerance, t0, rep);
+    scaled::finish_report(P_, z_.data(), x, c_.tolerance, t0, rep);
     rep.iterations = it_;
     rep.linear_solves = nsolve_;
     rep.conclude(term, why + "; " + std::to_string(steps) + " continuation steps (" + std::to_string(accepted) +
@@ -210,7 +211,7 @@ class HomotopySolver final : public AlgebraicSolver {
     for (int i = 0; i < n; ++i) negh_[i] = -r0_[i];
     lu_.solve(negh_.data(), t_.data());
     ++nsolve_;
-    if (!nwt::all_finite(t_.data(), n)) {
+    if (!scaled::all_finite(t_.data(), n)) {
       why = "tangent not finite (Jacobian numerically singular)";
       return false;
     }
@@ -246,7 +247,7 @@ class HomotopySolver final : public AlgebraicSolver {
       ++nsolve_;
       ++used;
       ++it_;
-      if (!nwt::all_finite(d_.data(), n)) {
+      if (!scaled::all_finite(d_.data(), n)) {
         why = "corrector step not finite (Jacobian numerically singular)";
         return false;
       }
@@ -258,11 +259,12 @@ class HomotopySolver final : public AlgebraicSolver {
       }
       prev = dn;
       for (int i = 0; i < n; ++i) zc_[i] += d_[i];
+      P_.project(zc_.data());
     }
   }
 
   HomotopyConfig c_;
-  ScaledUnknowns P_;
+  ScaledSystem P_;
   SparseJacobianLU lu_;
   int it_ = 0, nsolve_ = 0;
   std::vector<double> z_, r0_, t_, zprev_, zc_, h_, d_, negh_, jv_;
@@ -270,20 +272,23 @@ class HomotopySolver final : public AlgebraicSolver {
 
 std::vector<OptionDoc> homotopy_docs() {
   return {
-      nwt::tolerance_doc(),
-      {"initial_step", "1",
-       "first lambda step, in (0, 1]; 1 tries the whole way first (the tangent predictor from z0 is the Newton "
-       "step, the corrector Newton on r) and halves on failure"},
-      {"min_step", "1e-6", "the solve fails when a rejected step has halved the lambda step below this"},
-      {"max_steps", "100", "cap on continuation steps per solve, accepted and rejected"},
-      {"corrector_iterations", "10", "cap on Newton iterations of one corrector (full steps, new Jacobian each)"},
-      {"corrector_tolerance", "1e-6",
-       "a corrector at lambda < 1 stops at |H|max <= max(tolerance, this * |r(z0)|max); at lambda = 1 at tolerance"},
-      {"contraction", "0.5",
-       "a corrector fails when a correction is not smaller than this times the previous one, in (0, 1)"},
-      {"predictor", "tangent",
-       "tangent: J t = -r(z0) with the latest factorisation (one solve per accepted step); secant: through the "
-       "last two path points (the first step uses the tangent)"},
+      scaled::tolerance_doc(),
+      real_option("initial_step", "1", {0.0, 1.0, true, false},
+                  "first lambda step, in (0, 1]; 1 tries the whole way first (the tangent predictor from z0 is the "
+                  "Newton step, the corrector Newton on r) and halves on failure"),
+      real_option("min_step", "1e-6", fraction(),
+                  "the solve fails when a rejected step has halved the lambda step below this (at most initial_step)"),
+      integer_option("max_steps", "100", at_least(1), "cap on continuation steps per solve, accepted and rejected"),
+      integer_option("corrector_iterations", "10", at_least(1),
+                     "cap on Newton iterations of one corrector (full steps, new Jacobian each)"),
+      real_option("corrector_tolerance", "1e-6", positive(),
+                  "a corrector at lambda < 1 stops at |H|max <= max(tolerance, this * |r(z0)|max); at lambda = 1 at "
+                  "tolerance"),
+      real_option("contraction", "0.5", fraction(),
+                  "a corrector fails when a correction is not smaller than this times the previous one, in (0, 1)"),
+      choice_option("predictor", "tangent", {"tangent", "secant"},
+                    "tangent: J t = -r(z0) with the latest factorisation (one solve per accepted step); secant: "
+                    "through the last two path points (the first step uses the tangent)"),
   };
 }
 
@@ -297,26 +302,18 @@ std::vector<BackendInfo> homotopy_backends() {
       "Newton (global) homotopy r(z) - (1 - lambda) r(z0) traced from lambda = 0 to 1, tangent or secant "
       "predictor, Newton corrector, adaptive lambda steps (first step the whole way), Eigen SparseLU";
   b.options = homotopy_docs();
-  b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
-    o.check_known("homotopy", docs);
+  b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues o("homotopy", docs, m);
     HomotopyConfig c;
-    c.tolerance = positive_option(o, "tolerance", 1e-8);
-    c.initial_step = positive_option(o, "initial_step", 1.0);
-    if (c.initial_step > 1.0) throw OptionError("option 'initial_step': must be in (0, 1]");
-    c.min_step = fraction_option(o, "min_step", 1e-6);
-    if (c.min_step > c.initial_step) throw OptionError("option 'min_step': must not exceed initial_step");
-    c.max_steps = count_option(o, "max_steps", 100, 1);
-    c.corrector_iterations = count_option(o, "corrector_iterations", 10, 1);
-    c.corrector_tolerance = positive_option(o, "corrector_tolerance", 1e-6);
-    c.contraction = fraction_option(o, "contraction", 0.5);
-    const std::string p = o.get_string("predictor", "tangent");
-    if (p == "tangent") {
-      c.predictor = Predictor::Tangent;
-    } else if (p == "secant") {
-      c.predictor = Predictor::Secant;
-    } else {
-      throw OptionError("option 'predictor': must be tangent or secant, not '" + p + "'");
-    }
+    c.tolerance = o.real("tolerance");
+    c.initial_step = o.real("initial_step");
+    c.min_step = o.real("min_step");
+    if (c.min_step > c.initial_step) throw o.error("min_step", "above initial_step " + o.text("initial_step"));
+    c.max_steps = o.integer("max_steps");
+    c.corrector_iterations = o.integer("corrector_iterations");
+    c.corrector_tolerance = o.real("corrector_tolerance");
+    c.contraction = o.real("contraction");
+    c.predictor = o.text("predictor") == "secant" ? Predictor::Secant : Predictor::Tangent;
     return std::make_unique<HomotopySolver>(c);
   };
   return {std::move(b)};

@@ -32,17 +32,23 @@ namespace lpesim::solvers {
 
 std::vector<OptionDoc> ida_option_docs() {
   return {
-      {"rtol", "1e-6", "relative tolerance of IDA's local error test"},
-      {"atol", "1e-8", "absolute tolerance, multiplied per component by the model's scale of w"},
-      {"linear_solver", "klu", "klu (sparse, CSR pattern of the model) | dense"},
-      {"max_order", "5", "maximum BDF order, 1..5"},
-      {"max_steps", "100000", "maximum internal steps per output interval (IDASetMaxNumSteps)"},
-      {"initial_step", "0", "first step size; 0 = IDA chooses"},
-      {"max_step", "0", "largest step size; 0 = unlimited"},
-      {"min_step", "0", "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"},
-      {"suppress_alg", "false", "exclude algebraic components from the local error test"},
-      {"max_events", "10000", "give up after this many root events (guards against chattering modes)"},
-      {"reinit_guess", "nested", "read by the engine harness, not by IDA: the guess of the algebraic unknowns handed to IDACalcIC after an event, 'nested' (the nested plan solved in the new mode) or 'previous' (the values before the event)"},
+      real_option("rtol", "1e-6", positive(), "relative tolerance of IDA's local error test"),
+      // atol = 0 would make the error weight of a component that is exactly 0 infinite (IDA_BAD_EWT).
+      real_option("atol", "1e-8", positive(), "absolute tolerance, multiplied per component by the model's scale of w"),
+      choice_option("linear_solver", "klu", {"klu", "dense"}, "klu (sparse, CSR pattern of the model) | dense"),
+      integer_option("max_order", "5", {1, 5}, "maximum BDF order, 1..5"),
+      integer_option("max_steps", "100000", at_least(1), "maximum internal steps per output interval (IDASetMaxNumSteps)"),
+      real_option("initial_step", "0", nonnegative(), "first step size; 0 = IDA chooses"),
+      real_option("max_step", "0", nonnegative(), "largest step size; 0 = unlimited"),
+      real_option("min_step", "0", nonnegative(),
+                  "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"),
+      bool_option("suppress_alg", "false", "exclude algebraic components from the local error test"),
+      integer_option("max_events", "10000", at_least(0),
+                     "give up after this many root events (guards against chattering modes)"),
+      choice_option("reinit_guess", "nested", {"nested", "previous"},
+                    "read by the engine harness, not by IDA: the guess of the algebraic unknowns handed to IDACalcIC "
+                    "after an event, 'nested' (the nested plan solved in the new mode) or 'previous' (the values "
+                    "before the event)"),
   };
 }
 
@@ -58,29 +64,20 @@ struct Settings {
   int max_events;
 };
 
-Settings read_settings(const OptionMap& o) {
-  o.check_known("ida", ida_option_docs());
+Settings read_settings(const OptionMap& m) {
+  static const std::vector<OptionDoc> docs = ida_option_docs();
+  const OptionValues o("ida", docs, m);
   Settings s{};
-  s.rtol = positive_option(o, "rtol", 1e-6);
-  // atol = 0 would make the error weight of a component that is exactly 0 infinite (IDA_BAD_EWT).
-  s.atol = positive_option(o, "atol", 1e-8);
-  std::string ls = o.get_string("linear_solver", "klu");
-  if (ls != "klu" && ls != "dense") throw OptionError("option 'linear_solver': expected klu or dense, got '" + ls + "'");
-  s.dense = ls == "dense";
-  s.max_order = o.get_int("max_order", 5);
-  if (s.max_order < 1 || s.max_order > 5) throw OptionError("option 'max_order': must be in 1..5");
-  s.max_steps = o.get_int("max_steps", 100000);
-  if (s.max_steps < 1) throw OptionError("option 'max_steps': must be positive");
-  s.initial_step = o.get_double("initial_step", 0.0);
-  if (!(s.initial_step >= 0) || !std::isfinite(s.initial_step))
-    throw OptionError("option 'initial_step': must be >= 0");
-  s.max_step = o.get_double("max_step", 0.0);
-  if (!(s.max_step >= 0) || !std::isfinite(s.max_step)) throw OptionError("option 'max_step': must be >= 0");
-  s.min_step = o.get_double("min_step", 0.0);
-  if (!(s.min_step >= 0) || !std::isfinite(s.min_step)) throw OptionError("option 'min_step': must be >= 0");
-  s.suppress_alg = o.get_bool("suppress_alg", false);
-  s.max_events = o.get_int("max_events", 10000);
-  if (s.max_events < 0) throw OptionError("option 'max_events': must be >= 0");
+  s.rtol = o.real("rtol");
+  s.atol = o.real("atol");
+  s.dense = o.text("linear_solver") == "dense";
+  s.max_order = o.integer("max_order");
+  s.max_steps = o.integer("max_steps");
+  s.initial_step = o.real("initial_step");
+  s.max_step = o.real("max_step");
+  s.min_step = o.real("min_step");
+  s.suppress_alg = o.flag("suppress_alg");
+  s.max_events = o.integer("max_events");
   return s;
 }
 

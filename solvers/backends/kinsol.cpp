@@ -65,14 +65,14 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
-#include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/scaled_system.hpp"
 #include "solvers/backends/sundials_handles.hpp"
 
 namespace lpesim::solvers {
 namespace {
 
-using nwt::sci;
-using nwt::ScaledUnknowns;
+using scaled::sci;
+using scaled::ScaledSystem;
 using Clock = std::chrono::steady_clock;
 
 enum class Strategy { LineSearch, FullNewton, Picard, FixedPoint };
@@ -283,11 +283,11 @@ class KinsolSolver final : public AlgebraicSolver {
       return rep;
     }
     auto bound = P_.bind(system);
-    if (bound == ScaledUnknowns::Bind::Invalid) {
+    if (bound == ScaledSystem::Bind::Invalid) {
       rep.conclude(Termination::InvalidInput, "invalid system: " + P_.error());
       return rep;
     }
-    if (bound == ScaledUnknowns::Bind::Rebuilt || !kmem_) {
+    if (bound == ScaledSystem::Bind::Rebuilt || !kmem_) {
       std::string why;
       if (!rebuild(why)) {
         release();
@@ -301,7 +301,7 @@ class KinsolSolver final : public AlgebraicSolver {
     lsc_.klu.fresh = lsc_.klu.refactors = lsc_.klu.retried = 0;
     fp_solves_ = 0;
     double* z = N_VGetArrayPointer(u_);
-    P_.to_z(x, z);
+    const int outside = P_.to_z(x, z);  // the guess put inside the bounds, as for every back end
     j0_pending_ = false;
 
     std::string why, moved;
@@ -311,13 +311,13 @@ class KinsolSolver final : public AlgebraicSolver {
       // Every solve: the bounds are not part of what bind() compares.
       std::string e = set_constraints(system);
       if (!e.empty()) {
-        nwt::finish_report(P_, z, x, c_.tolerance, t0, rep);
+        scaled::finish_report(P_, z, x, c_.tolerance, t0, rep);
         rep.conclude(Termination::LibraryError, "KINSetConstraints failed: " + e);
         return rep;
       }
       // KINSOL refuses a guess outside the constraints (KIN_ILL_INPUT): such a component is put
       // on its bound, as the least-squares adapters clamp theirs.
-      const int k = move_into_constraints(system, z);
+      const int k = outside + move_into_constraints(system, z);
       if (k) moved = " (initial guess moved into the constraints for " + std::to_string(k) + (k == 1 ? " unknown)" : " unknowns)");
     }
     // The start point is checked here, not by KINSOL: KINSOL accepts it only below 0.01 fnormtol
@@ -393,7 +393,7 @@ class KinsolSolver final : public AlgebraicSolver {
       if (lsc_.klu.retried) why += ", " + std::to_string(lsc_.klu.retried) + " refactor failed, redone fresh";
       why += "]";
     }
-    nwt::finish_report(P_, z, x, c_.tolerance, t0, rep);
+    scaled::finish_report(P_, z, x, c_.tolerance, t0, rep);
     rep.iterations = static_cast<int>(nni);
     rep.linear_solves = static_cast<int>(c_.strategy == Strategy::FixedPoint ? fp_solves_ : lsc_.solves);
     rep.conclude(term, why);
@@ -656,7 +656,7 @@ class KinsolSolver final : public AlgebraicSolver {
   sundials::LinearSolver inner_, counted_ls_;
   KinsolMemory kmem_;
   CountedContent lsc_;
-  ScaledUnknowns P_;
+  ScaledSystem P_;
   std::vector<double> r_, jv_, zstop_;
   std::string last_error_;
   FpStop fp_stop_ = FpStop::None;
@@ -674,26 +674,25 @@ class KinsolSolver final : public AlgebraicSolver {
 
 // ---------------------------------------------------------------------------------------------
 OptionDoc linear_solver_doc() {
-  return {"linear_solver", "klu", "klu (SUNSparseMatrix CSR + SUNLinSol_KLU) or dense (SUNDenseMatrix + SUNLinSol_Dense)"};
+  return choice_option("linear_solver", "klu", {"klu", "dense"},
+                       "klu (SUNSparseMatrix CSR + SUNLinSol_KLU) or dense (SUNDenseMatrix + SUNLinSol_Dense)");
 }
 
-void read_common(const OptionMap& o, KinsolConfig& c) {
-  c.tolerance = positive_option(o, "tolerance", 1e-8);
-  c.max_iterations = count_option(o, "max_iterations", 50, 1);
-  const std::string ls = o.get_string("linear_solver", "klu");
-  if (ls != "klu" && ls != "dense") throw OptionError("option 'linear_solver': must be klu or dense, not '" + ls + "'");
-  c.klu = ls == "klu";
+void read_common(const OptionValues& o, KinsolConfig& c) {
+  c.tolerance = o.real("tolerance");
+  c.max_iterations = o.integer("max_iterations");
+  c.klu = o.text("linear_solver") == "klu";
 }
 
 BackendInfo info(const std::string& name, const std::string& summary, std::vector<OptionDoc> docs,
-                 void (*read_specific)(const OptionMap&, KinsolConfig&), Strategy strategy) {
+                 void (*read_specific)(const OptionValues&, KinsolConfig&), Strategy strategy) {
   BackendInfo b;
   b.name = name;
   b.kind = BackendKind::Algebraic;
   b.summary = summary;
   b.options = std::move(docs);
-  b.make = [name, docs = b.options, read_specific, strategy](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
-    o.check_known(name, docs);
+  b.make = [name, docs = b.options, read_specific, strategy](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues o(name, docs, m);
     KinsolConfig c;
     c.name = name;
     c.strategy = strategy;
@@ -711,14 +710,14 @@ std::vector<BackendInfo> kinsol_backends() {
   v.push_back(info("kinsol",
                    "SUNDIALS KINSOL Newton, KIN_LINESEARCH (or KIN_NONE: full steps), user Jacobian, modified Newton "
                    "(Jacobian reuse)",
-                   {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc(),
-                    {"max_setup_calls", "10",
+                   {scaled::tolerance_doc(), scaled::max_iterations_doc(), linear_solver_doc(),
+                    integer_option("max_setup_calls", "10", at_least(1),
                      "KINSetMaxSetupCalls: iterations between Jacobian evaluations (10 is KINSOL's modified Newton; "
-                     "1 is exact Newton)"},
-                    {"strategy", "linesearch",
+                     "1 is exact Newton)"),
+                    choice_option("strategy", "linesearch", {"linesearch", "none"},
                      "linesearch: KIN_LINESEARCH as shipped (backtracking on 0.5|F|^2); none: KIN_NONE, full Newton "
-                     "steps (a step to a non-finite residual is still halved by KINSOL)"},
-                    {"f_scale", "unit",
+                     "steps (a step to a non-finite residual is still halved by KINSOL)"),
+                    choice_option("f_scale", "unit", {"unit", "jacobian"},
                      "KINSOL's f_scale. unit: 1, the residuals being already scaled per equation by the model; "
                      "jacobian: f_scale_i = 1 / max_j |dr_i/dz_j| at the initial guess of each solve (row "
                      "equilibration, as the KINSOL guide advises for a guess far from the root; one Jacobian at the "
@@ -726,43 +725,36 @@ std::vector<BackendInfo> kinsol_backends() {
                      "and KINSOL's stopping test, not the Newton step; fnormtol becomes tolerance * min f_scale so "
                      "that KINSOL stops no earlier than |r|max <= tolerance, which the adapter checks in any case. "
                      "Default unit: on the re400 start-up jacobian does not get KIN_LINESEARCH through, and with "
-                     "strategy=none its stricter fnormtol costs about 9 % more iterations"},
-                    {"constraints", "none",
+                     "strategy=none its stricter fnormtol costs about 9 % more iterations"),
+                    choice_option("constraints", "none", {"none", "bounds"},
                      "none, or bounds: KINSetConstraints from the system's bounds, u >= 0 where the lower bound is 0, "
                      "u > 0 where it is positive, u <= 0 / u < 0 for an upper bound of 0 / below 0 (KINSOL knows only "
                      "signs: other bounds, and the +-1e300 'no bound' markers, are not passed on). KINSOL cuts a step "
                      "that would cross to 0.9 of the way to zero, which keeps a square root or a log evaluable, but "
                      "can stall an unknown whose root is on its bound (a closed valve's opening). A guess outside is put "
                      "on its bound. Default none: on re400 (strategy=none, max_setup_calls=1) bounds takes the same "
-                     "iterations, so nothing is gained for the check at every step"}},
-                   [](const OptionMap& o, KinsolConfig& c) {
-                     c.max_setup_calls = count_option(o, "max_setup_calls", 10, 1);
-                     const std::string st = o.get_string("strategy", "linesearch");
-                     if (st != "linesearch" && st != "none")
-                       throw OptionError("option 'strategy': must be linesearch or none, not '" + st + "'");
-                     c.strategy = st == "none" ? Strategy::FullNewton : Strategy::LineSearch;
-                     const std::string fs = o.get_string("f_scale", "unit");
-                     if (fs != "unit" && fs != "jacobian")
-                       throw OptionError("option 'f_scale': must be unit or jacobian, not '" + fs + "'");
-                     c.fscale_jacobian = fs == "jacobian";
-                     const std::string cs = o.get_string("constraints", "none");
-                     if (cs != "none" && cs != "bounds")
-                       throw OptionError("option 'constraints': must be none or bounds, not '" + cs + "'");
-                     c.constraints = cs == "bounds";
+                     "iterations, so nothing is gained for the check at every step")},
+                   [](const OptionValues& o, KinsolConfig& c) {
+                     c.max_setup_calls = o.integer("max_setup_calls");
+                     c.strategy = o.text("strategy") == "none" ? Strategy::FullNewton : Strategy::LineSearch;
+                     c.fscale_jacobian = o.text("f_scale") == "jacobian";
+                     c.constraints = o.text("constraints") == "bounds";
                    },
                    Strategy::LineSearch));
   v.push_back(info("kinsol-picard",
                    "SUNDIALS KINSOL, KIN_PICARD with L = Jacobian at the initial guess (chord iteration)",
-                   {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc()}, nullptr, Strategy::Picard));
+                   {scaled::tolerance_doc(), scaled::max_iterations_doc(), linear_solver_doc()}, nullptr, Strategy::Picard));
   v.push_back(info("kinsol-anderson",
                    "SUNDIALS KINSOL, KIN_FP with Anderson acceleration on G(z) = z - J0^{-1} r(z), J0 at the initial guess",
-                   {nwt::tolerance_doc(), nwt::max_iterations_doc(), linear_solver_doc(),
-                    {"anderson_depth", "5", "KINSetMAA: stored iterate differences (capped at the system size; 0 = plain fixed point)"},
-                    {"damping", "1.0", "KINSetDamping and KINSetDampingAA: beta in (0, 1], 1 = undamped"}},
-                   [](const OptionMap& o, KinsolConfig& c) {
-                     c.anderson_depth = count_option(o, "anderson_depth", 5, 0);
-                     c.damping = positive_option(o, "damping", 1.0);
-                     if (c.damping > 1.0) throw OptionError("option 'damping': must be in (0, 1]");
+                   {scaled::tolerance_doc(), scaled::max_iterations_doc(), linear_solver_doc(),
+                    integer_option("anderson_depth", "5", at_least(0),
+                                   "KINSetMAA: stored iterate differences (capped at the system size; 0 = plain "
+                                   "fixed point)"),
+                    real_option("damping", "1.0", {0.0, 1.0, true, false},
+                                "KINSetDamping and KINSetDampingAA: beta in (0, 1], 1 = undamped")},
+                   [](const OptionValues& o, KinsolConfig& c) {
+                     c.anderson_depth = o.integer("anderson_depth");
+                     c.damping = o.real("damping");
                    },
                    Strategy::FixedPoint));
   return v;

@@ -5,7 +5,7 @@ namespace lpesim::solvers::nwt {
 // armijo, nonmonotone and none. From (z, r) along d; on success (zt, rt) hold the accepted point.
 // f_ref is the nonmonotone reference max_j f(z_{k-j}) (unused by armijo, whose reference is
 // f(z)); free_step: accept the full step if its residual is finite (nonmonotone start).
-LineSearchOutcome backtracking_search(ScaledUnknowns& P, const LineSearchOptions& o, double f_ref, bool free_step,
+LineSearchOutcome backtracking_search(ScaledSystem& P, const LineSearchOptions& o, double f_ref, bool free_step,
                                       const std::vector<double>& z, const std::vector<double>& r,
                                       const std::vector<double>& d, std::vector<double>& zt, std::vector<double>& rt) {
   const int n = P.n();
@@ -15,6 +15,7 @@ LineSearchOutcome backtracking_search(ScaledUnknowns& P, const LineSearchOptions
   double lambda = 1.0;
   for (;;) {
     for (int i = 0; i < n; ++i) zt[i] = z[i] + lambda * d[i];
+    P.project(zt.data());  // the bounds, in scaled units (scaled_system.hpp)
     const bool finite = P.residual(zt.data(), rt.data());
     if (o.kind == Globalisation::None) {
       out.ok = finite;
@@ -63,58 +64,51 @@ LineSearchOutcome backtracking_search(ScaledUnknowns& P, const LineSearchOptions
 }
 
 std::vector<OptionDoc> line_search_docs() {
+  OptionDoc ls = choice_option(
+      "line_search", "natural", {"natural", "armijo", "nonmonotone", "none"},
+      "natural: Deuflhard's damping by the natural monotonicity test |dxbar| <= (1 - lambda/4) |dx| on "
+      "simplified corrections in scaled unknowns (NLEQ-ERR; invariant under equation scaling); armijo: "
+      "backtracking on 0.5|r|^2; nonmonotone: Grippo-Lampariello-Lucidi backtracking, f(z + lambda d) <= "
+      "max of f over the last nonmonotone_memory + 1 accepted points - 2 armijo lambda f(z); none: full steps "
+      "(the old values true and false mean armijo and none)");
+  // Before the choice existed the option was a boolean: true was the Armijo search.
+  for (const char* t : {"true", "1", "yes", "on"}) ls.aliases[t] = "armijo";
+  for (const char* f : {"false", "0", "no", "off"}) ls.aliases[f] = "none";
   return {
-      {"line_search", "natural",
-       "natural: Deuflhard's damping by the natural monotonicity test |dxbar| <= (1 - lambda/4) |dx| on "
-       "simplified corrections in scaled unknowns (NLEQ-ERR; invariant under equation scaling); armijo: "
-       "backtracking on 0.5|r|^2; nonmonotone: Grippo-Lampariello-Lucidi backtracking, f(z + lambda d) <= "
-       "max of f over the last nonmonotone_memory + 1 accepted points - 2 armijo lambda f(z); none: full steps "
-       "(the old values true and false mean armijo and none)"},
-      {"armijo", "1e-4",
-       "sufficient-decrease constant of the Armijo and nonmonotone tests, in (0, 1) (line_search=armijo, nonmonotone)"},
-      {"min_step", "1e-8",
-       "smallest damping factor lambda tried before the step is reported as failed (natural, armijo, nonmonotone)"},
-      {"nonmonotone_memory", "10",
-       "M >= 0: the nonmonotone reference is the max of 0.5|r|^2 over the last M + 1 accepted points of the solve "
-       "(0 is the Armijo test) (line_search=nonmonotone only)"},
-      {"nonmonotone_start", "0",
-       "K >= 0: the first K iterations of a solve take the full step whenever its residual is finite, their "
-       "0.5|r|^2 entering the memory; if a search fails later, a watchdog returns once to the accepted point "
-       "with the least 0.5|r|^2 and continues without free steps (line_search=nonmonotone only)"},
+      ls,
+      real_option("armijo", "1e-4", fraction(),
+                  "sufficient-decrease constant of the Armijo and nonmonotone tests, in (0, 1) (line_search=armijo, "
+                  "nonmonotone)"),
+      real_option("min_step", "1e-8", fraction(),
+                  "smallest damping factor lambda tried before the step is reported as failed (natural, armijo, "
+                  "nonmonotone)"),
+      integer_option("nonmonotone_memory", "10", at_least(0),
+                     "M >= 0: the nonmonotone reference is the max of 0.5|r|^2 over the last M + 1 accepted points of "
+                     "the solve (0 is the Armijo test) (line_search=nonmonotone only)"),
+      integer_option("nonmonotone_start", "0", at_least(0),
+                     "K >= 0: the first K iterations of a solve take the full step whenever its residual is finite, "
+                     "their 0.5|r|^2 entering the memory; if a search fails later, a watchdog returns once to the "
+                     "accepted point with the least 0.5|r|^2 and continues without free steps "
+                     "(line_search=nonmonotone only)"),
   };
 }
 
-LineSearchOptions read_line_search(const OptionMap& o) {
+LineSearchOptions read_line_search(const OptionValues& o) {
   LineSearchOptions ls;
-  const std::string v = o.get_string("line_search", "natural");
-  if (v == "natural") {
-    ls.kind = Globalisation::Natural;
-  } else if (v == "armijo") {
-    ls.kind = Globalisation::Armijo;
-  } else if (v == "nonmonotone") {
-    ls.kind = Globalisation::Nonmonotone;
-  } else if (v == "none") {
-    ls.kind = Globalisation::None;
-  } else {
-    // Before the choice existed the option was a boolean: true was the Armijo search.
-    bool old = true;
-    try {
-      old = o.get_bool("line_search", true);
-    } catch (const OptionError&) {
-      throw OptionError("option 'line_search': must be natural, armijo, nonmonotone or none (or the old booleans: "
-                        "true = armijo, false = none), not '" + v + "'");
-    }
-    ls.kind = old ? Globalisation::Armijo : Globalisation::None;
-  }
-  ls.armijo = fraction_option(o, "armijo", 1e-4);
-  ls.min_step = fraction_option(o, "min_step", 1e-8);
-  ls.memory = count_option(o, "nonmonotone_memory", 10, 0);
-  ls.free_steps = count_option(o, "nonmonotone_start", 0, 0);
+  const std::string v = o.text("line_search");
+  ls.kind = v == "natural"   ? Globalisation::Natural
+            : v == "armijo"  ? Globalisation::Armijo
+            : v == "nonmonotone" ? Globalisation::Nonmonotone
+                             : Globalisation::None;
+  ls.armijo = o.real("armijo");
+  ls.min_step = o.real("min_step");
+  ls.memory = o.integer("nonmonotone_memory");
+  ls.free_steps = o.integer("nonmonotone_start");
   return ls;
 }
 
 std::vector<OptionDoc> newton_docs() {
-  std::vector<OptionDoc> d = {nwt::tolerance_doc(), nwt::max_iterations_doc()};
+  std::vector<OptionDoc> d = {scaled::tolerance_doc(), scaled::max_iterations_doc()};
   for (auto& o : line_search_docs()) d.push_back(o);
   return d;
 }

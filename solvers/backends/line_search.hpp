@@ -64,11 +64,17 @@
 #include <vector>
 
 #include "solvers/algebraic_solver.hpp"
-#include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/scaled_system.hpp"
 #include "solvers/options.hpp"
 #include "solvers/report.hpp"
 
 namespace lpesim::solvers::nwt {
+
+// The one scaling layer (scaled_system.hpp) and its helpers, as this file and its users name them.
+using scaled::all_finite;
+using scaled::finish_report;
+using scaled::ScaledSystem;
+using scaled::sci;
 
 using Clock = std::chrono::steady_clock;
 
@@ -132,7 +138,7 @@ struct NaturalHistory {
 // armijo, nonmonotone and none. From (z, r) along d; on success (zt, rt) hold the accepted point.
 // f_ref is the nonmonotone reference max_j f(z_{k-j}) (unused by armijo, whose reference is
 // f(z)); free_step: accept the full step if its residual is finite (nonmonotone start).
-LineSearchOutcome backtracking_search(ScaledUnknowns& P, const LineSearchOptions& o, double f_ref, bool free_step,
+LineSearchOutcome backtracking_search(ScaledSystem& P, const LineSearchOptions& o, double f_ref, bool free_step,
                                       const std::vector<double>& z, const std::vector<double>& r,
                                       const std::vector<double>& d, std::vector<double>& zt, std::vector<double>& rt);
 
@@ -190,7 +196,7 @@ struct NonmonotoneState {
 // from) and returns false if out is not finite. On success (zt, rt) hold the accepted point and,
 // if have_dxbar, dxbar = -M r(zt); h is updated for the next iteration's prediction.
 template <class Solve>
-LineSearchOutcome natural_search(ScaledUnknowns& P, const LineSearchOptions& o, double tolerance, NaturalHistory& h,
+LineSearchOutcome natural_search(ScaledSystem& P, const LineSearchOptions& o, double tolerance, NaturalHistory& h,
                                  const std::vector<double>& z, const std::vector<double>& dx, std::vector<double>& zt,
                                  std::vector<double>& rt, std::vector<double>& dxbar, Solve&& solve) {
   const int n = P.n();
@@ -217,6 +223,7 @@ LineSearchOutcome natural_search(ScaledUnknowns& P, const LineSearchOptions& o, 
   bool repeated = false;  // lambda already changed in this iteration: no increase (NLEQ1's QREP)
   for (;;) {
     for (int i = 0; i < n; ++i) zt[i] = z[i] + lambda * dx[i];
+    P.project(zt.data());  // the bounds, in scaled units (scaled_system.hpp)
     const bool finite = P.residual(zt.data(), rt.data());
     if (finite && max_norm(rt.data(), n) <= tolerance) {
       out.ok = true;
@@ -277,7 +284,7 @@ inline SolveReport invalid_system(const std::string& why) {
   return rep;
 }
 
-inline void finish(ScaledUnknowns& P, const std::vector<double>& z, const std::vector<double>& r, double* x,
+inline void finish(ScaledSystem& P, const std::vector<double>& z, const std::vector<double>& r, double* x,
             double tolerance, Clock::time_point t0, SolveReport& rep) {
   const int n = P.n();
   rep.residual_norm = max_norm(r.data(), n);
@@ -292,9 +299,9 @@ inline std::string converged_words(double norm, double tol, int it) {
   return "|r|max " + sci(norm) + " <= tolerance " + sci(tol) + " after " + std::to_string(it) + " iterations";
 }
 
-// The options of line_search (line_search_docs) read and checked; throws OptionError.
+// The options of the line search, declared (line_search_docs) and read from checked values.
 std::vector<OptionDoc> line_search_docs();
-LineSearchOptions read_line_search(const OptionMap& o);
+LineSearchOptions read_line_search(const OptionValues& o);
 // What newton has, and broyden too: tolerance, max_iterations and the line search.
 std::vector<OptionDoc> newton_docs();
 

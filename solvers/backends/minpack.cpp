@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
-#include "solvers/backends/scaled_problem.hpp"
+#include "solvers/backends/scaled_system.hpp"
 
 namespace lpesim::solvers {
 namespace {
@@ -38,7 +38,7 @@ class MinpackSolver final : public AlgebraicSolver {
     SolveReport rep;
     bool rebuilt = false;
     const double* z0 = nullptr;
-    if (lsq::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return rep;
+    if (scaled::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return rep;
     const int n = P_.n();
     if (rebuilt || static_cast<int>(z_.size()) != n) {
       z_.assign(n, 0.0);
@@ -121,7 +121,7 @@ class MinpackSolver final : public AlgebraicSolver {
   }
 
   MinpackConfig cfg_;
-  lsq::ScaledProblem P_;
+  scaled::ScaledSystem P_;
   std::vector<double> z_, fvec_, fjac_, r_, qtf_, wa_, diag_;
   int trials_ = 0;  // residual evaluations requested by hybrj in this solve, the start point included
 };
@@ -134,26 +134,29 @@ std::vector<BackendInfo> minpack_backends() {
   b.kind = BackendKind::Algebraic;
   b.summary = "MINPACK hybrj (cminpack): Powell hybrid dogleg with exact Jacobian and Broyden updates, as scipy fsolve; no bounds";
   b.options = {
-      lsq::tolerance_doc(),
-      {"max_iterations", "50", "cap on hybrj iterations (one trial residual each; enforced from the callback)"},
-      {"maxfev", "0", "hybrj maxfev, cap on residual evaluations; 0 means 100 (n + 1) as in hybrj1"},
-      {"xtol", "1e-10", "hybrj xtol: stop when the trust region is below xtol times the scaled |z|"},
-      {"mode", "2",
-       "hybrj diag mode: 2 = unit diag in the model-scaled unknowns (the model's typical scales); "
-       "1 = hybrj's automatic scaling from Jacobian column norms (scipy fsolve's default)"},
-      {"factor", "100", "hybrj initial step bound factor (times the scaled |z|, or itself if z = 0)"},
+      scaled::tolerance_doc(),
+      integer_option("max_iterations", "50", at_least(1),
+                     "cap on hybrj iterations (one trial residual each; enforced from the callback)"),
+      integer_option("maxfev", "0", at_least(0),
+                     "hybrj maxfev, cap on residual evaluations; 0 means 100 (n + 1) as in hybrj1"),
+      real_option("xtol", "1e-10", nonnegative(),
+                  "hybrj xtol: stop when the trust region is below xtol times the scaled |z|"),
+      integer_option("mode", "2", {1, 2},
+                     "hybrj diag mode: 2 = unit diag in the model-scaled unknowns (the model's typical scales); "
+                     "1 = hybrj's automatic scaling from Jacobian column norms (scipy fsolve's default)"),
+      real_option("factor", "100", positive(),
+                  "hybrj initial step bound factor (times the scaled |z|, or itself if z = 0)"),
   };
   const std::vector<OptionDoc> docs = b.options;
-  b.make = [docs](const OptionMap& opts) -> std::unique_ptr<AlgebraicSolver> {
-    opts.check_known("minpack-hybrj", docs);
+  b.make = [docs](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues opts("minpack-hybrj", docs, m);
     MinpackConfig c;
-    c.tolerance = positive_option(opts, "tolerance", 1e-8);
-    c.max_iterations = count_option(opts, "max_iterations", 50, 1);
-    c.maxfev = count_option(opts, "maxfev", 0, 0);
-    c.xtol = nonnegative_option(opts, "xtol", 1e-10);
-    c.mode = opts.get_int("mode", 2);
-    if (c.mode != 1 && c.mode != 2) throw OptionError("option 'mode': must be 1 or 2");
-    c.factor = positive_option(opts, "factor", 100.0);
+    c.tolerance = opts.real("tolerance");
+    c.max_iterations = opts.integer("max_iterations");
+    c.maxfev = opts.integer("maxfev");
+    c.xtol = opts.real("xtol");
+    c.mode = opts.integer("mode");
+    c.factor = opts.real("factor");
     return std::make_unique<MinpackSolver>(std::move(c));
   };
   return {b};

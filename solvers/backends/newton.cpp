@@ -12,7 +12,7 @@
 
 #include "solvers/backends/backends.hpp"
 #include "solvers/backends/line_search.hpp"
-#include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/scaled_system.hpp"
 #include "solvers/backends/sparse_lu.hpp"
 
 namespace lpesim::solvers {
@@ -37,9 +37,9 @@ class NewtonSolver final : public AlgebraicSolver {
   SolveReport solve(AlgebraicSystem& system, double* x) override {
     const auto t0 = Clock::now();
     auto bound = P_.bind(system);
-    if (bound == ScaledUnknowns::Bind::Invalid) return invalid_system(P_.error());
+    if (bound == ScaledSystem::Bind::Invalid) return invalid_system(P_.error());
     const int n = P_.n();
-    if (bound == ScaledUnknowns::Bind::Rebuilt) {
+    if (bound == ScaledSystem::Bind::Rebuilt) {
       for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &negr_, &dxbar_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       lu_.build(P_.pattern());
@@ -85,7 +85,7 @@ class NewtonSolver final : public AlgebraicSolver {
         for (int i = 0; i < n; ++i) negr_[i] = -r_[i];
         lu_.solve(negr_.data(), d_.data());
         ++nsolve;
-        if (!nwt::all_finite(d_.data(), n)) {
+        if (!scaled::all_finite(d_.data(), n)) {
           if (retreat()) continue;
           term = Termination::SingularJacobian, why = "Newton step not finite" + at + " (Jacobian numerically singular)" + nm_words();
           break;
@@ -97,7 +97,7 @@ class NewtonSolver final : public AlgebraicSolver {
                               [this, n, &nsolve](const double* b, double* out) {
                                 lu_.solve(b, out);
                                 ++nsolve;
-                                return nwt::all_finite(out, n);
+                                return scaled::all_finite(out, n);
                               });
         } else {
           ls = backtracking_search(P_, c_.ls, nonmonotone ? nm_.ref() : 0.0, nonmonotone && nm_.free_left > 0, z_, r_,
@@ -124,7 +124,7 @@ class NewtonSolver final : public AlgebraicSolver {
   std::string nm_words() const { return c_.ls.kind == Globalisation::Nonmonotone ? nm_.words() : ""; }
 
   NewtonConfig c_;
-  ScaledUnknowns P_;
+  ScaledSystem P_;
   SparseJacobianLU lu_;
   NaturalHistory hist_;
   NonmonotoneState nm_;
@@ -143,11 +143,11 @@ std::vector<BackendInfo> newton_backends() {
         "Newton, exact Jacobian every iteration, Eigen SparseLU, damped by Deuflhard's natural monotonicity test "
         "(or Armijo or nonmonotone GLL backtracking, or full steps)";
     b.options = newton_docs();
-    b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
-      o.check_known("newton", docs);
+    b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+      const OptionValues o("newton", docs, m);
       NewtonConfig c;
-      c.tolerance = positive_option(o, "tolerance", 1e-8);
-      c.max_iterations = count_option(o, "max_iterations", 50, 1);
+      c.tolerance = o.real("tolerance");
+      c.max_iterations = o.integer("max_iterations");
       c.ls = read_line_search(o);
       return std::make_unique<NewtonSolver>(c);
     };

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
-#include "solvers/backends/scaled_problem.hpp"
+#include "solvers/backends/scaled_system.hpp"
 
 namespace lpesim::solvers {
 namespace {
@@ -44,7 +44,7 @@ class NloptSolver final : public AlgebraicSolver {
     SolveReport rep;
     bool rebuilt = false;
     const double* z0 = nullptr;
-    if (lsq::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return rep;
+    if (scaled::begin_solve(P_, system, x, cfg_.tolerance, rep, rebuilt, z0)) return rep;
     if (rebuilt || !opt_) {
       std::string err = build();
       if (!err.empty()) {
@@ -166,7 +166,7 @@ class NloptSolver final : public AlgebraicSolver {
 
   NloptConfig cfg_;
   nlopt_opt opt_ = nullptr;  // one per bound system: its dimension is fixed at creation
-  lsq::ScaledProblem P_;
+  scaled::ScaledSystem P_;
   std::vector<double> z_, best_z_;
   double best_f_ = HUGE_VAL;
   int evaluations_ = 0;
@@ -188,28 +188,31 @@ BackendInfo nlopt_info(const Variant& v) {
   b.summary = v.summary;
   const std::string max_default = std::to_string(v.default_max);
   b.options = {
-      lsq::tolerance_doc(),
-      {"max_iterations", max_default,
-       v.uses_gradient ? "cap on objective evaluations (NLopt maxeval; each is one residual and one Jacobian)"
-                       : "cap on objective evaluations (NLopt maxeval; each is one residual)"},
-      {"xtol_rel", "1e-12", "NLopt relative step stop; tight so that `tolerance` decides"},
-      {"ftol_rel", "1e-14", "NLopt relative objective-change stop; tight so that `tolerance` decides"},
+      scaled::tolerance_doc(),
+      integer_option("max_iterations", max_default, at_least(1),
+                     v.uses_gradient ? "cap on objective evaluations (NLopt maxeval; each is one residual and one "
+                                       "Jacobian)"
+                                     : "cap on objective evaluations (NLopt maxeval; each is one residual)"),
+      real_option("xtol_rel", "1e-12", nonnegative(), "NLopt relative step stop; tight so that `tolerance` decides"),
+      real_option("ftol_rel", "1e-14", nonnegative(),
+                  "NLopt relative objective-change stop; tight so that `tolerance` decides"),
   };
-  if (!v.uses_gradient) b.options.push_back({"initial_step", "0.1", "initial simplex step, in scaled unknowns"});
+  if (!v.uses_gradient)
+    b.options.push_back(real_option("initial_step", "0.1", positive(), "initial simplex step, in scaled unknowns"));
   const std::string name = b.name;
   const std::vector<OptionDoc> docs = b.options;
   const Variant var = v;
-  b.make = [name, docs, var](const OptionMap& opts) -> std::unique_ptr<AlgebraicSolver> {
-    opts.check_known(name, docs);
+  b.make = [name, docs, var](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues opts(name, docs, m);
     NloptConfig c;
     c.name = name;
     c.algorithm = var.algorithm;
     c.uses_gradient = var.uses_gradient;
-    c.tolerance = positive_option(opts, "tolerance", 1e-8);
-    c.max_evaluations = count_option(opts, "max_iterations", var.default_max, 1);
-    c.xtol_rel = nonnegative_option(opts, "xtol_rel", 1e-12);
-    c.ftol_rel = nonnegative_option(opts, "ftol_rel", 1e-14);
-    if (!var.uses_gradient) c.initial_step = positive_option(opts, "initial_step", 0.1);
+    c.tolerance = opts.real("tolerance");
+    c.max_evaluations = opts.integer("max_iterations");
+    c.xtol_rel = opts.real("xtol_rel");
+    c.ftol_rel = opts.real("ftol_rel");
+    if (!var.uses_gradient) c.initial_step = opts.real("initial_step");
     return std::make_unique<NloptSolver>(std::move(c));
   };
   return b;

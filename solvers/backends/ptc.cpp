@@ -50,14 +50,14 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
-#include "solvers/backends/scaled_unknowns.hpp"
+#include "solvers/backends/scaled_system.hpp"
 #include "solvers/backends/sparse_lu.hpp"
 
 namespace lpesim::solvers {
 namespace {
 
-using nwt::sci;
-using nwt::ScaledUnknowns;
+using scaled::sci;
+using scaled::ScaledSystem;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kMaxRetries = 10;  // rejected trials per iteration before the solve gives up
@@ -86,14 +86,14 @@ class PtcSolver final : public AlgebraicSolver {
     const auto t0 = Clock::now();
     SolveReport rep;
     auto bound = P_.bind(system);
-    if (bound == ScaledUnknowns::Bind::Invalid) {
+    if (bound == ScaledSystem::Bind::Invalid) {
       rep.converged = false;
       rep.residual_norm = std::numeric_limits<double>::quiet_NaN();
       rep.conclude(Termination::InvalidInput, "invalid system: " + P_.error());
       return rep;
     }
     const int n = P_.n();
-    if (bound == ScaledUnknowns::Bind::Rebuilt) {
+    if (bound == ScaledSystem::Bind::Rebuilt) {
       for (auto* v : {&z_, &r_, &d_, &zt_, &rt_, &negr_}) v->assign(n, 0.0);
       jv_.assign(P_.nnz(), 0.0);
       lu_.build(P_.pattern(), /*with_diagonal=*/true);
@@ -143,11 +143,12 @@ class PtcSolver final : public AlgebraicSolver {
           }
           lu_.solve(negr_.data(), d_.data());
           ++nsolve;
-          if (!nwt::all_finite(d_.data(), n)) {
+          if (!scaled::all_finite(d_.data(), n)) {
             trial_why = "step not finite (I/dtau + J numerically singular)";
             continue;
           }
           for (int i = 0; i < n; ++i) zt_[i] = z_[i] + d_[i];
+          P_.project(zt_.data());  // the bounds, in scaled units (scaled_system.hpp)
           if (!P_.residual(zt_.data(), rt_.data())) {
             trial_why = "residual not finite after the step";
             continue;
@@ -169,7 +170,7 @@ class PtcSolver final : public AlgebraicSolver {
         std::swap(r_, rt_);
       }
     }
-    nwt::finish_report(P_, z_.data(), x, c_.tolerance, t0, rep);
+    scaled::finish_report(P_, z_.data(), x, c_.tolerance, t0, rep);
     rep.iterations = it;
     rep.linear_solves = nsolve;
     rep.conclude(term, why + " (dtau0 " + sci(dtau_first) + ", last dtau " + sci(dtau_last) +
@@ -179,22 +180,30 @@ class PtcSolver final : public AlgebraicSolver {
 
  private:
   PtcConfig c_;
-  ScaledUnknowns P_;
+  ScaledSystem P_;
   SparseJacobianLU lu_;
   std::vector<double> z_, r_, d_, zt_, rt_, negr_, jv_;
 };
 
+OptionDoc dtau0_doc() {
+  OptionDoc d = real_option(
+      "dtau0", "auto", positive(),
+      "initial pseudo-time step in scaled unknowns: auto = 1 / |r(z0)|_2 (the first step then moves z by about 1 "
+      "in the small-dtau limit, and a nearly converged guess starts almost at Newton), or a positive number");
+  d.words = {"auto"};
+  return d;
+}
+
 std::vector<OptionDoc> ptc_docs() {
   return {
-      nwt::tolerance_doc(),
-      {"max_iterations", "100", "cap on pseudo-time steps (accepted iterations) per solve"},
-      {"dtau0", "auto",
-       "initial pseudo-time step in scaled unknowns: auto = 1 / |r(z0)|_2 (the first step then moves z by about 1 "
-       "in the small-dtau limit, and a nearly converged guess starts almost at Newton), or a positive number"},
-      {"dtau_max", "inf", "cap on the pseudo-time step; inf lets PTC become Newton as |r| falls"},
-      {"dtau_increment", "1",
-       "factor >= 1 on the SER update dtau_{k+1} = dtau_k * increment * |r_k|/|r_{k+1}| (1 = Kelley-Keyes; "
-       "PETSc's TSPSEUDO default is 1.1)"},
+      scaled::tolerance_doc(),
+      integer_option("max_iterations", "100", at_least(1), "cap on pseudo-time steps (accepted iterations) per solve"),
+      dtau0_doc(),
+      real_option("dtau_max", "inf", {0.0, std::numeric_limits<double>::infinity(), true, false},
+                  "cap on the pseudo-time step; inf lets PTC become Newton as |r| falls"),
+      real_option("dtau_increment", "1", at_least(1.0),
+                  "factor >= 1 on the SER update dtau_{k+1} = dtau_k * increment * |r_k|/|r_{k+1}| (1 = "
+                  "Kelley-Keyes; PETSc's TSPSEUDO default is 1.1)"),
   };
 }
 
@@ -208,24 +217,16 @@ std::vector<BackendInfo> ptc_backends() {
       "pseudo-transient continuation (Kelley-Keyes), (I/dtau + J) d = -r in scaled unknowns, SER time steps, "
       "Eigen SparseLU; becomes Newton as dtau grows";
   b.options = ptc_docs();
-  b.make = [docs = b.options](const OptionMap& o) -> std::unique_ptr<AlgebraicSolver> {
-    o.check_known("ptc", docs);
+  b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
+    const OptionValues o("ptc", docs, m);
     PtcConfig c;
-    c.tolerance = positive_option(o, "tolerance", 1e-8);
-    c.max_iterations = count_option(o, "max_iterations", 100, 1);
-    const std::string d0 = o.get_string("dtau0", "auto");
-    if (d0 == "auto") {
-      c.auto_dtau0 = true;
-    } else {
-      c.auto_dtau0 = false;
-      c.dtau0 = positive_option(o, "dtau0", 1.0);
-    }
-    c.dtau_max = o.get_double("dtau_max", std::numeric_limits<double>::infinity());
-    if (!(c.dtau_max > 0.0)) throw OptionError("option 'dtau_max': must be a positive number or inf");
-    c.increment = o.get_double("dtau_increment", 1.0);
-    if (!(c.increment >= 1.0) || !std::isfinite(c.increment))
-      throw OptionError("option 'dtau_increment': must be a number >= 1");
-    if (!c.auto_dtau0 && c.dtau0 > c.dtau_max) throw OptionError("option 'dtau0': must not exceed dtau_max");
+    c.tolerance = o.real("tolerance");
+    c.max_iterations = o.integer("max_iterations");
+    c.auto_dtau0 = o.text("dtau0") == "auto";
+    if (!c.auto_dtau0) c.dtau0 = o.real("dtau0");
+    c.dtau_max = o.real("dtau_max");
+    c.increment = o.real("dtau_increment");
+    if (!c.auto_dtau0 && c.dtau0 > c.dtau_max) throw o.error("dtau0", "above dtau_max " + o.text("dtau_max"));
     return std::make_unique<PtcSolver>(c);
   };
   return {std::move(b)};

@@ -40,7 +40,9 @@ TEST_P(AlgebraicBackend, ReportsSingularJacobianAsFailure) {
 TEST_P(AlgebraicBackend, ReportsNonFiniteStartPoint) {
   PhysicalChain p;
   std::vector<double> x0 = p.start;
-  x0[3] = -1.0;  // sqrt of a negative temperature
+  // A NaN guess (an unknown never set): no back end can evaluate it, and putting the guess
+  // inside the bounds (T >= 1, where -1 would be moved to) leaves a NaN as it is.
+  x0[3] = std::numeric_limits<double>::quiet_NaN();
   Outcome o = run(*solver, p, x0);
   EXPECT_FALSE(o.report.converged);
   EXPECT_EQ(report_problems(o, p), "");

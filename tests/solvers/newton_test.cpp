@@ -73,7 +73,7 @@ TEST(NewtonBackends, RejectUnknownAndMalformedOptions) {
       b.make(opts({{"line_search", "maybe"}}));
     } catch (const OptionError& e) {
       const std::string w = e.what();
-      EXPECT_NE(w.find("natural, armijo, nonmonotone or none"), std::string::npos) << w;
+      EXPECT_NE(w.find("one of natural, armijo, nonmonotone, none"), std::string::npos) << w;
     }
   }
   EXPECT_THROW(info("newton").make(opts({{"jacobian_on_failure", "true"}})), OptionError);
