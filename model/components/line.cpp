@@ -21,7 +21,11 @@ void EngineModel::add_line_unknowns(int i) {
   } else {
     e.m_out = e.m_in;
   }
-  e.dp = add_var(nm + (es.type == ElementType::Pump ? ".dp_rise_Pa" : ".dp_Pa"), "Pa", e.dp_s, -50.0 * e.dp_s, 50.0 * e.dp_s);
+  // A drop of 50 design drops bounds what flow can cause; a valve that closes holds the whole
+  // pressure upstream (cv11 before it opens: 5.26 MPa against 50 x 0.1 MPa), so its drop has no
+  // bound: a bound that excludes the physical root makes every back end that honours bounds fail.
+  const double dp_lim = es.type == ElementType::Valve ? 1e300 : 50.0 * e.dp_s;
+  e.dp = add_var(nm + (es.type == ElementType::Pump ? ".dp_rise_Pa" : ".dp_Pa"), "Pa", e.dp_s, -dp_lim, dp_lim);
 }
 
 void EngineModel::add_orifice_equation(int i, NetworkElement& ne) {

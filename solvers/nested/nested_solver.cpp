@@ -12,40 +12,36 @@
 namespace lpesim::solvers::nested {
 
 std::vector<OptionDoc> NestedOptions::docs() {
-  return {{"tolerance", "1e-8", "converged iff the max-norm of the full scaled residual is at most this"},
-          {"loop_tolerance", "1e-10", "each loop iterates until |closing residual| is at most this"},
-          {"max_iterations", "60", "iteration limit of each loop and of each single-equation solve"},
-          {"secant", "false", "derivative of each loop: forward difference (false, Newton-Raphson) or secant"},
-          {"fd_relative_step", "1e-7", "relative step of the forward-difference derivative"},
-          {"reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (later iterations take a fresh forward difference)"},
-          {"predict", "true", "each loop starts from its solution extrapolated over the last steps (quadratic in time; it takes successive solves for steps of one size, as the Euler loop makes them, and a new plan starts afresh), a nested loop moved by its measured sensitivity to the pressure at its start (the iterate of its parent loop); false: from the caller's guess"},
-          {"follow_graph", "true", "follow the liquid of the flow graph a system offers (the engine's does); false: plan from the incidence as for a system without a graph"},
-          {"order", "auto", "the loops when no flow graph is followed: auto = block triangular form (SuiteSparse BTF: maximum matching + strongly connected components), each block of more than one equation torn by Cellier's heuristic, one loop per tear, a block's loops nested; given = the unknowns of option tears torn first, in that nesting order, the rest ordered as auto would; the plan is built at the first solve and again for a system of another size or pattern"},
-          {"tears", "", "order=given: comma-separated unknowns to tear (names as the system calls them, or indices), outermost loop first"},
-          {"print_plan", "false", "print each plan (its loops and what closes them) to stderr when it is built"},
-          {"max_evaluations", "10000000", "loop body evaluations allowed per solve; the work of nested loops grows as max_iterations^depth, so a deep plan fails when it has used these up"}};
+  return {real_option("tolerance", "1e-8", positive(), "converged iff the max-norm of the full scaled residual is at most this"),
+          real_option("loop_tolerance", "1e-10", positive(), "each loop iterates until |closing residual| is at most this"),
+          integer_option("max_iterations", "60", at_least(1), "iteration limit of each loop and of each single-equation solve"),
+          bool_option("secant", "false", "derivative of each loop: forward difference (false, Newton-Raphson) or secant"),
+          real_option("fd_relative_step", "1e-7", positive(), "relative step of the forward-difference derivative"),
+          bool_option("reuse_derivative", "true", "first iteration of each loop uses its slope from the previous solve (later iterations take a fresh forward difference)"),
+          bool_option("predict", "true", "each loop starts from its solution extrapolated over the last steps (quadratic in time; it takes successive solves for steps of one size, as the Euler loop makes them, and a new plan starts afresh), a nested loop moved by its measured sensitivity to the pressure at its start (the iterate of its parent loop); false: from the caller's guess"),
+          bool_option("follow_graph", "true", "follow the liquid of the flow graph a system offers (the engine's does); false: plan from the incidence as for a system without a graph"),
+          choice_option("order", "auto", {"auto", "given"}, "the loops when no flow graph is followed: auto = block triangular form (SuiteSparse BTF: maximum matching + strongly connected components), each block of more than one equation torn by Cellier's heuristic, one loop per tear, a block's loops nested; given = the unknowns of option tears torn first, in that nesting order, the rest ordered as auto would; the plan is built at the first solve and again for a system of another size or pattern"),
+          text_option("tears", "", "order=given: comma-separated unknowns to tear (names as the system calls them, or indices), outermost loop first"),
+          bool_option("print_plan", "false", "print each plan (its loops and what closes them) to stderr when it is built"),
+          integer_option("max_evaluations", "10000000", at_least(1), "loop body evaluations allowed per solve; the work of nested loops grows as max_iterations^depth, so a deep plan fails when it has used these up")};
 }
 
 NestedOptions NestedOptions::from(const OptionMap& m) {
-  m.check_known("nested", docs());
+  static const std::vector<OptionDoc> declared = docs();
+  const OptionValues v("nested", declared, m);  // keys, types and ranges as declared
   NestedOptions o;
-  o.tolerance = m.get_double("tolerance", o.tolerance);
-  o.loop_tolerance = m.get_double("loop_tolerance", o.loop_tolerance);
-  o.max_iterations = m.get_int("max_iterations", o.max_iterations);
-  o.secant = m.get_bool("secant", o.secant);
-  o.fd_relative_step = m.get_double("fd_relative_step", o.fd_relative_step);
-  o.reuse_derivative = m.get_bool("reuse_derivative", o.reuse_derivative);
-  o.predict = m.get_bool("predict", o.predict);
-  o.follow_graph = m.get_bool("follow_graph", o.follow_graph);
-  o.print_plan = m.get_bool("print_plan", o.print_plan);
-  o.max_evaluations = count_option(m, "max_evaluations", 10000000, 1);
-  const std::string order = m.get_string("order", "auto");
-  if (order == "given") {
-    o.incidence.order = IncidenceOptions::Order::Given;
-  } else if (order != "auto") {
-    throw OptionError("option 'order': must be 'auto' or 'given', got '" + order + "'");
-  }
-  const std::string tears = m.get_string("tears", "");
+  o.tolerance = v.real("tolerance");
+  o.loop_tolerance = v.real("loop_tolerance");
+  o.max_iterations = v.integer("max_iterations");
+  o.secant = v.flag("secant");
+  o.fd_relative_step = v.real("fd_relative_step");
+  o.reuse_derivative = v.flag("reuse_derivative");
+  o.predict = v.flag("predict");
+  o.follow_graph = v.flag("follow_graph");
+  o.print_plan = v.flag("print_plan");
+  o.max_evaluations = v.integer("max_evaluations");
+  if (v.text("order") == "given") o.incidence.order = IncidenceOptions::Order::Given;
+  const std::string tears = v.text("tears");
   for (size_t a = 0; a <= tears.size();) {
     size_t b = std::min(tears.find(',', a), tears.size());
     std::string t = tears.substr(a, b - a);

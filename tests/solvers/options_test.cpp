@@ -42,8 +42,9 @@ TEST(Options, EveryDeclaredDefaultIsAllowedByItsDeclaration) {
       o.set(d.key, d.default_value);
       EXPECT_NO_THROW(check_options(b, o)) << b.name << " " << d.key;
       if (d.type != OptionType::Text) ++typed;
+      else EXPECT_TRUE(b.name == "nested" && d.key == "tears") << b.name << " " << d.key << " is not typed";
     }
-  EXPECT_GE(typed, 80);  // every option of every back end but nested's (solvers/nested/ reads its own)
+  EXPECT_GE(typed, 90);  // every option of every back end is typed
 }
 
 TEST(Options, ABadValueNamesBackEndKeyValueAndWhatIsAllowed) {
@@ -59,6 +60,8 @@ TEST(Options, ABadValueNamesBackEndKeyValueAndWhatIsAllowed) {
   expect_refused("ceres-lm", "linear_solver", "magic", "one of dense_normal_cholesky");
   expect_refused("ptc", "dtau0", "0", "or auto");
   expect_refused("nlopt-sbplx", "initial_step", "nan", "a number > 0");
+  expect_refused("nested", "order", "random", "one of auto, given");
+  expect_refused("nested", "max_iterations", "0", "an integer >= 1");
   // Values against each other: the back end's own check, named the same way.
   OptionMap o;
   o.set("initial_step", "0.5");
