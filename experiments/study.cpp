@@ -794,8 +794,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
       for (auto& o : s.options) {
         solvers::OptionMap m(o);
         try {
-          m.check_known(s.name, b->options);
-          if (b->make) b->make(m);
+          solvers::check_options(*b, m);  // as `lpesim run` will: keys, declared values, the back end's own checks
         } catch (const solvers::OptionError& e) {
           throw model::InputError(p.sweep + ": [[solver]] '" + s.name + "': " + e.what());
         }

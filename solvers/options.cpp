@@ -263,8 +263,9 @@ std::string OptionValues::text(const std::string& k) const {
 }
 
 OptionError OptionValues::error(const std::string& k, const std::string& why) const {
+  // The value is allowed by its declaration; why says what it must be with the others.
   for (auto& d : docs_)
-    if (d.key == k) return value_error(solver_, d, raw(d), why);
+    if (d.key == k) return OptionError("solver '" + solver_ + "': option '" + k + "' = '" + raw(d) + "': " + why);
   throw std::logic_error(solver_ + ": option '" + k + "' not declared");
 }
 

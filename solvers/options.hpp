@@ -98,7 +98,8 @@ class OptionValues {
   std::string text(const std::string& k) const;
   bool given(const std::string& k) const { return o_.has(k); }
   // An OptionError for a value allowed by its declaration but not with the others (min_step
-  // above initial_step), worded as validate_options words its errors.
+  // above initial_step): "solver 'homotopy': option 'min_step' = '0.5': " + why, where why
+  // says what the value must be ("must not exceed initial_step (0.1)").
   OptionError error(const std::string& k, const std::string& why) const;
 
  private:

@@ -278,7 +278,7 @@ BackendInfo ceres_info(bool dogleg) {
     o.trust_region_strategy_type = dogleg ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
     if (dogleg) {
       const std::string t = opts.text("dogleg_type");
-      if (!ceres::StringToDoglegType(t, &o.dogleg_type)) throw opts.error("dogleg_type", "not a Ceres dogleg type");
+      if (!ceres::StringToDoglegType(t, &o.dogleg_type)) throw opts.error("dogleg_type", "must be a Ceres dogleg type");
     }
     o.max_num_iterations = opts.integer("max_iterations");
     o.function_tolerance = opts.real("function_tolerance");
@@ -293,12 +293,12 @@ BackendInfo ceres_info(bool dogleg) {
     o.num_threads = 1;
     const std::string ls = opts.text("linear_solver");
     if (!ceres::StringToLinearSolverType(ls, &o.linear_solver_type))
-      throw opts.error("linear_solver", "not a Ceres linear solver type");
+      throw opts.error("linear_solver", "must be a Ceres linear solver type");
     if (o.initial_trust_region_radius > o.max_trust_region_radius)
-      throw opts.error("initial_trust_region_radius", "above Ceres' max_trust_region_radius");
+      throw opts.error("initial_trust_region_radius", "must not exceed Ceres' max_trust_region_radius (" + scaled::sci2(o.max_trust_region_radius) + ")");
     std::string why;
     if (!o.IsValid(&why)) {
-      if (opts.given("linear_solver")) throw opts.error("linear_solver", "refused by Ceres: " + why);
+      if (opts.given("linear_solver")) throw opts.error("linear_solver", "must be one Ceres accepts for this method (Options::IsValid: " + why + ")");
       ceres::LinearSolverType wanted = o.linear_solver_type;
       o.linear_solver_type = ceres::DENSE_QR;
       std::string why2;

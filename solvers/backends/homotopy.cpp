@@ -308,7 +308,7 @@ std::vector<BackendInfo> homotopy_backends() {
     c.tolerance = o.real("tolerance");
     c.initial_step = o.real("initial_step");
     c.min_step = o.real("min_step");
-    if (c.min_step > c.initial_step) throw o.error("min_step", "above initial_step " + o.text("initial_step"));
+    if (c.min_step > c.initial_step) throw o.error("min_step", "must not exceed initial_step (" + o.text("initial_step") + ")");
     c.max_steps = o.integer("max_steps");
     c.corrector_iterations = o.integer("corrector_iterations");
     c.corrector_tolerance = o.real("corrector_tolerance");

@@ -226,7 +226,7 @@ std::vector<BackendInfo> ptc_backends() {
     if (!c.auto_dtau0) c.dtau0 = o.real("dtau0");
     c.dtau_max = o.real("dtau_max");
     c.increment = o.real("dtau_increment");
-    if (!c.auto_dtau0 && c.dtau0 > c.dtau_max) throw o.error("dtau0", "above dtau_max " + o.text("dtau_max"));
+    if (!c.auto_dtau0 && c.dtau0 > c.dtau_max) throw o.error("dtau0", "must not exceed dtau_max (" + o.text("dtau_max") + ")");
     return std::make_unique<PtcSolver>(c);
   };
   return {std::move(b)};

@@ -72,7 +72,7 @@ TEST(Options, ABadValueNamesBackEndKeyValueAndWhatIsAllowed) {
   } catch (const OptionError& e) {
     const std::string w = e.what();
     EXPECT_NE(w.find("'homotopy'"), std::string::npos) << w;
-    EXPECT_NE(w.find("'min_step' = '0.6'"), std::string::npos) << w;
+    EXPECT_NE(w.find("'min_step' = '0.6': must not exceed initial_step (0.5)"), std::string::npos) << w;
   }
 }
 
