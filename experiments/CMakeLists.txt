@@ -3,6 +3,7 @@ add_library(lpesim_experiments STATIC
   engine_system.cpp
   history.cpp
   euler_run.cpp
+  adaptive_run.cpp
   ida_run.cpp
   engine_dae.cpp
   run.cpp

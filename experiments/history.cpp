@@ -117,6 +117,7 @@ std::string RunSummary::to_json() const {
   std::ostringstream o;
   o << "{\n"
     << "  \"solver\": \"" << json_escape(solver) << "\",\n"
+    << "  \"integrator\": \"" << json_escape(integrator) << "\",\n"
     << "  \"converged\": " << (converged ? "true" : "false") << ",\n"
     << "  \"t_end_s\": " << num(t_end_s) << ",\n"
     << "  \"steps\": " << steps << ",\n"
@@ -133,6 +134,11 @@ std::string RunSummary::to_json() const {
     << "  \"limited_states\": {" << limited_json() << "},\n"
     << "  \"max_step_iterations\": " << max_step_iterations << ",\n"
     << "  \"max_step_iterations_t_s\": " << num(max_step_iterations_t_s) << ",\n";
+  if (integrator.rfind("adaptive", 0) == 0)
+    o << "  \"steps_rejected\": " << steps_rejected << ",\n"
+      << "  \"stage_solve_failures\": " << stage_solve_failures << ",\n"
+      << "  \"events\": " << events << ",\n"
+      << "  \"algebraic_solves\": " << algebraic_solves << ",\n";
   if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";
   if (failed)
     o << "  \"failure\": {\"t_s\": " << num(failure_t_s) << ", \"step\": " << failure_step << ", \"reason\": \""

@@ -2,6 +2,7 @@
 //   lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S] [--out DIR]
 //                          [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]
 //                          [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]
+//                          [--integrator euler|adaptive [--rtol R] [--atol A] [--rk-pair bs32|dp54]]
 //   lpesim study ... | nls-suite ... | diagnose ... (see usage())
 //   lpesim solvers
 // Exit codes: 0 done; 1 the simulation failed (summary.json says when and why); 2 bad input.
@@ -29,6 +30,7 @@ int usage(const std::string& msg) {
             << "usage: lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S]\n"
             << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]\n"
             << "                  [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]\n"
+            << "                  [--integrator euler|adaptive [--rtol R] [--atol A] [--rk-pair bs32|dp54]]\n"
             << "       lpesim solvers\n"
             << "       lpesim linearize ENGINE_FILE (--steady | --at-time S) --inputs NAME[,NAME...] --outputs COL[,COL...]\n"
             << "                        [--dt S] [--no-plot] --out DIR\n"
@@ -53,6 +55,15 @@ double parse_positive(const std::string& flag, const std::string& v) {
   double d = std::strtod(v.c_str(), &end);
   if (end == v.c_str() || *end != '\0' || !(d > 0))
     throw std::invalid_argument(flag + " needs a positive number of seconds, got '" + v + "'");
+  return d;
+}
+
+// A tolerance in (0, 1).
+double parse_tolerance(const std::string& flag, const std::string& v) {
+  char* end = nullptr;
+  double d = std::strtod(v.c_str(), &end);
+  if (end == v.c_str() || *end != '\0' || !(d > 0 && d < 1))
+    throw std::invalid_argument(flag + " needs a tolerance between 0 and 1, got '" + v + "'");
   return d;
 }
 
@@ -173,6 +184,10 @@ int main(int argc, char** argv) {
       else if (a == "--max-wall") req.max_wall_s = parse_positive(a, value());
       else if (a == "--guess") req.guess = value();
       else if (a == "--events") req.events = value();
+      else if (a == "--integrator") req.integrator = value();
+      else if (a == "--rk-pair") req.rk_pair = value();
+      else if (a == "--rtol") req.rtol = parse_tolerance(a, value());
+      else if (a == "--atol") req.atol = parse_tolerance(a, value());
       else if (a == "--scenario") req.scenario_file = value();
       else if (a == "--engine-index") req.engine_index = parse_whole(a, value(), 0, 1000000, ">= 0");
       else if (a == "--solver-option") {

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "experiments/adaptive_run.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
 #include "experiments/scenario.hpp"
@@ -42,7 +43,14 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     cfg.max_wall_s = req.max_wall_s;
     cfg.guess = req.guess == "auto" && scenario && !sc.guess.empty() ? sc.guess : req.guess;
     cfg.events = req.events;
+    if (req.integrator != "euler" && req.integrator != "adaptive")
+      throw model::InputError("--integrator must be 'euler' or 'adaptive', got '" + req.integrator + "'");
+    if (req.integrator == "euler" && (req.rtol > 0 || req.atol > 0 || req.rk_pair != "bs32"))
+      throw model::InputError("--rtol, --atol and --rk-pair are the adaptive integrator's (--integrator adaptive)");
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
+    if (info && info->kind == solvers::BackendKind::Dae && req.integrator == "adaptive")
+      throw model::InputError("--integrator adaptive drives an algebraic back end; '" + cfg.solver +
+                              "' integrates the DAE itself (its tolerances are --solver-option rtol=..., atol=...)");
     if (!info) {
       std::string names;
       for (auto& b : solvers::backends()) names += " " + b.name;
@@ -79,8 +87,18 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
   History h;
   RunSummary s;
   try {
-    if (solvers::find_backend(cfg.solver)->kind == solvers::BackendKind::Dae) s = run_ida(*m, cfg, h);
-    else s = run_euler(*m, cfg, h);
+    if (solvers::find_backend(cfg.solver)->kind == solvers::BackendKind::Dae) {
+      s = run_ida(*m, cfg, h);
+      s.integrator = "ida";
+    } else if (req.integrator == "adaptive") {
+      AdaptiveOptions ao;
+      ao.pair = req.rk_pair;
+      if (req.rtol > 0) ao.rtol = req.rtol;
+      if (req.atol > 0) ao.atol = req.atol;
+      s = run_adaptive(*m, cfg, ao, h);
+    } else {
+      s = run_euler(*m, cfg, h);
+    }
   } catch (const solvers::OptionError& e) {
     err << "lpesim: bad solver option: " << e.what() << "\n";
     return 2;
@@ -101,7 +119,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
         << "): " << s.failure_reason << "\n";
     return 1;
   }
-  out << "lpesim: " << cfg.solver << " reached t = " << s.t_end_s << " s in " << s.steps << " steps, "
+  out << "lpesim: " << cfg.solver << (req.integrator == "adaptive" ? " (" + s.integrator + ")" : std::string()) << " reached t = " << s.t_end_s << " s in " << s.steps << " steps, "
       << s.wall_time_s << " s wall; max scaled residual " << s.max_scaled_residual << "; results in " << req.out_dir
       << "\n";
   return 0;

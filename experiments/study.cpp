@@ -438,16 +438,18 @@ int Study::run() {
       }
       for (const auto& [base, base_role] : cfgs) {
         std::vector<std::pair<StudyConfig, std::string>> settings;
-        if (!sc.dt_sweep_s.empty() && !dae) {
+        const bool adaptive = s->integrator == "adaptive";  // its work-precision setting is its rtol
+        if (!sc.dt_sweep_s.empty() && !dae && !adaptive) {
           for (double dt : sc.dt_sweep_s) {
             StudyConfig c = base;
             c.dt_s = dt;
             settings.push_back({c, "dt=" + short_number(dt)});
           }
-        } else if (!sc.dt_sweep_s.empty() && dae && !s->rtol_sweep.empty()) {
+        } else if (!sc.dt_sweep_s.empty() && (dae || adaptive) && !s->rtol_sweep.empty()) {
           for (const std::string& rt : s->rtol_sweep) {
             StudyConfig c = base;
-            c.options["rtol"] = rt;
+            if (adaptive) c.rtol = rt;
+            else c.options["rtol"] = rt;
             settings.push_back({c, "rtol=" + rt});
           }
         } else {
@@ -793,7 +795,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
     // Every configuration is checked before anything runs: a typo in the sweep file must not
     // turn into a column of failed runs.
     for (auto& s : sweep.solvers) {
-      const solvers::BackendInfo* b = solvers::find_backend(s.name);
+      const solvers::BackendInfo* b = solvers::find_backend(s.backend());
       if (!b) {
         std::string names;
         for (auto& x : solvers::backends()) names += " " + x.name;
@@ -802,7 +804,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
       for (auto& o : s.options) {
         solvers::OptionMap m(o);
         try {
-          m.check_known(s.name, b->options);
+          m.check_known(s.backend(), b->options);
           if (b->make) b->make(m);
         } catch (const solvers::OptionError& e) {
           throw model::InputError(p.sweep + ": [[solver]] '" + s.name + "': " + e.what());

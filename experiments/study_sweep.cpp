@@ -14,7 +14,9 @@ std::string short_number(double v) {
 }
 
 std::vector<std::string> StudyConfig::args() const {
-  std::vector<std::string> a{"--solver", solver};
+  std::vector<std::string> a{"--solver", backend()};
+  if (integrator != "euler") a.insert(a.end(), {"--integrator", integrator});
+  if (!rtol.empty()) a.insert(a.end(), {"--rtol", rtol});
   for (auto& [k, v] : options) a.insert(a.end(), {"--solver-option", k + "=" + v});
   if (guess != "auto") a.insert(a.end(), {"--guess", guess});
   if (dt_s > 0) a.insert(a.end(), {"--dt", short_number(dt_s)});
@@ -26,6 +28,7 @@ std::string StudyConfig::label() const {
   for (auto& [k, v] : options) s += (s.empty() ? "" : " ") + k + "=" + v;
   if (guess != "auto") s += (s.empty() ? "" : " ") + std::string("guess=") + guess;
   if (dt_s > 0) s += (s.empty() ? "" : " ") + std::string("dt=") + short_number(dt_s);
+  if (!rtol.empty()) s += (s.empty() ? "" : " ") + std::string("rtol=") + rtol;
   return s.empty() ? "shipped" : s;
 }
 
@@ -41,6 +44,7 @@ std::vector<StudyConfig> SolverSweep::configs(bool quick_mode) const {
       for (size_t o = 0; o < std::max<size_t>(no, 1); ++o) {
         StudyConfig c;
         c.solver = name;
+        c.integrator = integrator;
         if (o < options.size()) c.options = options[o];
         if (g < guesses.size()) c.guess = guesses[g];
         // The shipped step is the engine's: only other steps are named.
@@ -82,11 +86,19 @@ SweepFile read_sweep(const std::string& path) {
   for (auto& e : *sn->as_array()) {
     if (!e.is_table()) rd.fail(&e, "solver", "expected a table");
     const toml::table& t = *e.as_table();
-    rd.only(t, "solver", {"name", "quick", "options", "guesses", "dts", "quick_options", "quick_guesses", "rtol_sweep"});
+    rd.only(t, "solver", {"name", "quick", "options", "guesses", "dts", "quick_options", "quick_guesses", "rtol_sweep",
+                        "integrator"});
     SolverSweep s;
     s.name = rd.str(t, "solver", "name");
     const std::string p = "solver." + s.name;
     s.quick = rd.boolean(t, p, "quick", false);
+    if (t.get("integrator")) {
+      s.integrator = rd.str(t, p, "integrator");
+      if (s.integrator != "euler" && s.integrator != "adaptive")
+        rd.fail(t.get("integrator"), p + ".integrator", "is 'euler' or 'adaptive'");
+      if (s.integrator == "adaptive" && (s.name.find('+') == std::string::npos || s.name.substr(s.name.find('+')) != "+adaptive"))
+        rd.fail(t.get("name"), p, "an adaptive method is named BACKEND+adaptive, e.g. \"nested+adaptive\"");
+    }
     if (const toml::node* o = t.get("options")) {
       if (!o->is_array()) rd.fail(o, p + ".options", "expected an array of option tables");
       for (auto& oe : *o->as_array()) s.options.push_back(string_table(rd, oe, p + ".options"));

@@ -8,6 +8,7 @@ add_library(lpesim_solvers STATIC
   nested/plan.cpp
   nested/nested_solver.cpp
   nested/tearing.cpp
+  integrators/embedded_rk.cpp
   backends/broyden.cpp
   backends/ceres.cpp
   backends/homotopy.cpp

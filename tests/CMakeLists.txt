@@ -3,6 +3,7 @@ include(GoogleTest)
 
 # Engine tests: the whole tree (tests/ sees every layer through lpesim_experiments).
 add_executable(lpesim_tests
+  adaptive_engine_test.cpp
   backends_engine_test.cpp
   chamber_test.cpp
   components_test.cpp
@@ -37,6 +38,7 @@ add_executable(lpesim_solver_tests
   solvers/algebraic_backend_suite_test.cpp
   solvers/bounds_test.cpp
   solvers/ceres_test.cpp
+  solvers/embedded_rk_test.cpp
   solvers/homotopy_test.cpp
   solvers/ida_test.cpp
   solvers/kinsol_test.cpp

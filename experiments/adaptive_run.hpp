@@ -1,0 +1,30 @@
+#pragma once
+// `lpesim run --integrator adaptive`: the states integrated by an embedded explicit Runge-Kutta
+// pair (solvers/integrators/embedded_rk.hpp) with error control, the algebraic system solved by
+// the chosen back end at every stage (as the Euler loop solves it at every step), the hybrid
+// model's guards located on the step's dense output and reset there, the inputs' time corners
+// (EngineModel::breakpoints) stepped to exactly, and history.csv written at its fixed output
+// interval from the dense output. Same RunConfig, History and RunSummary as the Euler loop.
+#include <string>
+
+#include "experiments/euler_run.hpp"
+
+namespace lpesim::experiments {
+
+struct AdaptiveOptions {
+  std::string pair = "bs32";  // "bs32" (Bogacki-Shampine 3(2)) or "dp54" (Dormand-Prince 5(4))
+  double rtol = 1e-3;
+  // Absolute tolerance relative to each state's scale (EngineModel::states()[k].scale):
+  // atol_k = atol * scale_k; <= 0: equal to rtol.
+  double atol = 0;
+  double h_initial_s = 0;        // <= 0: estimated from the first rates
+  double h_min_s = 1e-10;        // below this the run fails (step size underflow), located
+  double h_max_s = 0;            // <= 0: no limit but t_end, the corners and the delays
+  double event_tol_s = 1e-7;     // width of the bracket a guard's crossing is located to
+};
+
+// Throws solvers::OptionError for a bad option or pair, std::invalid_argument for an unknown
+// solver (the Euler loop's contract).
+RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const AdaptiveOptions& opt, History& h);
+
+}  // namespace lpesim::experiments

@@ -1,0 +1,98 @@
+// The adaptive integrator (experiments/adaptive_run.hpp) on the reference engine: the nominal
+// start-up with nested at every stage ends at the design point, its mode changes (fills,
+// ignitions) come within 1 ms of the fixed-step Euler loop's, history.csv keeps the Euler
+// loop's rows and columns, and its bad inputs are refused with a clear message. The engine
+// runs are named Startup* so that the sanitizer build skips them (tests/CMakeLists.txt).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "experiments/adaptive_run.hpp"
+#include "experiments/study_metrics.hpp"
+#include "solvers/options.hpp"
+#include "tests/engine_fixture.hpp"
+
+using namespace lpesim;
+using lpesim::testing::reference_model;
+
+namespace {
+
+experiments::Accuracy against(const experiments::History& run, const experiments::History& ref) {
+  return experiments::compare_runs(run, ref, 7.0e6, 1500.0, 101325.0, 0.01, "p_cc_Pa", "omega_rad_s",
+                                   {"p_cc_Pa", "p_gg_Pa"});
+}
+
+}  // namespace
+
+TEST(StartupAdaptive, NestedReachesTheDesignPointWithTheEulerLoopsEvents) {
+  const auto& m = reference_model();
+  experiments::RunConfig cfg;
+  experiments::AdaptiveOptions ao;
+  ao.rtol = 1e-3;
+  experiments::History h, euler;
+  const experiments::RunSummary s = experiments::run_adaptive(m, cfg, ao, h);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  EXPECT_EQ(s.integrator, "adaptive-bs32");
+  EXPECT_LE(s.max_scaled_residual, 1e-8);
+  const experiments::RunSummary se = experiments::run_euler(m, cfg, euler);
+  ASSERT_FALSE(se.failed) << se.failure_reason;
+  // The same rows (every output interval from 0 to 5 s) and columns as the Euler loop's.
+  ASSERT_EQ(h.columns, euler.columns);
+  ASSERT_EQ(h.rows(), euler.rows());
+  for (int i = 0; i < h.rows(); i += 997) EXPECT_NEAR(h.at(i, "t_s"), euler.at(i, "t_s"), 1e-9);
+  const int last = h.rows() - 1;
+  EXPECT_NEAR(h.at(last, "t_s"), 5.0, 1e-9);
+  // The design point of Table 1, within half a percent (as the Euler start-up test).
+  const std::pair<const char*, double> table1[] = {
+      {"omega_rad_s", 1500.0}, {"p_gg_Pa", 4.0e6}, {"mdot_fu_gg_kg_s", 2.760}, {"mdot_ox_gg_kg_s", 0.828},
+      {"p_cc_Pa", 7.0e6}, {"mdot_fu_cc_kg_s", 34.0}, {"mdot_ox_cc_kg_s", 136.0},
+      {"p_fu_pump_out_Pa", 10.8e6}, {"p_ox_pump_out_Pa", 8.7e6}, {"power_turbine_W", 1.817e6}};
+  for (auto& [col, design] : table1) EXPECT_NEAR(h.at(last, col), design, 0.005 * design) << col;
+  // Every fill and ignition within 1 ms of the Euler loop's (which locates them too).
+  const experiments::Accuracy a = against(h, euler);
+  EXPECT_EQ(a.events_missing, 0);
+  EXPECT_LE(a.event_dt_max_s, 1e-3);
+  EXPECT_GT(s.events, 0);
+  // Far fewer steps than the Euler loop's 50 000, and the counts add up: each accepted or
+  // rejected BS32 step solves 3 stages, plus the start, the events and their resets.
+  EXPECT_LT(s.steps, se.steps / 5);
+  EXPECT_GE(s.algebraic_solves, 3L * (s.steps + s.steps_rejected - s.stage_solve_failures));
+  EXPECT_NE(s.to_json().find("\"integrator\": \"adaptive-bs32\""), std::string::npos);
+  EXPECT_NE(s.to_json().find("\"steps_rejected\": "), std::string::npos);
+}
+
+TEST(Adaptive, BadOptionsAreRefusedWithTheirName) {
+  const auto& m = reference_model();
+  experiments::RunConfig cfg;
+  experiments::History h;
+  experiments::AdaptiveOptions ao;
+  ao.pair = "rk45";
+  try {
+    experiments::run_adaptive(m, cfg, ao, h);
+    FAIL() << "an unknown pair was accepted";
+  } catch (const solvers::OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("rk45"), std::string::npos) << e.what();
+  }
+  ao = {};
+  cfg.events = "step";
+  EXPECT_THROW(experiments::run_adaptive(m, cfg, ao, h), solvers::OptionError);
+  cfg.events = "locate";
+  cfg.solver = "ida";
+  EXPECT_THROW(experiments::run_adaptive(m, cfg, ao, h), std::invalid_argument);
+}
+
+// A short run (0.2 s: the first fills) with the smallest step limit above what the error
+// control needs: it must fail located, with its reason, not loop or crash.
+TEST(StartupAdaptive, AStepSizeUnderflowIsALocatedFailure) {
+  const auto& m = reference_model();
+  experiments::RunConfig cfg;
+  cfg.t_end_s = 0.2;
+  experiments::AdaptiveOptions ao;
+  ao.rtol = 1e-9;
+  ao.h_min_s = 1e-4;  // the tolerance needs far smaller steps at the start
+  experiments::History h;
+  const experiments::RunSummary s = experiments::run_adaptive(m, cfg, ao, h);
+  ASSERT_TRUE(s.failed);
+  EXPECT_NE(s.failure_reason.find("step size underflow"), std::string::npos) << s.failure_reason;
+  EXPECT_LT(s.failure_t_s, 0.2);
+}
