@@ -74,10 +74,16 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   if (cfg.guess != "auto" && cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "cold")
     throw solvers::OptionError("--guess with --integrator adaptive must be 'auto', 'previous', 'extrapolate' or 'cold', got '" +
                                cfg.guess + "'");
-  std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(cfg.options);
-  solver->set_timing(false);
   const bool nested = info->kind == solvers::BackendKind::Nested;
-  const std::string guess = cfg.guess != "auto" ? cfg.guess : nested ? "previous" : "extrapolate";
+  // Nested's own predictor (option predict) extrapolates each loop's root over its last solves
+  // as if they were successive steps of one size, which the stages of an RK step are not (their
+  // times go back and forth, and a rejected step repeats them): from such a start its loops
+  // fail. So here it starts from this loop's guess, extrapolated in time (unless set).
+  solvers::OptionMap options = cfg.options;
+  if (nested && !options.values().count("predict")) options.set("predict", "false");
+  std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(options);
+  solver->set_timing(false);
+  const std::string guess = cfg.guess != "auto" ? cfg.guess : "extrapolate";
 
   auto wall0 = std::chrono::steady_clock::now();
   RunSummary s;
@@ -128,7 +134,9 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     s.jacobian_evaluations += r.jacobian_evaluations;
     s.linear_solves += r.linear_solves;
     ++s.algebraic_solves;
-    if (std::isfinite(r.residual_norm) && r.residual_norm > s.max_scaled_residual) s.max_scaled_residual = r.residual_norm;
+    // Of the solves the run keeps: a failed stage solve rejects its step and is retried.
+    if (r.converged && std::isfinite(r.residual_norm) && r.residual_norm > s.max_scaled_residual)
+      s.max_scaled_residual = r.residual_norm;
   };
   auto fail = [&](double tf, const std::string& reason, solvers::Termination why, double residual) {
     s.failed = true;
@@ -236,22 +244,22 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   bool after_reject = false;
   std::string stage_reason;
   solvers::Termination stage_why = solvers::Termination::NoConvergence;
-  double stage_residual = 0, stage_t = 0;
+  double stage_residual = 0, failed_stage_t = 0;
   int stage_failed = -1;
 
   // Stage i of a step: the states at that stage (limited as the Euler loop limits them) and
   // the algebraic system solved there by the back end, warm-started from the previous solve
   // ("previous") or from the step's start moved along the last step's slope ("extrapolate").
-  double step_t0 = t;
-  const double* step_x0 = x.data();
+  std::vector<double> stage_t(st, t);
   const solvers::StageRhs rhs = [&](int i, double ts, const double* yi, double* f) {
     std::copy(yi, yi + ns, ystage.begin());
     m.apply_limits(ystage.data());
     std::vector<double>& xi = xs[i];
     if (guess == "cold") xi = cold;
-    else if (guess == "extrapolate" && have_slope)
-      for (int q = 0; q < nx; ++q) xi[q] = step_x0[q] + (ts - step_t0) * x_slope[q];
+    else if (guess == "extrapolate" && have_slope)  // from the previous stage along the last step's slope
+      for (int q = 0; q < nx; ++q) xi[q] = xs[i - 1][q] + (ts - stage_t[i - 1]) * x_slope[q];
     else xi = xs[i - 1];
+    stage_t[i] = ts;
     sys.set_step(ystage.data(), ts, &mode, delays.values_at(ts));
     const solvers::SolveReport r = solver->solve(sys, xi.data());
     add_work(r);
@@ -263,7 +271,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       stage_reason = r.reason;
       stage_why = r.termination;
       stage_residual = r.residual_norm;
-      stage_t = ts;
+      failed_stage_t = ts;
       return false;
     }
     rates_of(xi.data(), f);
@@ -283,7 +291,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     if (hstep < opt.h_min_s && !corner) {
       fail(t, " (adaptive " + tab->name + "): step size underflow, h = " + std::to_string(hstep) + " s < " +
                   std::to_string(opt.h_min_s) + " s" +
-                  (stage_failed >= 0 ? "; the last rejection was a failed stage solve at t = " + std::to_string(stage_t) +
+                  (stage_failed >= 0 ? "; the last rejection was a failed stage solve at t = " + std::to_string(failed_stage_t) +
                                            " s: " + stage_reason
                                      : "; the error estimate keeps rejecting the step"),
            stage_failed >= 0 ? stage_why : solvers::Termination::NoConvergence, stage_failed >= 0 ? stage_residual : 0);
@@ -295,8 +303,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       s.failed_steps = 0;
       break;
     }
-    step_t0 = t;
-    step_x0 = x.data();
+    stage_t[0] = t;
     xs[0] = x;
     const int bad = solvers::rk_step(*tab, rhs, ns, t, hstep, y.data(), k, y1.data(), err.data(), work);
     if (bad >= 0) {  // a stage's solve failed: a rejection with a much smaller step
@@ -315,7 +322,20 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       after_reject = true;
       continue;
     }
-    const double h_next = hstep * ctl.factor(norm, tab->embedded_order, after_reject);
+    double h_next = hstep * ctl.factor(norm, tab->embedded_order, after_reject);
+    // Stiffness: a step well beyond the stability boundary (the engine's fastest poles, about
+    // -1e3 1/s at design, and the stiffer start-up) is rejected even if its error estimate
+    // passes, which it can for a step or two before the instability grows: the next step is
+    // kept inside the boundary. (An implicit or Rosenbrock pair would not need this.)
+    const double rho = solvers::stiffness_estimate(ns, k[0].data(), k[st - 1].data(), y.data(), y1.data(), atol.data(), opt.rtol);
+    if (opt.stability_limit && rho > 0 && !false && hstep * rho > 1.5 * tab->real_stability) {
+      ++s.steps_rejected;
+      ++s.stiffness_rejections;
+      hs = 0.9 * tab->real_stability / rho;
+      after_reject = true;
+      continue;
+    }
+    if (opt.stability_limit && rho > 0) h_next = std::min(h_next, 0.9 * tab->real_stability / rho * 1.5);
     after_reject = false;
     stage_failed = -1;
     const std::vector<double>& x1 = xs[st - 1];  // FSAL: solved at (t + h, y1)

@@ -21,6 +21,9 @@ struct AdaptiveOptions {
   double h_min_s = 1e-10;        // below this the run fails (step size underflow), located
   double h_max_s = 0;            // <= 0: no limit but t_end, the corners and the delays
   double event_tol_s = 1e-7;     // width of the bracket a guard's crossing is located to
+  // Reject a step whose h times the stiffness estimate (solvers::stiffness_estimate) exceeds
+  // 1.5 times the pair's real stability boundary, and keep the next step below that.
+  bool stability_limit = true;
 };
 
 // Throws solvers::OptionError for a bad option or pair, std::invalid_argument for an unknown

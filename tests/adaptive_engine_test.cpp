@@ -28,7 +28,7 @@ TEST(StartupAdaptive, NestedReachesTheDesignPointWithTheEulerLoopsEvents) {
   const auto& m = reference_model();
   experiments::RunConfig cfg;
   experiments::AdaptiveOptions ao;
-  ao.rtol = 1e-3;
+  ao.rtol = 1e-4;  // the tolerance that meets 1 % on p_cc and omega (adaptive_run.hpp)
   experiments::History h, euler;
   const experiments::RunSummary s = experiments::run_adaptive(m, cfg, ao, h);
   ASSERT_FALSE(s.failed) << s.failure_reason;
@@ -48,10 +48,13 @@ TEST(StartupAdaptive, NestedReachesTheDesignPointWithTheEulerLoopsEvents) {
       {"p_cc_Pa", 7.0e6}, {"mdot_fu_cc_kg_s", 34.0}, {"mdot_ox_cc_kg_s", 136.0},
       {"p_fu_pump_out_Pa", 10.8e6}, {"p_ox_pump_out_Pa", 8.7e6}, {"power_turbine_W", 1.817e6}};
   for (auto& [col, design] : table1) EXPECT_NEAR(h.at(last, col), design, 0.005 * design) << col;
-  // Every fill and ignition within 1 ms of the Euler loop's (which locates them too).
+  // Every fill and ignition within 1 ms of the Euler loop's (which locates them too), as read
+  // off the 1 ms output rows (so 1 ms is one row), and the accuracy the issue asks for.
   const experiments::Accuracy a = against(h, euler);
   EXPECT_EQ(a.events_missing, 0);
-  EXPECT_LE(a.event_dt_max_s, 1e-3);
+  EXPECT_LE(a.event_dt_max_s, 1e-3 + 1e-9);
+  EXPECT_LE(a.pcc_max_outside, 0.01);
+  EXPECT_LE(a.omega_max_outside, 0.01);
   EXPECT_GT(s.events, 0);
   // Far fewer steps than the Euler loop's 50 000, and the counts add up: each accepted or
   // rejected BS32 step solves 3 stages, plus the start, the events and their resets.

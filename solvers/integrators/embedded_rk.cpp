@@ -14,6 +14,7 @@ ButcherTableau make_bs32() {
   t.order = 3;
   t.embedded_order = 2;
   t.fsal = true;
+  t.real_stability = 2.51;  // |R(z)| = 1 on the real axis for R = 1 + z + z^2/2 + z^3/6
   t.c = {0.0, 0.5, 0.75, 1.0};
   t.a = {0, 0, 0, 0,  //
          0.5, 0, 0, 0,  //
@@ -32,6 +33,7 @@ ButcherTableau make_dp54() {
   t.order = 5;
   t.embedded_order = 4;
   t.fsal = true;
+  t.real_stability = 3.31;  // Hairer & Wanner's figure for DOPRI5
   t.c = {0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0};
   t.a = {0, 0, 0, 0, 0, 0, 0,  //
          0.2, 0, 0, 0, 0, 0, 0,  //
@@ -103,10 +105,22 @@ double error_norm(int n, const double* err, const double* y0, const double* y1, 
   return std::isfinite(norm) ? norm : HUGE_VAL;  // a NaN stage rejects the step, never accepts it
 }
 
+double stiffness_estimate(int n, const double* f0, const double* f1, const double* y0, const double* y1,
+                          const double* atol, double rtol) {
+  double num = 0, den = 0;
+  for (int i = 0; i < n; ++i) {
+    const double w = atol[i] + rtol * std::max(std::fabs(y0[i]), std::fabs(y1[i]));
+    num += ((f1[i] - f0[i]) / w) * ((f1[i] - f0[i]) / w);
+    den += ((y1[i] - y0[i]) / w) * ((y1[i] - y0[i]) / w);
+  }
+  if (!(den > 0) || !std::isfinite(num)) return 0;
+  return std::sqrt(num / den);
+}
+
 double StepController::factor(double norm, int embedded_order, bool after_reject) const {
   const double hi = after_reject ? std::min(1.0, fac_max) : fac_max;
-  if (!(norm > 0)) return hi;  // an exact step (or an empty state vector)
-  if (!std::isfinite(norm)) return fac_min;
+  if (!std::isfinite(norm)) return fac_min;  // NaN or infinite: shrink as far as allowed
+  if (!(norm > 0)) return hi;                // an exact step (or an empty state vector)
   const double f = safety * std::pow(norm, -1.0 / (embedded_order + 1));
   return std::clamp(f, fac_min, hi);
 }

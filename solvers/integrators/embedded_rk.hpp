@@ -21,6 +21,9 @@ struct ButcherTableau {
   int order = 0;           // of the propagated solution
   int embedded_order = 0;  // of the error estimator: the controller's exponent is 1/(embedded_order+1)
   bool fsal = false;       // the last stage is evaluated at (t + h, y_new): the next step's first
+  // Where the propagated method's stability region crosses the negative real axis (|h lambda|):
+  // about 2.51 for BS32's 3rd-order, 3.31 for DP54's 5th-order solution.
+  double real_stability = 0;
   std::vector<double> c, b, e;  // nodes, weights, e = b - b_hat (the error estimate's weights)
   std::vector<double> a;        // row-major stages x stages, strictly lower triangular
   double A(int i, int j) const { return a[static_cast<size_t>(i) * stages + j]; }
@@ -43,6 +46,13 @@ int rk_step(const ButcherTableau& tab, const StageRhs& f, int n, double t, doubl
 
 // sqrt(mean_i (err_i / (atol_i + rtol * max(|y0_i|, |y1_i|)))^2): a step is accepted at <= 1.
 double error_norm(int n, const double* err, const double* y0, const double* y1, const double* atol, double rtol);
+
+// A step's estimate of the right-hand side's Lipschitz constant (its stiffness): the weighted
+// RMS of f(t1, y1) - f(t0, y0) over that of y1 - y0, weights atol_i + rtol |y_i|; 0 where the
+// states did not move. h times it beyond the pair's real_stability means the step lies outside
+// the stability region, where an embedded error estimate can be fooled for a step or two.
+double stiffness_estimate(int n, const double* f0, const double* f1, const double* y0, const double* y1,
+                          const double* atol, double rtol);
 
 // The standard controller (Hairer, Norsett & Wanner I, II.4): h_new = h * clamp(safety *
 // norm^(-1/(q+1)), fac_min, fac_max), q the embedded order; after a rejection the step may not

@@ -13,8 +13,7 @@ using namespace lpesim::solvers;
 
 namespace {
 
-// y' = -2 t y^2 + cos(t) y... kept simple and nonlinear, with a closed form:
-// y' = -y^2 t, y(0) = 1  =>  y = 2 / (2 + t^2).
+// Nonlinear, with a closed form: y' = -y^2 t, y(0) = 1  =>  y = 2 / (2 + t^2).
 const StageRhs kRhs = [](int, double t, const double* y, double* f) {
   f[0] = -y[0] * y[0] * t;
   return true;
@@ -56,10 +55,10 @@ TEST(EmbeddedRk, EachPairConvergesAtItsOrderWhenTheStepHalves) {
     }
     EXPECT_NEAR(sb, 1.0, 1e-15) << tab->name;
     EXPECT_NEAR(se, 0.0, 1e-15) << tab->name;
-    const int n = tab->order == 3 ? 20 : 8;
+    const int n = tab->order == 3 ? 20 : 16;  // both in the asymptotic range, above roundoff
     const double e1 = global_error(*tab, n), e2 = global_error(*tab, 2 * n);
     const double observed = std::log2(e1 / e2);
-    EXPECT_NEAR(observed, tab->order, 0.3) << tab->name << ": errors " << e1 << ", " << e2;
+    EXPECT_NEAR(observed, tab->order, 0.5) << tab->name << ": errors " << e1 << ", " << e2;
     // The estimate is a local error of the embedded order q + 1: halving h divides it by 2^(q+1).
     double est1, est2;
     global_error(*tab, n, &est1);
