@@ -71,19 +71,26 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   if (!(opt.atol >= 0 && std::isfinite(opt.atol))) throw solvers::OptionError("--atol must be >= 0, got " + std::to_string(opt.atol));
   if (cfg.events != "locate")
     throw solvers::OptionError("--events " + cfg.events + " is the Euler loop's; the adaptive integrator always locates events");
-  if (cfg.guess != "auto" && cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "cold")
-    throw solvers::OptionError("--guess with --integrator adaptive must be 'auto', 'previous', 'extrapolate' or 'cold', got '" +
+  if (cfg.guess != "auto" && cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "quadratic" &&
+      cfg.guess != "cold")
+    throw solvers::OptionError("--guess must be 'auto', 'previous', 'extrapolate', 'quadratic' or 'cold', got '" +
                                cfg.guess + "'");
   const bool nested = info->kind == solvers::BackendKind::Nested;
   // Nested's own predictor (option predict) extrapolates each loop's root over its last solves
   // as if they were successive steps of one size, which the stages of an RK step are not (their
   // times go back and forth, and a rejected step repeats them): from such a start its loops
-  // fail. So here it starts from this loop's guess, extrapolated in time (unless set).
+  // fail (measured: at rtol 1e-2 a stage solve stuck at a variable limit until the step
+  // underflowed). So here it starts from the caller's guess (unless predict is set).
   solvers::OptionMap options = cfg.options;
   if (nested && !options.values().count("predict")) options.set("predict", "false");
   std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(options);
   solver->set_timing(false);
-  const std::string guess = cfg.guess != "auto" ? cfg.guess : "extrapolate";
+  // The guess of each stage: "previous" (the last converged solve: the previous stage's or the
+  // step's start) for nested, which cost the fewest instructions on the reference start-up
+  // (callgrind, rtol 3e-4: previous 0.529e9, extrapolate 0.589e9, quadratic 0.617e9, nested's
+  // own predict 0.545e9); the linear extrapolation in time of the last two solves for every
+  // other back end, as the Euler loop does ("quadratic": the last three).
+  const std::string guess = cfg.guess != "auto" ? cfg.guess : nested ? "previous" : "extrapolate";
 
   auto wall0 = std::chrono::steady_clock::now();
   RunSummary s;
@@ -217,8 +224,23 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   const int st = tab->stages;
   std::vector<std::vector<double>> k(st, std::vector<double>(ns)), xs(st, std::vector<double>(nx));
   std::vector<double> work, y1(ns), err(ns), ystage(ns), g0(ng), g1(ng), gy(ns), gx(nx);
-  std::vector<double> x_slope(nx, 0.0);  // dx/dt over the last accepted step: the extrapolated guess
-  bool have_slope = false;
+  // The last converged solves along the trajectory (the accepted steps' stages and those of the
+  // step being tried), oldest first, since the last mode change: each stage's guess is their
+  // quadratic (or linear) extrapolation to the stage's time.
+  struct Solved {
+    double t;
+    std::vector<double> x;
+  };
+  std::vector<Solved> recent{{t, x}};
+  auto remember = [&](double ts, const std::vector<double>& xv) {
+    if (!recent.empty() && recent.back().t >= ts) recent.back() = {ts, xv};  // DP54's two stages at c = 1
+    else recent.push_back({ts, xv});
+    if (recent.size() > 10) recent.erase(recent.begin());
+  };
+  auto restart_from = [&](double ts, const std::vector<double>& xv) { recent.assign(1, {ts, xv}); };
+  auto forget_after = [&](double ts) {  // a rejected attempt's stages
+    while (recent.size() > 1 && recent.back().t > ts) recent.pop_back();
+  };
   auto rates_of = [&](const double* xv, double* f) {
     for (int j = 0; j < ns; ++j) f[j] = xv[rate[j]];
   };
@@ -256,9 +278,18 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     m.apply_limits(ystage.data());
     std::vector<double>& xi = xs[i];
     if (guess == "cold") xi = cold;
-    else if (guess == "extrapolate" && have_slope)  // from the previous stage along the last step's slope
-      for (int q = 0; q < nx; ++q) xi[q] = xs[i - 1][q] + (ts - stage_t[i - 1]) * x_slope[q];
-    else xi = xs[i - 1];
+    else if (guess == "quadratic" && recent.size() >= 3) {  // Lagrange through the last three
+      const Solved &a = recent[recent.size() - 3], &b = recent[recent.size() - 2], &c = recent.back();
+      const double la = (ts - b.t) * (ts - c.t) / ((a.t - b.t) * (a.t - c.t));
+      const double lb = (ts - a.t) * (ts - c.t) / ((b.t - a.t) * (b.t - c.t));
+      const double lc = (ts - a.t) * (ts - b.t) / ((c.t - a.t) * (c.t - b.t));
+      for (int q = 0; q < nx; ++q) xi[q] = la * a.x[q] + lb * b.x[q] + lc * c.x[q];
+    } else if ((guess == "extrapolate" || guess == "quadratic") && recent.size() >= 2) {
+      const Solved &b = recent[recent.size() - 2], &c = recent.back();
+      for (int q = 0; q < nx; ++q) xi[q] = c.x[q] + (ts - c.t) * (c.x[q] - b.x[q]) / (c.t - b.t);
+    } else {
+      xi = xs[i - 1];
+    }
     stage_t[i] = ts;
     sys.set_step(ystage.data(), ts, &mode, delays.values_at(ts));
     const solvers::SolveReport r = solver->solve(sys, xi.data());
@@ -275,6 +306,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       return false;
     }
     rates_of(xi.data(), f);
+    if (guess == "extrapolate" || guess == "quadratic") remember(ts, xi);
     return true;
   };
 
@@ -308,6 +340,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     const int bad = solvers::rk_step(*tab, rhs, ns, t, hstep, y.data(), k, y1.data(), err.data(), work);
     if (bad >= 0) {  // a stage's solve failed: a rejection with a much smaller step
       stage_failed = bad;
+      forget_after(t);
       ++s.steps_rejected;
       ++s.stage_solve_failures;
       hs = 0.25 * hstep;
@@ -316,6 +349,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     }
     const double norm = solvers::error_norm(ns, err.data(), y.data(), y1.data(), atol.data(), opt.rtol);
     if (norm > 1.0) {
+      forget_after(t);
       ++s.steps_rejected;
       stage_failed = -1;
       hs = hstep * ctl.factor(norm, tab->embedded_order, true);
@@ -331,6 +365,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     if (opt.stability_limit && rho > 0 && !false && hstep * rho > 1.5 * tab->real_stability) {
       ++s.steps_rejected;
       ++s.stiffness_rejections;
+      forget_after(t);
       hs = 0.9 * tab->real_stability / rho;
       after_reject = true;
       continue;
@@ -358,6 +393,30 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
         return g[j];
       };
       theta = std::min(theta, solvers::illinois_root(gj, g0[j], g1[j], opt.event_tol_s / hstep));
+    }
+    // A state that was inside its physical range at the step's start and ends beyond it by more
+    // than its tolerance overshot: the variable limits would clamp it, and stages clamped alike
+    // give alike rates, so the error estimate (rates weighted to sum 0) cannot see it (at rtol
+    // 1e-2 the start-up went unstable at the ignition this way and ended clamped, not failed).
+    // Rejected, as an event would be located. A state resting on its limit is clamped as the
+    // Euler loop clamps it.
+    if (opt.limit_rejection && !event) {  // a fill reaching 1 is a guard: located, not rejected
+      std::copy(y1.begin(), y1.end(), ystage.begin());
+      m.apply_limits(ystage.data());
+      std::copy(y.begin(), y.end(), gy.begin());
+      m.apply_limits(gy.data());  // y is already limited: gy == y where it is inside
+      double overshoot = 0;
+      for (int q = 0; q < ns; ++q)
+        if (ystage[q] != y1[q] && ystage[q] != y[q])  // crossed into the limit during this step
+          overshoot = std::max(overshoot, std::fabs(y1[q] - ystage[q]) / (atol[q] + opt.rtol * std::fabs(ystage[q])));
+      if (overshoot > 1.0) {
+        forget_after(t);
+        ++s.steps_rejected;
+        ++s.limit_rejections;
+        hs = 0.5 * hstep;
+        after_reject = true;
+        continue;
+      }
     }
     if (event && theta < 1.0) {
       // Truncate the step at the crossing: the interpolant's state there, the unknowns solved
@@ -387,14 +446,12 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       t = te;
       y = ye;
       x = xe;
-      have_slope = false;  // the unknowns jump at a mode change
+      restart_from(t, x);  // the unknowns jump at a mode change
       // Restart from the event with the step that reached it, at least: the controller has
       // no error estimate across the discontinuity.
       hs = std::max(std::min(h_next, theta * hstep), 100 * opt.h_min_s);
     } else {
       write_rows(t, hstep, t + hstep, y.data(), k[0].data(), y1.data(), f1.data(), x.data(), x1.data());
-      for (int q = 0; q < nx; ++q) x_slope[q] = (x1[q] - x[q]) / hstep;
-      have_slope = true;
       t = corner ? t_stop : t + hstep;
       y = y1;
       x = x1;
@@ -411,7 +468,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
           break;
         }
         if (event) ++s.events;
-        have_slope = false;
+        restart_from(t, x);
       }
     }
     rates_of(x.data(), k[0].data());

@@ -24,6 +24,9 @@ struct AdaptiveOptions {
   // Reject a step whose h times the stiffness estimate (solvers::stiffness_estimate) exceeds
   // 1.5 times the pair's real stability boundary, and keep the next step below that.
   bool stability_limit = true;
+  // Reject a step that carries a state from inside its range to beyond it by more than its
+  // tolerance (the limits would hide the overshoot from the error estimate).
+  bool limit_rejection = true;
 };
 
 // Throws solvers::OptionError for a bad option or pair, std::invalid_argument for an unknown

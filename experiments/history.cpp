@@ -138,6 +138,7 @@ std::string RunSummary::to_json() const {
     o << "  \"steps_rejected\": " << steps_rejected << ",\n"
       << "  \"stage_solve_failures\": " << stage_solve_failures << ",\n"
       << "  \"stiffness_rejections\": " << stiffness_rejections << ",\n"
+      << "  \"limit_rejections\": " << limit_rejections << ",\n"
       << "  \"events\": " << events << ",\n"
       << "  \"algebraic_solves\": " << algebraic_solves << ",\n";
   if (!extra_json.empty()) o << "  \"backend\": {" << extra_json << "},\n";

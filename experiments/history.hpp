@@ -39,10 +39,11 @@ struct RunSummary {
   double failure_residual = 0;
   // The time integrator: "euler", or "adaptive-bs32" / "adaptive-dp54" (adaptive_run.hpp), which
   // also report their rejected steps (stage_solve_failures of them: a stage's solve failed;
-  // stiffness_rejections: beyond the stability boundary),
+  // stiffness_rejections: beyond the stability boundary; limit_rejections: a state carried
+  // beyond its range),
   // the events located inside a step, and every algebraic solve (stages, events, resets).
   std::string integrator = "euler";
-  long steps_rejected = 0, stage_solve_failures = 0, stiffness_rejections = 0, events = 0, algebraic_solves = 0;
+  long steps_rejected = 0, stage_solve_failures = 0, stiffness_rejections = 0, limit_rejections = 0, events = 0, algebraic_solves = 0;
   std::string extra_json;           // back-end specific counters, a JSON object body or empty
   std::string to_json() const;
   std::string limited_json() const;  // the body of summary.json's "limited_states" object
