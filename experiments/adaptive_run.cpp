@@ -59,6 +59,13 @@ class StageDelays {
   std::vector<double> out_;
 };
 
+// A time or step size for a message, readable at any magnitude (std::to_string prints 1e-9 as 0.000000).
+std::string sec(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
 }  // namespace
 
 RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const AdaptiveOptions& opt, History& h) {
@@ -67,8 +74,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     throw std::invalid_argument("'" + cfg.solver + "' is not an algebraic back end for the adaptive integrator");
   const solvers::ButcherTableau* tab = solvers::find_tableau(opt.pair);
   if (!tab) throw solvers::OptionError("the Runge-Kutta pair must be 'bs32' or 'dp54', got '" + opt.pair + "'");
-  if (!(opt.rtol > 0 && opt.rtol < 1)) throw solvers::OptionError("--rtol must be in (0, 1), got " + std::to_string(opt.rtol));
-  if (!(opt.atol >= 0 && std::isfinite(opt.atol))) throw solvers::OptionError("--atol must be >= 0, got " + std::to_string(opt.atol));
+  if (!(opt.rtol > 0 && opt.rtol < 1)) throw solvers::OptionError("--rtol must be in (0, 1), got " + sec(opt.rtol));
+  if (!(opt.atol >= 0 && std::isfinite(opt.atol))) throw solvers::OptionError("--atol must be >= 0, got " + sec(opt.atol));
   if (cfg.events != "locate")
     throw solvers::OptionError("--events " + cfg.events + " is the Euler loop's; the adaptive integrator always locates events");
   if (cfg.guess != "auto" && cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "quadratic" &&
@@ -270,9 +277,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   int stage_failed = -1;
 
   // Stage i of a step: the states at that stage (limited as the Euler loop limits them) and
-  // the algebraic system solved there by the back end, warm-started from the previous solve
-  // ("previous") or from the step's start moved along the last step's slope ("extrapolate").
-  std::vector<double> stage_t(st, t);
+  // the algebraic system solved there by the back end, warm-started from the previous stage's
+  // solution ("previous") or from the last converged solves extrapolated to the stage's time.
   const solvers::StageRhs rhs = [&](int i, double ts, const double* yi, double* f) {
     std::copy(yi, yi + ns, ystage.begin());
     m.apply_limits(ystage.data());
@@ -290,7 +296,6 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     } else {
       xi = xs[i - 1];
     }
-    stage_t[i] = ts;
     sys.set_step(ystage.data(), ts, &mode, delays.values_at(ts));
     const solvers::SolveReport r = solver->solve(sys, xi.data());
     add_work(r);
@@ -321,9 +326,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       corner = true;
     }
     if (hstep < opt.h_min_s && !corner) {
-      fail(t, " (adaptive " + tab->name + "): step size underflow, h = " + std::to_string(hstep) + " s < " +
-                  std::to_string(opt.h_min_s) + " s" +
-                  (stage_failed >= 0 ? "; the last rejection was a failed stage solve at t = " + std::to_string(failed_stage_t) +
+      fail(t, " (adaptive " + tab->name + "): step size underflow, h = " + sec(hstep) + " s < " + sec(opt.h_min_s) + " s" +
+                  (stage_failed >= 0 ? "; the last rejection was a failed stage solve at t = " + sec(failed_stage_t) +
                                            " s: " + stage_reason
                                      : "; the error estimate keeps rejecting the step"),
            stage_failed >= 0 ? stage_why : solvers::Termination::NoConvergence, stage_failed >= 0 ? stage_residual : 0);
@@ -331,11 +335,10 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     }
     if (cfg.max_wall_s > 0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > cfg.max_wall_s) {
-      fail(t, ": wall-time limit of " + std::to_string(cfg.max_wall_s) + " s reached", solvers::Termination::WallTime, 0);
+      fail(t, ": wall-time limit of " + sec(cfg.max_wall_s) + " s reached", solvers::Termination::WallTime, 0);
       s.failed_steps = 0;
       break;
     }
-    stage_t[0] = t;
     xs[0] = x;
     const int bad = solvers::rk_step(*tab, rhs, ns, t, hstep, y.data(), k, y1.data(), err.data(), work);
     if (bad >= 0) {  // a stage's solve failed: a rejection with a much smaller step

@@ -5,6 +5,16 @@
 // model's guards located on the step's dense output and reset there, the inputs' time corners
 // (EngineModel::breakpoints) stepped to exactly, and history.csv written at its fixed output
 // interval from the dense output. Same RunConfig, History and RunSummary as the Euler loop.
+//
+// On the RE-400 start-up the explicit pairs are limited by stiffness, not accuracy: from rtol
+// 3e-3 to 1e-5 BS32 takes 2060-2390 steps (about 2.2 ms each, near its stability boundary
+// 2.51 / |lambda| for the engine's fastest poles), and 1 % on p_cc and omega outside the
+// ignitions needs rtol <= 3e-4 (5.9e-3 there; 1.9e-2 at 1e-3). BS32 beats DP54 (about 1600
+// steps but 6 solves each) at every tolerance. At rtol 1e-2 the step outgrows the stability
+// boundary at the main ignition (0.72 s) without the error estimate noticing, and the run ends
+// on a wrong, clamped trajectory (summary.json's limited_states shows it): do not use it.
+// Time events (a digital controller's samples) enter where the corners are collected: the
+// loop steps to each exactly; a reset there belongs with the mode-change branch after a step.
 #include <string>
 
 #include "experiments/euler_run.hpp"
