@@ -10,9 +10,12 @@
 // 3e-3 to 1e-5 BS32 takes 2060-2390 steps (about 2.2 ms each, near its stability boundary
 // 2.51 / |lambda| for the engine's fastest poles), and 1 % on p_cc and omega outside the
 // ignitions needs rtol <= 3e-4 (5.9e-3 there; 1.9e-2 at 1e-3). BS32 beats DP54 (about 1600
-// steps but 6 solves each) at every tolerance. At rtol 1e-2 the step outgrows the stability
-// boundary at the main ignition (0.72 s) without the error estimate noticing, and the run ends
-// on a wrong, clamped trajectory (summary.json's limited_states shows it): do not use it.
+// steps but 6 solves each) at every tolerance. Each stage solve starts farther from its root
+// than an Euler step's (2 ms apart, not 0.1 ms), so it costs about 3x the instructions: the
+// whole run is about 2.3x cheaper than nested Euler at dt 1e-4, not 10x (callgrind). With
+// --guess quadratic at rtol 1e-2 the stage solves converged to another root of the algebraic
+// system after the main ignition (0.72 s) and the run ended on a wrong, clamped trajectory
+// without failing (limited_states shows cc.p_Pa and omega limited); the default guess did not.
 // Time events (a digital controller's samples) enter where the corners are collected: the
 // loop steps to each exactly; a reset there belongs with the mode-change branch after a step.
 #include <string>
