@@ -96,6 +96,7 @@ Json details_value(const solvers::Details& d) {
 std::string RunSummary::to_json() const {
   Json j;
   j["solver"] = solver;
+  j["integrator"] = integrator;
   j["converged"] = converged;
   j["t_end_s"] = t_end_s;
   j["steps"] = steps;
@@ -115,6 +116,14 @@ std::string RunSummary::to_json() const {
   j["max_step_iterations"] = max_step_iterations;
   j["max_step_iterations_t_s"] = max_step_iterations_t_s;
   if (!backend.empty()) j["backend"] = details_value(backend);
+  if (integrator.rfind("adaptive", 0) == 0) {
+    j["steps_rejected"] = steps_rejected;
+    j["stage_solve_failures"] = stage_solve_failures;
+    j["stiffness_rejections"] = stiffness_rejections;
+    j["limit_rejections"] = limit_rejections;
+    j["events"] = events;
+    j["algebraic_solves"] = algebraic_solves;
+  }
   if (failed)
     j["failure"] = Json{{"t_s", failure_t_s},
                         {"step", failure_step},

@@ -41,6 +41,13 @@ struct RunSummary {
   solvers::Details backend;         // the back end's own counters: summary.json's "backend" object
   // summary.json (README's format), written by nlohmann_json: numbers that read back to the
   // same doubles, non-finite ones as null, "failure": null when the run did not fail.
+  // The time integrator: "euler", or "adaptive-bs32" / "adaptive-dp54" (adaptive_run.hpp), which
+  // also report their rejected steps (stage_solve_failures of them: a stage's solve failed;
+  // stiffness_rejections: beyond the stability boundary; limit_rejections: a state carried
+  // beyond its range),
+  // the events located inside a step, and every algebraic solve (stages, events, resets).
+  std::string integrator = "euler";
+  long steps_rejected = 0, stage_solve_failures = 0, stiffness_rejections = 0, limit_rejections = 0, events = 0, algebraic_solves = 0;
   std::string to_json() const;
 };
 
