@@ -181,6 +181,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   m.apply_limits(y.data(), limited.data());
   m.update_mode(y.data(), mode);
   if (guess == "cold") x = cold;
+  hybrid.sample(t, y.data());  // [controller]: a sample due at the start (model/hybrid.hpp)
   {
     const solvers::SolveReport r = solve_settled(y.data(), t, x.data());
     if (!r.converged) {
@@ -317,7 +318,9 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
 
   while (t < cfg.t_end_s && !s.failed) {
     while (next_corner + 1 < corners.size() && corners[next_corner] <= t) ++next_corner;
-    const double t_stop = corners[next_corner];
+    // A [controller] sample instant is a time corner too: the step ends on it and the sample
+    // (a reset of the held states, model/hybrid.hpp) is taken there, as at the Euler loop's.
+    const double t_stop = std::min(corners[next_corner], std::max(hybrid.next_sample(y.data()), t));
     // Land on the corner exactly; a step that would leave a sliver before it stretches to it.
     double hstep = std::min(hs, h_max);
     bool corner = false;
@@ -459,11 +462,14 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       y = y1;
       x = x1;
       ++s.steps;
-      hs = h_next;
+      // A step cut short to land on a corner or a sample instant says little about the next
+      // one: it keeps the step size proposed before the cut unless its own error asks for more.
+      hs = corner ? std::max(h_next, hs) : h_next;
       m.apply_limits(y.data(), limited.data());
       // A guard already down at the start, a mode the states imply: settle it here.
       const bool changed = m.update_mode(y.data(), mode);
-      if (event || changed) {
+      const bool sampled = hybrid.sample(t, y.data());
+      if (event || changed || sampled) {
         if (changed) ++s.mode_changes;
         const solvers::SolveReport r = solve_settled(y.data(), t, x.data());
         if (!r.converged) {
