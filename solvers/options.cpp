@@ -170,31 +170,38 @@ std::string OptionDoc::problem(const std::string& t) const {
   return "";
 }
 
+namespace {
+OptionDoc declared(std::string key, std::string def, std::string help, OptionType type) {
+  OptionDoc d;
+  d.key = std::move(key);
+  d.default_value = std::move(def);
+  d.help = std::move(help);
+  d.type = type;
+  return d;
+}
+}  // namespace
+
 OptionDoc real_option(std::string key, std::string def, OptionRange range, std::string help) {
-  OptionDoc d{std::move(key), std::move(def), std::move(help)};
-  d.type = OptionType::Real;
+  OptionDoc d = declared(std::move(key), std::move(def), std::move(help), OptionType::Real);
   d.range = range;
   return d;
 }
 OptionDoc integer_option(std::string key, std::string def, OptionRange range, std::string help) {
-  OptionDoc d{std::move(key), std::move(def), std::move(help)};
-  d.type = OptionType::Integer;
+  OptionDoc d = declared(std::move(key), std::move(def), std::move(help), OptionType::Integer);
   d.range = range;
   return d;
 }
 OptionDoc bool_option(std::string key, std::string def, std::string help) {
-  OptionDoc d{std::move(key), std::move(def), std::move(help)};
-  d.type = OptionType::Boolean;
+  OptionDoc d = declared(std::move(key), std::move(def), std::move(help), OptionType::Boolean);
   return d;
 }
 OptionDoc choice_option(std::string key, std::string def, std::vector<std::string> choices, std::string help) {
-  OptionDoc d{std::move(key), std::move(def), std::move(help)};
-  d.type = OptionType::Choice;
+  OptionDoc d = declared(std::move(key), std::move(def), std::move(help), OptionType::Choice);
   d.choices = std::move(choices);
   return d;
 }
 OptionDoc text_option(std::string key, std::string def, std::string help) {
-  return OptionDoc{std::move(key), std::move(def), std::move(help)};
+  return declared(std::move(key), std::move(def), std::move(help), OptionType::Text);
 }
 
 namespace {

@@ -33,6 +33,7 @@ inline OptionRange positive() { return {0.0, std::numeric_limits<double>::infini
 inline OptionRange nonnegative() { return {0.0, std::numeric_limits<double>::infinity(), false, true}; }
 inline OptionRange fraction() { return {0.0, 1.0, true, true}; }  // (0, 1)
 inline OptionRange at_least(double lo) { return {lo, std::numeric_limits<double>::infinity(), false, true}; }
+inline OptionRange between(double lo, double hi) { return {lo, hi, false, false}; }  // [lo, hi]
 
 struct OptionDoc {
   std::string key, default_value, help;

@@ -36,7 +36,7 @@ std::vector<OptionDoc> ida_option_docs() {
       // atol = 0 would make the error weight of a component that is exactly 0 infinite (IDA_BAD_EWT).
       real_option("atol", "1e-8", positive(), "absolute tolerance, multiplied per component by the model's scale of w"),
       choice_option("linear_solver", "klu", {"klu", "dense"}, "klu (sparse, CSR pattern of the model) | dense"),
-      integer_option("max_order", "5", {1, 5}, "maximum BDF order, 1..5"),
+      integer_option("max_order", "5", between(1, 5), "maximum BDF order, 1..5"),
       integer_option("max_steps", "100000", at_least(1), "maximum internal steps per output interval (IDASetMaxNumSteps)"),
       real_option("initial_step", "0", nonnegative(), "first step size; 0 = IDA chooses"),
       real_option("max_step", "0", nonnegative(), "largest step size; 0 = unlimited"),

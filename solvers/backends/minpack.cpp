@@ -141,7 +141,7 @@ std::vector<BackendInfo> minpack_backends() {
                      "hybrj maxfev, cap on residual evaluations; 0 means 100 (n + 1) as in hybrj1"),
       real_option("xtol", "1e-10", nonnegative(),
                   "hybrj xtol: stop when the trust region is below xtol times the scaled |z|"),
-      integer_option("mode", "2", {1, 2},
+      integer_option("mode", "2", between(1, 2),
                      "hybrj diag mode: 2 = unit diag in the model-scaled unknowns (the model's typical scales); "
                      "1 = hybrj's automatic scaling from Jacobian column norms (scipy fsolve's default)"),
       real_option("factor", "100", positive(),

@@ -110,7 +110,9 @@ TEST(OneScalingLayer, EveryBackEndWithBoundsStaysInTheBoxAndFindsItsRoot) {
       EXPECT_GE(o.x[0], 0.2) << b.name << ": " << o.report.reason;
       EXPECT_LE(o.x[0], 10.0) << b.name << ": " << o.report.reason;
     }
-    if (o.report.converged) EXPECT_NEAR(o.x[0], 1.0, 1e-6) << b.name;
+    if (o.report.converged) {
+      EXPECT_NEAR(o.x[0], 1.0, 1e-6) << b.name;
+    }
     ++checked;
   }
   EXPECT_EQ(checked, 13);  // newton, broyden, ptc, homotopy, 3 kinsol, 2 ceres, 3 nlopt, hybrj

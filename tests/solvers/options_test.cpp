@@ -41,8 +41,11 @@ TEST(Options, EveryDeclaredDefaultIsAllowedByItsDeclaration) {
       OptionMap o;
       o.set(d.key, d.default_value);
       EXPECT_NO_THROW(check_options(b, o)) << b.name << " " << d.key;
-      if (d.type != OptionType::Text) ++typed;
-      else EXPECT_TRUE(b.name == "nested" && d.key == "tears") << b.name << " " << d.key << " is not typed";
+      if (d.type != OptionType::Text) {
+        ++typed;
+      } else {
+        EXPECT_TRUE(b.name == "nested" && d.key == "tears") << b.name << " " << d.key << " is not typed";
+      }
     }
   EXPECT_GE(typed, 90);  // every option of every back end is typed
 }

@@ -12,13 +12,13 @@ using namespace lpesim::solvers;
 
 TEST(OptionMap, RejectsUnknownKeyAndBadNumber) {
   OptionMap m({{"max_iterations", "abc"}, {"bogus", "1"}});
-  EXPECT_THROW(m.check_known("x", {{"max_iterations", "50", "cap"}}), OptionError);
+  EXPECT_THROW(m.check_known("x", {text_option("max_iterations", "50", "cap")}), OptionError);
   EXPECT_THROW(m.get_int("max_iterations", 5), OptionError);
   EXPECT_EQ(m.get_int("absent", 7), 7);
 }
 
 TEST(OptionMap, AnUnknownKeyNamesTheNearestKnownOne) {
-  const std::vector<OptionDoc> docs{{"max_iterations", "50", "cap"}, {"tolerance", "1e-8", "on |r|max"}};
+  const std::vector<OptionDoc> docs{text_option("max_iterations", "50", "cap"), text_option("tolerance", "1e-8", "on |r|max")};
   try {
     OptionMap(std::map<std::string, std::string>{{"max_iteration", "3"}}).check_known("newton", docs);
     FAIL() << "no OptionError";
