@@ -24,7 +24,7 @@ using nlohmann::ordered_json;
 
 // README's list, in its order ("backend" only when the back end counts something itself).
 const std::vector<std::string> kDocumentedKeys = {
-    "solver",        "converged",           "t_end_s",       "steps",          "nonlinear_iterations",
+    "solver",        "integrator",          "converged",           "t_end_s",       "steps",          "nonlinear_iterations",
     "residual_evaluations", "jacobian_evaluations", "linear_solves", "failed_steps", "max_scaled_residual",
     "wall_time_s",   "n_unknowns",          "n_states",      "mode_changes",   "limited_states",
     "max_step_iterations", "max_step_iterations_t_s", "backend", "failure"};
