@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "engine_fixture.hpp"
+#include "experiments/adaptive_run.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
 #include "model/controller.hpp"
@@ -197,6 +198,19 @@ TEST(ScenarioControl, ReachesEachSetpointWithinHalfPercentOnEulerAndIda) {
   const auto si = experiments::run_ida(*m, cfg, hi);
   ASSERT_TRUE(si.converged) << si.failure_reason;
   EXPECT_NEAR(at(hi, 2.99, "p_cc_Pa"), at(h, 2.99, "p_cc_Pa"), 1e-3 * 7.0e6);
+  // The adaptive integrator too: its steps land on every sample instant and take the sample.
+  cfg.solver = "nested";
+  experiments::AdaptiveOptions ao;
+  ao.rtol = 1e-4;
+  experiments::History ha;
+  const auto sa = experiments::run_adaptive(*m, cfg, ao, ha);
+  ASSERT_TRUE(sa.converged) << sa.failure_reason;
+  for (double t : {1.5, 2.4, 2.99}) {
+    const double ts = at(ha, t, "pc_ctrl.t_sample_s");
+    EXPECT_NEAR(ts / 5e-3, std::round(ts / 5e-3), 1e-6) << t;
+    EXPECT_GT(ts, t - 5e-3 - 1e-3) << t;  // no sample skipped (rows every 1 ms)
+  }
+  EXPECT_NEAR(at(ha, 2.99, "p_cc_Pa"), at(h, 2.99, "p_cc_Pa"), 1e-3 * 7.0e6);
 }
 
 }  // namespace
