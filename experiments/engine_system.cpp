@@ -153,8 +153,11 @@ solvers::FlowGraph EngineStepSystem::flow_graph(const model::Mode& mode) const {
   const auto& net = m_.network();
   for (size_t i = 0; i < net.elements.size(); ++i) {
     const auto& e = net.elements[i];
+    // The element's mode flags by its own index into Mode (NetworkElement::mode_elem), not by
+    // its place in the network.
+    const size_t k = e.mode_elem >= 0 ? static_cast<size_t>(e.mode_elem) : i;
     g.elements.push_back({e.name, e.from, e.to, e.m_in, e.m_out, e.dp, e.flow_eq, e.dp_eq, e.outflow_eq,
-                          e.internal, mode.active[i] != 0, mode.filled[i] != 0});
+                          e.internal, mode.active[k] != 0, mode.filled[k] != 0});
   }
   for (size_t i = 0; i < net.nodes.size(); ++i) {
     const auto& n = net.nodes[i];

@@ -12,6 +12,7 @@ add_library(lpesim_model STATIC
   components/line.cpp
   components/valve.cpp
   components/stabilizer.cpp
+  components/regulator.cpp
   components/pump_element.cpp
   components/node.cpp
   components/chamber.cpp

@@ -21,7 +21,8 @@ ElementType element_type(const Reader& rd, const toml::table& t, const std::stri
   if (s == "valve") return ElementType::Valve;
   if (s == "pump") return ElementType::Pump;
   if (s == "stabilizer") return ElementType::Stabilizer;
-  rd.fail(t.get("type"), prefix + ".type", "unknown element type '" + s + "' (orifice, valve, pump, stabilizer)");
+  if (s == "regulator") return ElementType::Regulator;
+  rd.fail(t.get("type"), prefix + ".type", "unknown element type '" + s + "' (orifice, valve, pump, stabilizer, regulator)");
 }
 
 // [turbine], [starter], [turbopump]; the chambers are read already (gas_generator names them).
@@ -256,6 +257,11 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
                         "diaphragm_area_m2", "stroke_m", "droop", "natural_frequency_Hz", "damping_ratio",
                         "min_opening"});
         break;
+      case ElementType::Regulator:  // always sized: no a_m2
+        rd.only(*t, p, {"name", "type", "from", "to", "chamber", "design_opening", "piston_area_m2", "stroke_m",
+                        "droop", "natural_frequency_Hz", "damping_ratio", "sensing_tau_s", "min_opening",
+                        "pilot_fraction", "inlet_dp_fraction", "setpoint"});
+        break;
     }
     e.name = unique_name(*t, p);
     p = "element '" + e.name + "'";
@@ -285,6 +291,37 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
       st.natural_frequency_Hz = rd.num(*t, p, "natural_frequency_Hz", 25.0, 0.1, 1e4);
       st.damping_ratio = rd.num(*t, p, "damping_ratio", 0.8, 0.01, 10.0);
       st.min_opening = rd.num(*t, p, "min_opening", 0.02, 0.0, 0.5);
+    }
+    if (e.type == ElementType::Regulator) {
+      auto& r = e.regulator;
+      r.chamber = rd.str(*t, p, "chamber");
+      r.design_opening = rd.num(*t, p, "design_opening", 0.7, 0.05, 0.95);
+      r.piston_area_m2 = rd.num(*t, p, "piston_area_m2", 1e-3, 1e-7);
+      r.stroke_m = rd.num(*t, p, "stroke_m", 0.005, 1e-5);
+      r.droop = rd.num(*t, p, "droop", 0.1, 1e-3, 1.0);
+      r.natural_frequency_Hz = rd.num(*t, p, "natural_frequency_Hz", 30.0, 0.1, 1e4);
+      r.damping_ratio = rd.num(*t, p, "damping_ratio", 0.7, 0.01, 10.0);
+      r.sensing_tau_s = rd.num(*t, p, "sensing_tau_s", 5e-3, 1e-5, 10.0);
+      r.min_opening = rd.num(*t, p, "min_opening", 0.02, 0.0, 0.5);
+      r.pilot_fraction = rd.num(*t, p, "pilot_fraction", 0.2, 0.01, 0.9);
+      r.inlet_dp_fraction = rd.num(*t, p, "inlet_dp_fraction", 0.2, 0.01, 0.9);
+      // Fractions of the design pressure, not openings, so not TomlReader::schedule ([0, 1]).
+      if (const toml::node* sp = t->get("setpoint")) {
+        const toml::array* a = sp->as_array();
+        if (!a || a->empty()) rd.fail(sp, p + ".setpoint", "expected a non-empty array of [t_s, fraction] pairs");
+        for (auto& pt : *a) {
+          const toml::array* pr = pt.as_array();
+          if (!pr || pr->size() != 2 || !pr->get(0)->value<double>() || !pr->get(1)->value<double>())
+            rd.fail(&pt, p + ".setpoint", "each point must be [t_s, fraction of the design pressure]");
+          const double tt = *pr->get(0)->value<double>(), v = *pr->get(1)->value<double>();
+          if (!r.setpoint.points.empty() && tt < r.setpoint.points.back().first)
+            rd.fail(&pt, p + ".setpoint", "times must not decrease");
+          if (!(v > 0.05 && v < 2.0)) rd.fail(&pt, p + ".setpoint", "a fraction of the design pressure must lie in (0.05, 2)");
+          r.setpoint.points.push_back({tt, v});
+        }
+      } else {
+        r.setpoint.points = {{0.0, 1.0}};
+      }
     }
     s.elements.push_back(e);
   }
@@ -366,6 +403,12 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
   // Cross-references: every design key and every metering reference must name something.
   std::set<std::string> elem_names;
   for (auto& e : s.elements) elem_names.insert(e.name);
+  std::set<std::string> chamber_names;
+  for (auto& c : s.chambers) chamber_names.insert(c.name);
+  for (auto& e : s.elements)
+    if (e.type == ElementType::Regulator && !chamber_names.count(e.regulator.chamber))
+      throw InputError(path + ":" + std::to_string(e.line) + ": key 'element '" + e.name +
+                       "'.chamber': no chamber named '" + e.regulator.chamber + "'");
   for (auto& e : s.elements)
     if (e.type == ElementType::Stabilizer && !elem_names.count(e.stabilizer.metering))
       throw InputError(path + ":" + std::to_string(e.line) + ": key 'element '" + e.name +
@@ -398,7 +441,9 @@ std::string echo_engine(const EngineSpec& s) {
   root.insert("tank", tanks);
   toml::array els;
   for (auto& e : s.elements) {
-    toml::table t{{"name", e.name}, {"from", e.from}, {"to", e.to}, {"volume_m3", e.volume_m3}};
+    if (!e.part_of.empty()) continue;  // a regulator's parts: the regulator echoes itself
+    const bool reg = e.type == ElementType::Regulator && e.regulator.expanded;
+    toml::table t{{"name", e.name}, {"from", reg ? e.regulator.inlet_node : e.from}, {"to", e.to}, {"volume_m3", e.volume_m3}};
     switch (e.type) {
       case ElementType::Orifice: t.insert("type", "orifice"); t.insert("a_m2", e.a_m2); break;
       case ElementType::Valve:
@@ -417,6 +462,18 @@ std::string echo_engine(const EngineSpec& s) {
         t.insert("stroke_m", st.stroke_m); t.insert("droop", st.droop);
         t.insert("natural_frequency_Hz", st.natural_frequency_Hz); t.insert("damping_ratio", st.damping_ratio);
         t.insert("min_opening", st.min_opening);
+        break;
+      }
+      case ElementType::Regulator: {
+        auto& r = e.regulator;
+        t.erase("volume_m3");
+        t.insert("type", "regulator"); t.insert("chamber", r.chamber);
+        t.insert("design_opening", r.design_opening); t.insert("piston_area_m2", r.piston_area_m2);
+        t.insert("stroke_m", r.stroke_m); t.insert("droop", r.droop);
+        t.insert("natural_frequency_Hz", r.natural_frequency_Hz); t.insert("damping_ratio", r.damping_ratio);
+        t.insert("sensing_tau_s", r.sensing_tau_s); t.insert("min_opening", r.min_opening);
+        t.insert("pilot_fraction", r.pilot_fraction); t.insert("inlet_dp_fraction", r.inlet_dp_fraction);
+        t.insert("setpoint", schedule_array(r.setpoint));
         break;
       }
     }
@@ -457,7 +514,10 @@ std::string echo_engine(const EngineSpec& s) {
     for (auto& [k, v] : m) t.insert(k, v);
     return t;
   };
-  root.insert("design", toml::table{{"node_pressure_Pa", num_table(s.design_node_pressure)},
+  std::map<std::string, double> design_nodes = s.design_node_pressure;
+  for (auto& e : s.elements)  // a regulator's internal node: the sizing step makes it again
+    if (e.type == ElementType::Regulator && e.regulator.expanded) design_nodes.erase(e.from);
+  root.insert("design", toml::table{{"node_pressure_Pa", num_table(design_nodes)},
                                     {"chamber_pressure_Pa", num_table(s.design_chamber_pressure)},
                                     {"injector_flow_kg_s", num_table(s.design_injector_flow)}});
   if (s.controller.enabled) {

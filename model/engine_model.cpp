@@ -71,9 +71,16 @@ void EngineModel::build() {
     e.node_from = node(e.spec->from);
     e.node_to = node(e.spec->to);
     if (nd_[e.node_to].tank >= 0) throw InputError(s.source_path + ":" + std::to_string(e.spec->line) + ": element '" + e.spec->name + "' flows into a tank");
-    if (nd_[e.node_to].in_elem >= 0 && nd_[e.node_to].chamber < 0)
+    // A node has one inflow, except a regulator's outlet, where its main port and its pilot
+    // meet again (components/regulator.cpp): the one merge the model has.
+    auto group = [](const ElementSpec& x) { return x.part_of.empty() ? x.name : x.part_of; };
+    if (nd_[e.node_to].in_elem >= 0 && nd_[e.node_to].chamber < 0 &&
+        group(*el_[nd_[e.node_to].in_elem].spec) != group(*e.spec))
       throw InputError(s.source_path + ":" + std::to_string(e.spec->line) + ": node '" + e.spec->to + "' has two inflows; liquid networks must be trees");
-    if (nd_[e.node_to].chamber < 0) nd_[e.node_to].in_elem = static_cast<int>(i);
+    if (nd_[e.node_to].chamber < 0) {
+      if (nd_[e.node_to].in_elem < 0) nd_[e.node_to].in_elem = static_cast<int>(i);
+      nd_[e.node_to].in_elems.push_back(static_cast<int>(i));
+    }
     nd_[e.node_from].out_elems.push_back(static_cast<int>(i));
     e.rho = s.density.at(e.spec->propellant);
     e.m_s = std::max(e.spec->design_flow_kg_s, 0.1);
@@ -85,13 +92,17 @@ void EngineModel::build() {
   for (auto& n : nd_)
     if (n.tank < 0 && n.chamber < 0 && n.out_elems.empty())
       throw InputError(s.source_path + ": node '" + n.name + "' is a dead end (no element leaves it, and it is no chamber)");
-  // Liquid order: breadth-first from the tanks ("following the liquid").
+  // Liquid order: breadth-first from the tanks ("following the liquid"); a merge's outflows
+  // once its last inflow is reached (for a tree, at its one inflow).
+  std::vector<size_t> reached(nd_.size(), 0);
   for (size_t t = 0; t < nd_.size(); ++t) {
     if (nd_[t].tank < 0) continue;
     std::vector<int> q = nd_[t].out_elems;
     for (size_t h = 0; h < q.size(); ++h) {
       order_.push_back(q[h]);
-      for (int o : nd_[el_[q[h]].node_to].out_elems) q.push_back(o);
+      const Node& to = nd_[el_[q[h]].node_to];
+      if (to.chamber < 0 && ++reached[el_[q[h]].node_to] < to.in_elems.size()) continue;
+      for (int o : to.out_elems) q.push_back(o);
     }
   }
   if (order_.size() != el_.size()) throw InputError(s.source_path + ": some elements are not reachable from a tank");
@@ -121,8 +132,9 @@ void EngineModel::build() {
   for (int i : order_) {
     const ElementType type = el_[i].spec->type;
     add_line_unknowns(i);
-    if (type == ElementType::Valve || type == ElementType::Stabilizer) add_valve_unknowns(i);
+    if (type == ElementType::Valve || type == ElementType::Stabilizer || type == ElementType::Regulator) add_valve_unknowns(i);
     if (type == ElementType::Stabilizer) add_stabilizer_unknowns(i);
+    if (type == ElementType::Regulator) add_regulator_unknowns(i);
     if (type == ElementType::Pump) add_pump_unknowns(i);
   }
   for (size_t ni = 0; ni < nd_.size(); ++ni) add_node_unknown(static_cast<int>(ni));
@@ -148,7 +160,8 @@ void EngineModel::build() {
     ne.m_in = e.m_in;
     ne.m_out = e.m_out;
     ne.dp = e.dp;
-    if (type == ElementType::Valve || type == ElementType::Stabilizer) add_valve_equations(i);
+    ne.mode_elem = i;
+    if (type == ElementType::Valve || type == ElementType::Stabilizer || type == ElementType::Regulator) add_valve_equations(i);
     if (type == ElementType::Pump) add_pump_flow_equations(i, ne);
     else add_orifice_equation(i, ne);
     add_line_equations(i, ne);
@@ -159,6 +172,8 @@ void EngineModel::build() {
   // Stabilizer diaphragm, once the metering element's drop exists.
   for (size_t i = 0; i < el_.size(); ++i)
     if (el_[i].spec->type == ElementType::Stabilizer) add_stabilizer_equations(static_cast<int>(i));
+  for (size_t i = 0; i < el_.size(); ++i)
+    if (el_[i].spec->type == ElementType::Regulator) add_regulator_equations(static_cast<int>(i));
 
   // ---- chambers ----
   for (size_t ci = 0; ci < ch_.size(); ++ci) add_chamber(static_cast<int>(ci));
@@ -199,9 +214,11 @@ void EngineModel::build() {
                            std::to_string(vars_.size()) + " unknowns");
   for (auto& q : eqs_) q.inv_scale = 1.0 / q.scale;
   prepare_residuals();
+  std::vector<uint8_t> inflow_seen(nd_.size(), 0);
   for (int i : order_) {
     const Elem& e = el_[i];
-    mode_steps_.push_back({i, e.node_from, e.node_to, e.fill_state, nd_[e.node_to].chamber >= 0});
+    mode_steps_.push_back({i, e.node_from, e.node_to, e.fill_state, nd_[e.node_to].chamber >= 0, !inflow_seen[e.node_to]});
+    inflow_seen[e.node_to] = 1;
   }
   for (auto& n : nd_) tank_node_.push_back(n.tank >= 0);
   for (const ModeStep& st : mode_steps_) if (st.fill_state >= 0) fill_states_.push_back(st.fill_state);
@@ -317,7 +334,7 @@ bool EngineModel::update_mode(const double* y, Mode& m) const {
     const uint8_t f = a && (s.fill_state < 0 || y[s.fill_state] >= 1.0);
     active[s.elem] = a;
     filled[s.elem] = f;
-    if (!s.to_chamber) wet[s.to] = f;
+    if (!s.to_chamber) wet[s.to] = s.first_in ? f : static_cast<uint8_t>(wet[s.to] | f);
   }
   for (size_t c = 0; c < ch_.size(); ++c) m.lit[c] = active[ch_[c].ox_inj] && active[ch_[c].fu_inj];
   return !(m == before);
@@ -341,15 +358,23 @@ std::vector<double> EngineModel::initial_states() const {
   std::vector<double> y(states_.size(), 0.0);
   if (w_state_ >= 0) y[w_state_] = spec_.shaft.initial_speed_rad_s;
   for (auto& c : ch_) y[c.p_state] = spec_.p_amb_Pa;
-  for (auto& e : el_)
-    if (e.x_state >= 0) y[e.x_state] = e.spec->stabilizer.stroke_m;  // spring holds it open at rest
+  for (auto& e : el_) {
+    if (e.x_state < 0) continue;  // the spring holds a diaphragm or a regulator's piston open at rest
+    y[e.x_state] = e.spec->type == ElementType::Regulator ? e.spec->regulator.stroke_m : e.spec->stabilizer.stroke_m;
+    if (e.ps_state >= 0) y[e.ps_state] = spec_.p_amb_Pa;
+  }
   controller_initial(y.data(), false);  // [controller]
   return y;
 }
 
 double EngineModel::design_time() const {
+  // After the inputs' start transients (the starter, the valve schedules): the corners of
+  // breakpoints() less a regulator's setpoint steps, which are no start transient (the design
+  // point is at its setpoint before them; the file's setpoint starts at 1, its design).
   double t = 0;
-  for (double k : breakpoints()) t = std::max(t, k);
+  if (spec_.turbopump) for (double k : spec_.starter.kinks()) t = std::max(t, k);
+  for (auto& e : spec_.elements)
+    if (e.type == ElementType::Valve) for (double k : e.opening.kinks()) t = std::max(t, k);
   return t + 1.0;
 }
 
@@ -359,6 +384,8 @@ std::vector<double> EngineModel::breakpoints() const {
   for (auto& e : spec_.elements)
     if (e.type == ElementType::Valve)
       for (double k : e.opening.kinks()) b.push_back(k);
+    else if (e.type == ElementType::Regulator)
+      for (double k : e.regulator.setpoint.kinks()) b.push_back(k);
   std::sort(b.begin(), b.end());
   b.erase(std::unique(b.begin(), b.end()), b.end());
   return b;
@@ -395,7 +422,12 @@ std::vector<double> EngineModel::design_states() const {
   for (auto& c : ch_) y[c.p_state] = c.spec->design_pressure_Pa;
   for (auto& e : el_) {
     if (e.x_state < 0) continue;
-    y[e.x_state] = e.spec->stabilizer.design_opening * e.spec->stabilizer.stroke_m;
+    if (e.spec->type == ElementType::Regulator) {
+      y[e.x_state] = e.spec->regulator.design_opening * e.spec->regulator.stroke_m;
+      y[e.ps_state] = e.spec->regulator.design_pressure_Pa;
+    } else {
+      y[e.x_state] = e.spec->stabilizer.design_opening * e.spec->stabilizer.stroke_m;
+    }
     y[e.v_state] = 0.0;
   }
   controller_initial(y.data(), true);  // [controller]
@@ -482,6 +514,11 @@ std::vector<EngineModel::HistoryColumn> EngineModel::history_columns() const {
     h.push_back({"p_" + ch_[ctrl_.chamber].spec->name + "_setpoint_Pa", -1, ctrl_.setpoint});
     h.push_back({el_[ctrl_.elem].spec->name + "_opening", el_[ctrl_.elem].opening, -1});
   }
+  for (auto& e : el_)  // a regulator: its setpoint and opening (as the controller's columns)
+    if (e.spec->type == ElementType::Regulator) {
+      if (ctrl_.elem < 0) h.push_back({"p_" + e.spec->regulator.chamber + "_setpoint_Pa", e.setpoint, -1});
+      if (ctrl_.elem != static_cast<int>(&e - el_.data())) h.push_back({e.spec->name + "_opening", e.opening, -1});
+    }
   for (size_t k = 0; k < states_.size(); ++k) {
     if (static_cast<int>(k) == w_state_) continue;
     bool chamber = false;

@@ -100,12 +100,13 @@ struct NetworkElement {
   int m_in = -1, m_out = -1, dp = -1;             // unknowns; m_out == m_in if it cannot fill
   int flow_eq = -1, dp_eq = -1, outflow_eq = -1;  // momentum law; dp definition; outflow rule
   std::vector<std::pair<int, int>> internal;      // (eq, var) computed from m_in before flow_eq
+  int mode_elem = -1;                             // its index in Mode's per-element flags
 };
 struct NetworkNode {
   std::string name;
   bool boundary = false, source = false;          // tank/chamber; tank
   int p_var = -1, eq = -1;                        // internal nodes: pressure and its equation
-  int in_elem = -1;
+  int in_elem = -1;                               // the first inflow (a merge has more)
   std::vector<int> out_elems;
 };
 struct Network {
@@ -200,6 +201,8 @@ class EngineModel {
   void add_valve_equations(int elem);
   void add_stabilizer_unknowns(int elem);                           // stabilizer.cpp
   void add_stabilizer_equations(int elem);
+  void add_regulator_unknowns(int elem);                            // regulator.cpp
+  void add_regulator_equations(int elem);
   void add_pump_unknowns(int elem);                                 // pump_element.cpp
   void add_pump_flow_equations(int elem, NetworkElement& ne);
   void add_pump_power_equations(int elem);
@@ -233,6 +236,8 @@ class EngineModel {
   [[gnu::always_inline]] inline T pump_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
   [[gnu::always_inline]] inline T stabilizer_value(const Eq& q, const X& x, const Context& c) const;
+  template <class T, class X>
+  [[gnu::always_inline]] inline T regulator_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
   [[gnu::always_inline]] inline T chamber_value(const Eq& q, const X& x, const Context& c) const;
   template <class T, class X>
@@ -319,6 +324,7 @@ class EngineModel {
   struct ModeStep {
     int elem, from, to, fill_state;
     bool to_chamber;
+    bool first_in = true;  // the first of its node's inflows (a merge's others OR into its wet flag)
   };
   std::vector<ModeStep> mode_steps_;
   std::vector<uint8_t> tank_node_;  // per node: a tank, so always wet

@@ -16,6 +16,7 @@
 #include "model/components/valve_residual.hpp"
 #include "model/components/pump_residual.hpp"
 #include "model/components/stabilizer_residual.hpp"
+#include "model/components/regulator_residual.hpp"
 #include "model/components/chamber_residual.hpp"
 #include "model/components/turbine_residual.hpp"
 #include "model/components/starter_residual.hpp"
@@ -56,6 +57,8 @@ T EngineModel::defined_value(const Eq& q, const X& x, const Context& c) const {
       return pump_value<T>(q, x, c);
     case EqKind::StabFp: case EqKind::StabFs: case EqKind::StabFd: case EqKind::StabXRate: case EqKind::StabVRate:
       return stabilizer_value<T>(q, x, c);
+    case EqKind::RegSetpoint: case EqKind::RegSenseRate: case EqKind::RegFp: case EqKind::RegFs: case EqKind::RegFd: case EqKind::RegXRate: case EqKind::RegVRate:
+      return regulator_value<T>(q, x, c);
     case EqKind::Delayed: case EqKind::ChIn: case EqKind::ChOF: case EqKind::ChProp: case EqKind::ChGammaFn: case EqKind::ChOut: case EqKind::ChGasMass: case EqKind::ChMassRate: case EqKind::ChPRate: case EqKind::ChPe: case EqKind::ChCf: case EqKind::ChThrust: case EqKind::ChIsp:
       return chamber_value<T>(q, x, c);
     case EqKind::TurbU: case EqKind::StWork: case EqKind::StEta: case EqKind::StPower: case EqKind::StTorque: case EqKind::TurbPower:

@@ -14,7 +14,7 @@ struct Schedule {
   std::vector<double> kinks() const;
 };
 
-enum class ElementType { Orifice, Valve, Pump, Stabilizer };
+enum class ElementType { Orifice, Valve, Pump, Stabilizer, Regulator };
 
 struct PumpSpec {
   double efficiency = 0.0;           // eta at the design flow coefficient
@@ -34,6 +34,32 @@ struct StabilizerSpec {
   double spring_N_m = 0, free_position_m = 0, mass_kg = 0, damping_N_s_m = 0;
 };
 
+// A hydromechanical regulator (components/regulator.cpp): a throttling valve whose opening is the
+// position of a spring-loaded sensing piston that compares a chamber's pressure (through a
+// first-order sensing line) with its spring's preload; inside it the liquid divides at an
+// internal node into a main throttle port and a fixed pilot (bypass) orifice that meet again at
+// its outlet. The file names one element of type "regulator" from its inlet to its outlet; the
+// sizing step (sizing.cpp, expand_regulators) makes it three elements of the network:
+//   NAME.inlet  (orifice, inlet -> NAME.div)  the inlet passage, inlet_dp_fraction of the drop;
+//   NAME        (the main port, NAME.div -> outlet) area = opening * A_main;
+//   NAME.pilot  (orifice, NAME.div -> outlet)  the fixed bypass, pilot_fraction of the flow.
+struct RegulatorSpec {
+  std::string chamber;               // whose pressure the piston senses
+  double design_opening = 0.7, piston_area_m2 = 1e-3, stroke_m = 0.005, droop = 0.1;
+  double natural_frequency_Hz = 30, damping_ratio = 0.7, sensing_tau_s = 5e-3;
+  double min_opening = 0.02;         // mechanical stop: the main port never shuts completely
+  double pilot_fraction = 0.2;       // of the design flow through the pilot
+  double inlet_dp_fraction = 0.2;    // of the design drop across the inlet passage
+  // Setpoint of the preload, as the fraction r(t) of the chamber's design pressure at which the
+  // piston sits at its design opening: preload F0(t) = A_p (r(t) p_d - p_amb) + k x_d.
+  Schedule setpoint;
+  // Derived (sizing): spring rate, moving mass, damping, design chamber pressure, the inlet node
+  // the file named (the element's own 'from' becomes NAME.div), whether it was expanded.
+  double spring_N_m = 0, mass_kg = 0, damping_N_s_m = 0, design_pressure_Pa = 0;
+  std::string inlet_node;
+  bool expanded = false;
+};
+
 struct ElementSpec {
   std::string name;
   ElementType type = ElementType::Orifice;
@@ -43,6 +69,8 @@ struct ElementSpec {
   Schedule opening;                  // valves
   PumpSpec pump;
   StabilizerSpec stabilizer;
+  RegulatorSpec regulator;
+  std::string part_of;               // a regulator's inlet passage or pilot: that regulator's name
   double design_flow_kg_s = 0, design_dp_Pa = 0;  // derived from [design]
   int line = 0;                      // where it was declared, for messages
 };

@@ -16,6 +16,10 @@ Hybrid::Hybrid(const EngineModel& m) : m_(m) {
       stops_.push_back({static_cast<int>(e), m.find_state(n + ".x_m"), m.find_state(n + ".v_m_s"),
                         m.find_unknown(n + ".force_spring_N"), m.find_unknown(n + ".force_pressure_N"),
                         m.find_unknown(n + ".force_damping_N"), els[e].stabilizer.stroke_m});
+    if (els[e].type == ElementType::Regulator)  // its piston's stops, as a diaphragm's
+      stops_.push_back({static_cast<int>(e), m.find_state(n + ".x_m"), m.find_state(n + ".v_m_s"),
+                        m.find_unknown(n + ".force_spring_N"), m.find_unknown(n + ".force_pressure_N"),
+                        m.find_unknown(n + ".force_damping_N"), els[e].regulator.stroke_m});
   }
   const ControllerSpec& c = m.spec().controller;
   if (c.enabled) {

@@ -28,7 +28,7 @@
 
 namespace lpesim::model {
 
-// A stabilizer's diaphragm (element elem): its position and velocity states, the unknowns of
+// A stabilizer's diaphragm or a regulator's piston (element elem): its position and velocity states, the unknowns of
 // its spring, pressure and damping forces, and its stroke; 0 is its closed stop.
 struct DiaphragmStop {
   int elem, x_state, v_state, Fs, Fp, Fd;

@@ -73,7 +73,7 @@ PreparedOp EngineModel::prepare(int i, int var) const {
     }
     case EqKind::NodeBalance: {
       const Node& n = nd_[q.comp];
-      if (n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
+      if (n.in_elems.size() == 1 && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
         op.kind = OpKind::SeriesNode;
         op.a = el_[n.in_elem].m_out;
         op.comp = q.comp;
@@ -410,7 +410,7 @@ void EngineModel::prepare_residuals() {
         op.rs = q.inv_scale;
         break;
       case EqKind::NodeBalance:
-        if (q.nv <= 4) {
+        if (q.nv <= 4 && q.aux == 1) {  // one inflow (a merge's balance: the templated residual)
           op.kind = OpKind::RNodeWet;
           op.comp = q.comp;
           op.a = q.v[1];

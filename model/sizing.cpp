@@ -4,6 +4,7 @@
 #include <functional>
 #include <map>
 #include <set>
+#include <vector>
 
 #include "model/components/gas.hpp"
 #include "model/components/orifice.hpp"
@@ -103,6 +104,7 @@ void size_engine(EngineSpec& s, const CombustionTable& table) {
       continue;
     }
     if (dp <= 0) fail(s, e.line, "element '" + e.name + "': design pressure drop must be positive (got " + std::to_string(dp) + " Pa)");
+    if (e.type == ElementType::Regulator) continue;  // its ports: expand_regulators, below
     double open = 1.0;
     if (e.type == ElementType::Valve) open = e.opening.points.back().second;
     if (e.type == ElementType::Stabilizer) open = e.stabilizer.design_opening;
@@ -121,6 +123,60 @@ void size_engine(EngineSpec& s, const CombustionTable& table) {
     double wn = 2.0 * 3.14159265358979323846 * st.natural_frequency_Hz;
     st.mass_kg = st.spring_N_m / (wn * wn);
     st.damping_N_s_m = 2.0 * st.damping_ratio * std::sqrt(st.spring_N_m * st.mass_kg);
+  }
+
+  // Regulators: the piston's spring, mass and damping, and the three elements of the network
+  // (the inlet passage, the main port, the pilot) that hold the design point exactly.
+  //   Piston at rest at x_d = design_opening * stroke with the sensed pressure at p_d (the
+  //   chamber's design pressure): spring force = pressure force, F_d = A_p (p_d - p_amb) (the
+  //   piston's back is vented to ambient). The spring rate makes a full stroke change the
+  //   equilibrium pressure by droop (p_d - p_amb): k = droop F_d / stroke (the proportional band
+  //   of the hydromechanical feedback); m = k / wn^2; c = 2 zeta sqrt(k m).
+  //   Flows: the inlet passage carries m_d and drops inlet_dp_fraction of the design drop dp_d;
+  //   main port and pilot see the rest, dp_p = (1 - inlet_dp_fraction) dp_d, between the internal
+  //   node and the outlet; the pilot carries pilot_fraction m_d, the main port the rest at
+  //   design_opening: A_main = area_for(m_main, dp_p) / design_opening, A_pilot = area_for(m_pilot, dp_p).
+  {
+    std::vector<ElementSpec> out;
+    for (auto& e : s.elements) {
+      if (e.type != ElementType::Regulator || e.regulator.expanded) { out.push_back(e); continue; }
+      auto& r = e.regulator;
+      const double rho = s.density.at(e.propellant), m = e.design_flow_kg_s, dp = e.design_dp_Pa;
+      r.design_pressure_Pa = pressure(r.chamber, e.line);
+      const double F_d = r.piston_area_m2 * (r.design_pressure_Pa - s.p_amb_Pa);
+      if (F_d <= 0) fail(s, e.line, "regulator '" + e.name + "': chamber '" + r.chamber + "' design pressure must exceed ambient");
+      r.spring_N_m = r.droop * F_d / r.stroke_m;
+      const double wn = 2.0 * 3.14159265358979323846 * r.natural_frequency_Hz;
+      r.mass_kg = r.spring_N_m / (wn * wn);
+      r.damping_N_s_m = 2.0 * r.damping_ratio * std::sqrt(r.spring_N_m * r.mass_kg);
+      r.inlet_node = e.from;
+      r.expanded = true;
+      const std::string div = e.name + ".div";
+      const double dp_in = r.inlet_dp_fraction * dp, dp_p = dp - dp_in;
+      const double m_pilot = r.pilot_fraction * m, m_main = m - m_pilot;
+      s.design_node_pressure[div] = pressure(e.from, e.line) - dp_in;
+      ElementSpec in = e, pilot = e;
+      in.type = pilot.type = ElementType::Orifice;
+      in.part_of = pilot.part_of = e.name;
+      in.name = e.name + ".inlet";
+      in.to = div;
+      in.design_flow_kg_s = m;
+      in.design_dp_Pa = dp_in;
+      in.a_m2 = orifice::area_for(m, dp_in, rho, s.laminar_fraction * m);
+      pilot.name = e.name + ".pilot";
+      pilot.from = div;
+      pilot.design_flow_kg_s = m_pilot;
+      pilot.design_dp_Pa = dp_p;
+      pilot.a_m2 = orifice::area_for(m_pilot, dp_p, rho, s.laminar_fraction * m_pilot);
+      e.from = div;
+      e.design_flow_kg_s = m_main;
+      e.design_dp_Pa = dp_p;
+      e.a_m2 = orifice::area_for(m_main, dp_p, rho, s.laminar_fraction * m_main) / r.design_opening;
+      out.push_back(in);
+      out.push_back(e);
+      out.push_back(pilot);
+    }
+    s.elements = std::move(out);
   }
 
   for (auto& c : s.chambers) {

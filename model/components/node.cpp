@@ -27,12 +27,13 @@ void EngineModel::add_node_equation(int ni) {
   nn.out_elems = n.out_elems;
   nn.p_var = n.p_var;
   if (nn.boundary) return;
-  if (n.out_elems.size() + 2 > kMaxEqVars) throw InputError(spec_.source_path + ": node '" + n.name + "' divides into too many branches");
+  if (n.out_elems.size() + n.in_elems.size() + 1 > kMaxEqVars) throw InputError(spec_.source_path + ": node '" + n.name + "' divides into too many branches");
   Eq q;
   q.kind = EqKind::NodeBalance;
   q.comp = ni;
   q.v[q.nv++] = n.p_var;
-  q.v[q.nv++] = el_[n.in_elem].m_out;
+  for (int in : n.in_elems) q.v[q.nv++] = el_[in].m_out;  // a merge has more than one
+  q.aux = static_cast<int>(n.in_elems.size());
   for (int o : n.out_elems) q.v[q.nv++] = el_[o].m_in;
   for (int st : n.term_states) if (q.ns < kMaxEqStates) q.s[q.ns++] = st;
   q.scale = el_[n.in_elem].m_s;

@@ -29,8 +29,11 @@ template <class T, class X>
 T EngineModel::node_law(const Eq& q, const X& x, const Context& c) const {
   auto U = [&](int i) -> T { return x.u(i); };
   const Node& n = nd_[q.comp];
-  if ((*c.mode).wet[q.comp])  // v = {p, inflow, outflows...}
-    return node::net_inflow(U(q.v[1]), q.nv - 2, [&](int k) { return U(q.v[2 + k]); });
+  if ((*c.mode).wet[q.comp]) {  // v = {p, inflows (q.aux of them: more than one at a merge), outflows...}
+    T in = U(q.v[1]);
+    for (int k = 1; k < q.aux; ++k) in = in + U(q.v[1 + k]);
+    return node::net_inflow(in, q.nv - 1 - q.aux, [&](int k) { return U(q.v[1 + q.aux + k]); });
+  }
   T pt = x.y(n.term_states[0]);  // the lowest of the chambers downstream
   for (size_t k = 1; k < n.term_states.size(); ++k) {
     T o = x.y(n.term_states[k]);
@@ -43,7 +46,7 @@ T EngineModel::node_law(const Eq& q, const X& x, const Context& c) const {
 // every flow, and dry in the pressure: solve_node_balance (node.cpp).
 inline bool EngineModel::node_solve(int i, const Eq& q, int var, double* x, const double* y, const Context& c) const {
   const Node& n = nd_[q.comp];
-  if ((*c.mode).wet[q.comp] && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
+  if ((*c.mode).wet[q.comp] && n.in_elems.size() == 1 && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
     x[var] = x[el_[n.in_elem].m_out];
     return true;
   }

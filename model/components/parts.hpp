@@ -37,6 +37,8 @@ enum class EqKind : uint8_t {
   TurbPower, ShaftNet, ShaftRate, EngOF, EngIsp,
   // [controller] (model/controller.cpp, components/controller_residual.hpp)
   CtrlSensorRate, CtrlActRate, CtrlHold,
+  // regulator (components/regulator.cpp, regulator_residual.hpp)
+  RegSetpoint, RegSenseRate, RegFp, RegFs, RegFd, RegXRate, RegVRate,
 };
 
 // What a PreparedOp computes (prepared_ops.cpp). Every kind calls one law of its component's
@@ -111,12 +113,14 @@ struct EngineModel::Elem {
   int Q = -1, H = -1, acoef = -1, bcoef = -1, eta = -1, phyd = -1, power = -1, torque = -1;
   int Fp = -1, Fs = -1, Fd = -1, x_state = -1, v_state = -1, xrate = -1, vrate = -1, meter_dp = -1;
   int fill_state = -1, fill_rate = -1;
+  int ps_state = -1, ps_rate = -1, setpoint = -1, sensed_p = -1;  // regulator: sensing line, its chamber's p state
 };
 
 struct EngineModel::Node {
   std::string name;
   int tank = -1, chamber = -1;
   int p_var = -1, eq = -1, in_elem = -1;
+  std::vector<int> in_elems;     // every inflow (more than one only at a regulator's outlet, a merge)
   std::vector<int> out_elems;
   std::vector<int> term_states;  // chamber pressure states downstream (dry-node pressure)
   double p_s = 1;

@@ -21,6 +21,10 @@ T EngineModel::valve_value(const Eq& q, const X& x, const Context& c) const {
         T open = x.y(e.x_state) / e.spec->stabilizer.stroke_m;
         return min_of(max_of(open, e.spec->stabilizer.min_opening), 1.0);
       }
+      if (e.spec->type == ElementType::Regulator) {  // its piston (regulator_residual.hpp)
+        T open = x.y(e.x_state) / e.spec->regulator.stroke_m;
+        return min_of(max_of(open, e.spec->regulator.min_opening), 1.0);
+      }
       if (q.comp == ctrl_.elem) return x.y(ctrl_.pos);  // [controller]: its actuator's position
       return T(e.spec->opening.at(c.t));
     }
