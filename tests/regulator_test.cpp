@@ -113,7 +113,7 @@ TEST(Regulator, FlowSplitAndDesignPointHold) {
   const int div = eq_named(*m, "rv.div: mass balance (dry: downstream pressure)");
   const double r0 = m->reference_residual(div, x.data(), y.data(), c);
   x[m->find_unknown("rv.mdot_in_kg_s")] *= 0.5;
-  x[m->find_unknown("rv.mdot_out_kg_s")] = x[m->find_unknown("rv.mdot_in_kg_s")];
+  EXPECT_LT(m->find_unknown("rv.mdot_out_kg_s"), 0);  // no volume in the valve: m_out is m_in
   const double r1 = m->reference_residual(div, x.data(), y.data(), c) * m->equations()[div].scale;
   EXPECT_NEAR(r0, 0.0, 1e-12);
   EXPECT_NEAR(r1, 0.4 * md, 1e-12);
@@ -174,32 +174,35 @@ TEST(Regulator, BadInputsAreLocatedErrors) {
   EXPECT_NE(e.find("drop"), std::string::npos) << e;
 }
 
-TEST(StartupRegulator, StartsUpAndSettlesNearItsSetpointWithDroop) {
+TEST(StartupRegulator, StartsUpSettlesAndShowsItsDroopAfterASetpointStep) {
   auto m = regulator_model();
   experiments::RunConfig cfg;
-  cfg.t_end_s = 3.0;
+  cfg.t_end_s = 4.9;
   experiments::History h;
   const auto s = experiments::run_euler(*m, cfg, h);
   ASSERT_TRUE(s.converged) << s.failure_reason;
   const size_t nc = h.columns.size();
-  auto col = [&](const std::string& n) {
+  auto at = [&](double t, const std::string& n) {
     const size_t c = std::find(h.columns.begin(), h.columns.end(), n) - h.columns.begin();
     EXPECT_LT(c, nc) << n;
-    return c;
+    for (size_t r = 0; r * nc < h.data.size(); ++r)
+      if (h.data[r * nc] >= t - 1e-9) return h.data[r * nc + c];
+    return std::nan("");
   };
-  const size_t pc = col("p_cc_Pa"), op = col("rv_opening");
-  const size_t last = h.data.size() / nc - 1;
-  // Settled: p_cc within 2 % of 7 MPa at 3 s and still over the last 0.2 s.
-  const double p_end = h.data[last * nc + pc];
-  EXPECT_NEAR(p_end, kPd, 0.02 * kPd);
-  for (size_t r = last; r * nc < h.data.size() && h.data[r * nc] > 2.8; --r)
-    EXPECT_NEAR(h.data[r * nc + pc], p_end, 0.002 * kPd) << h.data[r * nc];
-  // Droop: the steady error is what the piston's distance from its design opening costs,
-  // droop (p_d - p_amb) (x_d - x) / stroke (regulator.cpp), to within the sensing lag.
-  const double open = h.data[last * nc + op];
-  EXPECT_NEAR(p_end - kPd, kDroop * (kPd - kPamb) * (0.7 - open), 0.002 * kPd);
+  // Started and settled at the design point (setpoint 100 %, design opening 0.7): 2.5 to 2.99 s.
+  EXPECT_NEAR(at(2.99, "p_cc_Pa"), kPd, 1e-4 * kPd);
+  EXPECT_NEAR(at(2.99, "rv_opening"), 0.7, 1e-3);
+  EXPECT_NEAR(at(2.5, "p_cc_Pa"), at(2.99, "p_cc_Pa"), 1e-4 * kPd);
+  // After the 90 % step (3 s): settled (4.5 to 4.9 s), with the main port closed further and a
+  // steady error above the setpoint, the droop: droop (p_d - p_amb) (x_d - x) / stroke
+  // (regulator.cpp's static balance), more than 1 % of nominal, so not within the 0.5 % a PI holds.
+  const double p = at(4.89, "p_cc_Pa"), open = at(4.89, "rv_opening");
+  EXPECT_DOUBLE_EQ(at(4.89, "p_cc_setpoint_Pa"), 0.9 * kPd);
+  EXPECT_NEAR(at(4.5, "p_cc_Pa"), p, 1e-4 * kPd);
+  EXPECT_LT(open, 0.6);
   EXPECT_GT(open, 0.3);
-  EXPECT_LT(open, 1.0);
+  EXPECT_NEAR(p - 0.9 * kPd, kDroop * (kPd - kPamb) * (0.7 - open), 1e-4 * kPd);
+  EXPECT_GT(p - 0.9 * kPd, 0.01 * kPd);
 }
 
 }  // namespace
