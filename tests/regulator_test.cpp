@@ -136,6 +136,10 @@ TEST(Regulator, NestedPlanHasDepthThreeFromTheTopology) {
   int depth = 0;
   for (auto& L : ns.plan().loops) depth = std::max(depth, L.depth + 1);
   EXPECT_EQ(depth, 3) << ns.plan().describe(sys);
+  const solvers::Details det = ns.run_details();  // what summary.json's backend reports
+  const auto it = std::find_if(det.begin(), det.end(), [](const auto& d) { return d.key == "plan_depth"; });
+  ASSERT_NE(it, det.end());
+  EXPECT_EQ(std::get<long>(it->value), 3);
   EXPECT_NE(ns.plan().describe(sys).find("closed by the mass balance at rv.div"), std::string::npos) << ns.plan().describe(sys);
   // The reference engine (rv a fixed orifice) has two levels.
   const auto& r = testing::reference_model();

@@ -138,7 +138,11 @@ Details NestedSolver::run_details() const {
                      {"solves", e.stats.solves},
                      {"iterations", e.stats.iterations},
                      {"evaluations", e.stats.evaluations}});
-  return {{"plans", plans_ + (have_plan_ ? 1 : 0)}, {"loops", std::move(loops)}};
+  // plan_depth: the most loop levels any plan of the run had (plan_depth(), as the solve reports
+  // say "plan depth D"): 3 on an engine whose regulator divides inside a branch.
+  long levels = 0;
+  for (const LoopTotal& e : totals) levels = std::max(levels, static_cast<long>(e.depth) + 1);
+  return {{"plans", plans_ + (have_plan_ ? 1 : 0)}, {"plan_depth", levels}, {"loops", std::move(loops)}};
 }
 
 bool NestedSolver::planned_for(const AlgebraicSystem& sys) const {
