@@ -280,6 +280,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   // Stage i of a step: the states at that stage (limited as the Euler loop limits them) and
   // the algebraic system solved there by the back end, warm-started from the previous stage's
   // solution ("previous") or from the last converged solves extrapolated to the stage's time.
+  double step_corner = HUGE_VAL;  // the time corner the current step ends on, if it ends on one
   const solvers::StageRhs rhs = [&](int i, double ts, const double* yi, double* f) {
     std::copy(yi, yi + ns, ystage.begin());
     m.apply_limits(ystage.data());
@@ -297,7 +298,10 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     } else {
       xi = xs[i - 1];
     }
-    sys.set_step(ystage.data(), ts, &mode, delays.values_at(ts));
+    // A step that ends on a time corner sees the inputs from the left there: a schedule that
+    // jumps at the corner (a setpoint step) changes the rates only after it (the restart).
+    const double t_inputs = ts >= step_corner ? std::nextafter(step_corner, -HUGE_VAL) : ts;
+    sys.set_step(ystage.data(), t_inputs, &mode, delays.values_at(ts));
     const solvers::SolveReport r = solver->solve(sys, xi.data());
     add_work(r);
     if (r.iterations > s.max_step_iterations) {
@@ -343,6 +347,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       break;
     }
     xs[0] = x;
+    step_corner = corner ? t_stop : HUGE_VAL;
     const int bad = solvers::rk_step(*tab, rhs, ns, t, hstep, y.data(), k, y1.data(), err.data(), work);
     if (bad >= 0) {  // a stage's solve failed: a rejection with a much smaller step
       stage_failed = bad;
@@ -469,7 +474,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       // A guard already down at the start, a mode the states imply: settle it here.
       const bool changed = m.update_mode(y.data(), mode);
       const bool sampled = hybrid.sample(t, y.data());
-      if (event || changed || sampled) {
+      // On a time corner the inputs may jump (inputs from the right now): solve again there.
+      if (event || changed || sampled || corner) {
         if (changed) ++s.mode_changes;
         const solvers::SolveReport r = solve_settled(y.data(), t, x.data());
         if (!r.converged) {

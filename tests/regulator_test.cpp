@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "engine_fixture.hpp"
+#include "experiments/adaptive_run.hpp"
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
 #include "model/engine_loader.hpp"
@@ -207,6 +208,17 @@ TEST(StartupRegulator, StartsUpSettlesAndShowsItsDroopAfterASetpointStep) {
   EXPECT_GT(open, 0.3);
   EXPECT_NEAR(p - 0.9 * kPd, kDroop * (kPd - kPamb) * (0.7 - open), 1e-4 * kPd);
   EXPECT_GT(p - 0.9 * kPd, 0.01 * kPd);
+  // The adaptive integrator through the same setpoint step, a jump of the preload at a time
+  // corner: the step ending there sees the old preload, the next the new one (it underflowed
+  // when the corner's own stage saw the new one). Same droop.
+  experiments::AdaptiveOptions ao;
+  ao.rtol = 1e-4;
+  experiments::History ha;
+  const auto sa = experiments::run_adaptive(*m, cfg, ao, ha);
+  ASSERT_TRUE(sa.converged) << sa.failure_reason;
+  std::swap(h, ha);
+  EXPECT_NEAR(at(4.89, "p_cc_Pa"), p, 1e-3 * kPd);
+  EXPECT_NEAR(at(2.99, "p_cc_Pa"), kPd, 1e-3 * kPd);
 }
 
 }  // namespace
