@@ -21,13 +21,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+import history_csv  # next to this script
+
+
 
 def read(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        sys.exit(f"plot_control: {path} has no rows")
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+    return history_csv.read(path, "plot_control")
 
 
 def steps(h, pcol, scol, start):

@@ -2,20 +2,18 @@
 """Plots a start-up history like the paper's Figs. 3-6: turbopump speed, combustion chamber
 pressure, gas generator pressure and oxidizer pump exit pressure against time.
 Usage: plot_startup.py HISTORY_CSV OUT_PNG [HISTORY_CSV LABEL]...  (Debian's python3-matplotlib)"""
-import csv
 import sys
 
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+import history_csv  # next to this script
+
+
 
 def read(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        sys.exit(f"plot_startup: {path} has no rows")
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+    return history_csv.read(path, "plot_startup")
 
 
 def main(argv):

@@ -84,6 +84,26 @@ void read_turbopump(const Reader& rd, const toml::table& root, EngineSpec& s) {
   s.shaft.min_speed_in_torque_rad_s = rd.num(tp, "turbopump", "min_speed_in_torque_rad_s", 10.0, 1e-6);
 }
 
+// A schedule [[t_s, v], ...] of values that are not openings (pressures, fractions), so not
+// TomlReader::schedule, which bounds them to [0, 1]: times that do not decrease, and each value
+// accepted by check (which returns what is wrong, or null).
+template <class Check>
+Schedule value_schedule(const Reader& rd, const toml::node& n, const std::string& key, const char* what, Check check) {
+  const toml::array* a = n.as_array();
+  if (!a || a->empty()) rd.fail(&n, key, std::string("expected a non-empty array of [t_s, ") + what + "] pairs");
+  Schedule out;
+  for (auto& e : *a) {
+    const toml::array* pr = e.as_array();
+    if (!pr || pr->size() != 2 || !pr->get(0)->value<double>() || !pr->get(1)->value<double>())
+      rd.fail(&e, key, std::string("each point must be [t_s, ") + what + "]");
+    const double tt = *pr->get(0)->value<double>(), v = *pr->get(1)->value<double>();
+    if (!out.points.empty() && tt < out.points.back().first) rd.fail(&e, key, "times must not decrease");
+    if (const char* bad = check(v)) rd.fail(&e, key, bad);
+    out.points.push_back({tt, v});
+  }
+  return out;
+}
+
 // [controller] (model/controller.hpp): after the elements and chambers, which it names.
 void read_controller(const Reader& rd, const toml::table& root, EngineSpec& s) {
   const toml::node* node = root.get("controller");
@@ -120,18 +140,9 @@ void read_controller(const Reader& rd, const toml::table& root, EngineSpec& s) {
   // The setpoint: pressures, not openings, so not TomlReader::schedule (which bounds to [0, 1]).
   const toml::node* sp = t.get("setpoint");
   if (!sp) rd.fail(&t, p + ".setpoint", "required schedule [[t_s, p_Pa], ...] is missing");
-  const toml::array* a = sp->as_array();
-  if (!a || a->empty()) rd.fail(sp, p + ".setpoint", "expected a non-empty array of [t_s, p_Pa] pairs");
-  for (auto& e : *a) {
-    const toml::array* pr = e.as_array();
-    if (!pr || pr->size() != 2 || !pr->get(0)->value<double>() || !pr->get(1)->value<double>())
-      rd.fail(&e, p + ".setpoint", "each point must be [t_s, p_Pa]");
-    const double tt = *pr->get(0)->value<double>(), v = *pr->get(1)->value<double>();
-    if (!c.setpoint.points.empty() && tt < c.setpoint.points.back().first)
-      rd.fail(&e, p + ".setpoint", "times must not decrease");
-    if (!(v > 0.0) || !std::isfinite(v)) rd.fail(&e, p + ".setpoint", "a pressure setpoint must be > 0 Pa");
-    c.setpoint.points.push_back({tt, v});
-  }
+  c.setpoint = value_schedule(rd, *sp, p + ".setpoint", "p_Pa", [](double v) {
+    return v > 0.0 && std::isfinite(v) ? nullptr : "a pressure setpoint must be > 0 Pa";
+  });
 }
 
 }  // namespace
@@ -305,20 +316,10 @@ EngineSpec read_engine_text(const std::string& text, const std::string& path) {
       r.min_opening = rd.num(*t, p, "min_opening", 0.02, 0.0, 0.5);
       r.pilot_fraction = rd.num(*t, p, "pilot_fraction", 0.2, 0.01, 0.9);
       r.inlet_dp_fraction = rd.num(*t, p, "inlet_dp_fraction", 0.2, 0.01, 0.9);
-      // Fractions of the design pressure, not openings, so not TomlReader::schedule ([0, 1]).
       if (const toml::node* sp = t->get("setpoint")) {
-        const toml::array* a = sp->as_array();
-        if (!a || a->empty()) rd.fail(sp, p + ".setpoint", "expected a non-empty array of [t_s, fraction] pairs");
-        for (auto& pt : *a) {
-          const toml::array* pr = pt.as_array();
-          if (!pr || pr->size() != 2 || !pr->get(0)->value<double>() || !pr->get(1)->value<double>())
-            rd.fail(&pt, p + ".setpoint", "each point must be [t_s, fraction of the design pressure]");
-          const double tt = *pr->get(0)->value<double>(), v = *pr->get(1)->value<double>();
-          if (!r.setpoint.points.empty() && tt < r.setpoint.points.back().first)
-            rd.fail(&pt, p + ".setpoint", "times must not decrease");
-          if (!(v > 0.05 && v < 2.0)) rd.fail(&pt, p + ".setpoint", "a fraction of the design pressure must lie in (0.05, 2)");
-          r.setpoint.points.push_back({tt, v});
-        }
+        r.setpoint = value_schedule(rd, *sp, p + ".setpoint", "fraction of the design pressure", [](double v) {
+          return v > 0.05 && v < 2.0 ? nullptr : "a fraction of the design pressure must lie in (0.05, 2)";
+        });
       } else {
         r.setpoint.points = {{0.0, 1.0}};
       }

@@ -10,6 +10,7 @@
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
 #include "solvers/nested/nested_solver.hpp"
+#include "tests/design_point.hpp"
 #include "tests/engine_fixture.hpp"
 
 using namespace lpesim;
@@ -146,11 +147,7 @@ TEST(Startup, ReachesTheDesignPointWithinHalfAPercentBy5s) {
   EXPECT_LE(s.max_scaled_residual, 1e-8);
   const int last = h.rows() - 1;
   EXPECT_NEAR(h.at(last, "t_s"), 5.0, 1e-9);
-  const std::pair<const char*, double> table1[] = {
-      {"omega_rad_s", 1500.0}, {"p_gg_Pa", 4.0e6}, {"mdot_fu_gg_kg_s", 2.760}, {"mdot_ox_gg_kg_s", 0.828},
-      {"p_cc_Pa", 7.0e6}, {"mdot_fu_cc_kg_s", 34.0}, {"mdot_ox_cc_kg_s", 136.0},
-      {"p_fu_pump_out_Pa", 10.8e6}, {"p_ox_pump_out_Pa", 8.7e6}, {"power_turbine_W", 1.817e6}};
-  for (auto& [col, design] : table1) EXPECT_NEAR(h.at(last, col), design, 0.005 * design) << col;
+  lpesim::testing::expect_table1(h, last, 0.005);
 }
 
 TEST(Startup, LooksLikeARealStart) {
