@@ -6,10 +6,11 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$root/scripts/build.sh"
+cd "$root"  # engine paths relative to the checkout, so that the input echoes name no machine
 out="${1:-$root/results/control}"
 mkdir -p "$out"
 lpesim="$root/build/lpesim"
-engine="$root/model/engines/re400_pc_control.toml"
+engine="model/engines/re400_pc_control.toml"
 # The plant the controller is designed on: the same engine without [controller] (rv at its
 # design opening 0.7, its schedule), linearised about the design point.
 tmp="$(mktemp -d)"
@@ -28,7 +29,7 @@ sed -e '/^# ---- closed-loop control/,$d' -e "s#\"\\.\\./data/#\"$root/model/dat
 # The hydromechanical regulator for comparison (issue 11 item 3): model/engines/re400_regulator.toml,
 # rv a sensing piston on p_cc with a pilot branch, its spring's preload stepped through the same
 # setpoints; nested and IDA, the same table (its steady errors are the droop).
-reg="$root/model/engines/re400_regulator.toml"
+reg="model/engines/re400_regulator.toml"
 "$lpesim" run "$reg" --solver nested --output-interval 5e-3 --out "$out/regulator_nested" --quiet
 "$lpesim" run "$reg" --solver ida --output-interval 5e-3 --out "$out/regulator_ida" --quiet
 /usr/bin/python3 "$root/experiments/plot_control.py" "$out/regulator_nested/history.csv" "$out/regulator_setpoints.png" \
