@@ -9,7 +9,9 @@ namespace {
 constexpr int kN = model::kMaxEqVars + model::kMaxEqStates;
 using Jet = ceres::Jet<double, kN>;
 
-// Seeds the unknowns (and optionally the states) of one equation as Jet directions.
+// Seeds the unknowns (and optionally the states) of one equation as Jet directions: the
+// reference (width kMaxEqVars + kMaxEqStates, a linear search per read), kept for
+// jacobian_reference, against which the tests compare the narrow Jets below.
 struct JetX {
   const double* x;
   const double* yv;
@@ -25,6 +27,31 @@ struct JetX {
     return Jet(yv[s]);
   }
 };
+
+// The narrow seeding: N directions, the k-th unknown (or state) of the equation is direction
+// k. dir_x / dir_y map a global index to its direction (-1: not seeded), set for one
+// equation before its evaluation, so a read is one load instead of a search over q->v.
+// Jet arithmetic is per direction, so each derivative is the same floating-point computation
+// as in the width-14 Jet (checked bit for bit by tests/jacobian_width_test.cpp).
+template <int N>
+struct JetNX {
+  using J = ceres::Jet<double, N>;
+  const double* x;
+  const double* yv;
+  const int* dir_x;  // nullptr: no unknown seeded
+  const int* dir_y;  // nullptr: no state seeded
+  J u(int i) const {
+    const int k = dir_x ? dir_x[i] : -1;
+    return k >= 0 ? J(x[i], k) : J(x[i]);
+  }
+  J y(int s) const {
+    const int k = dir_y ? dir_y[s] : -1;
+    return k >= 0 ? J(yv[s], k) : J(yv[s]);
+  }
+};
+
+// The Jet width an equation with cnt seeded directions is evaluated with.
+int width_class(int cnt) { return cnt <= 2 ? 0 : cnt <= 4 ? 1 : cnt <= 8 ? 2 : 3; }
 
 using Jet1 = ceres::Jet<double, 1>;
 struct Jet1X {
@@ -70,6 +97,14 @@ EngineStepSystem::EngineStepSystem(const model::EngineModel& m) : m_(m), n_(m.n_
     lo_.push_back(v.lower);
     hi_.push_back(v.upper);
   }
+  // The equations grouped by Jet width (one loop per width), and the direction maps.
+  const auto& eqs = m.equations();
+  for (int i = 0; i < n_; ++i) {
+    by_width_[width_class(eqs[i].nv)].push_back(i);
+    if (eqs[i].ns > 0) by_width_y_[eqs[i].ns <= 2 ? 0 : 1].push_back(i);
+  }
+  dir_x_.assign(n_, -1);
+  dir_y_.assign(m.n_states(), -1);
 }
 
 void EngineStepSystem::set_step(const double* y, double t, const model::Mode* mode, const double* delayed) {
@@ -79,7 +114,46 @@ void EngineStepSystem::set_step(const double* y, double t, const model::Mode* mo
   ctx_.delayed = delayed;
 }
 
+template <int N>
+void EngineStepSystem::jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
+  const auto& eqs = m_.equations();
+  for (int i : eqs_w) {
+    const auto& q = eqs[i];
+    // Reverse order: with an unknown listed twice, its first place wins, as in JetX::u.
+    for (int k = q.nv - 1; k >= 0; --k) dir_x_[q.v[k]] = k;
+    const auto r = m_.residual<ceres::Jet<double, N>>(q, JetNX<N>{x, y_, dir_x_.data(), nullptr}, ctx_);
+    for (int k = 0; k < q.nv; ++k) dir_x_[q.v[k]] = -1;
+    for (int k = 0; k < q.nv; ++k) values[slot_[i * model::kMaxEqVars + k]] += r.v[k];
+  }
+}
+
+template <int N>
+void EngineStepSystem::state_jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
+  const auto& eqs = m_.equations();
+  for (int i : eqs_w) {
+    const auto& q = eqs[i];
+    for (int k = q.ns - 1; k >= 0; --k) dir_y_[q.s[k]] = k;
+    const auto r = m_.residual<ceres::Jet<double, N>>(q, JetNX<N>{x, y_, nullptr, dir_y_.data()}, ctx_);
+    for (int k = 0; k < q.ns; ++k) dir_y_[q.s[k]] = -1;
+    for (int k = 0; k < q.ns; ++k) values[slot_y_[i * model::kMaxEqStates + k]] += r.v[k];
+  }
+}
+
 void EngineStepSystem::jacobian(const double* x, double* values) {
+  std::fill(values, values + sp_.nnz(), 0.0);
+  jacobian_group<2>(by_width_[0], x, values);
+  jacobian_group<4>(by_width_[1], x, values);
+  jacobian_group<8>(by_width_[2], x, values);
+  jacobian_group<model::kMaxEqVars>(by_width_[3], x, values);
+}
+
+void EngineStepSystem::state_jacobian(const double* x, double* values) {
+  std::fill(values, values + sp_y_.nnz(), 0.0);
+  state_jacobian_group<2>(by_width_y_[0], x, values);
+  state_jacobian_group<model::kMaxEqStates>(by_width_y_[1], x, values);
+}
+
+void EngineStepSystem::jacobian_reference(const double* x, double* values) {
   std::fill(values, values + sp_.nnz(), 0.0);
   const auto& eqs = m_.equations();
   for (int i = 0; i < n_; ++i) {
@@ -89,7 +163,7 @@ void EngineStepSystem::jacobian(const double* x, double* values) {
   }
 }
 
-void EngineStepSystem::state_jacobian(const double* x, double* values) {
+void EngineStepSystem::state_jacobian_reference(const double* x, double* values) {
   std::fill(values, values + sp_y_.nnz(), 0.0);
   const auto& eqs = m_.equations();
   for (int i = 0; i < n_; ++i) {

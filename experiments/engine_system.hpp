@@ -47,6 +47,10 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   // d r / d y (states), in a CSR pattern over state columns: what an implicit integrator needs.
   const solvers::SparsityPattern& state_sparsity() const { return sp_y_; }
   void state_jacobian(const double* x, double* values);
+  // The same two Jacobians by the original evaluation (one width-14 Jet per equation, seeded
+  // by a linear search): the reference the narrow-Jet ones above are tested against.
+  void jacobian_reference(const double* x, double* values);
+  void state_jacobian_reference(const double* x, double* values);
 
   solvers::FlowGraph flow_graph(const model::Mode& mode) const;
 
@@ -58,6 +62,15 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   solvers::SparsityPattern sp_, sp_y_;
   std::vector<int> slot_, slot_y_;  // CSR position of each equation's k-th unknown / state
   std::vector<double> scale_, lo_, hi_;
+  // Equations by Jet width: unknowns 2, 4, 8, kMaxEqVars; states 2, kMaxEqStates.
+  std::vector<int> by_width_[4], by_width_y_[2];
+  // Direction of each unknown / state in the equation being differentiated (-1: none); all -1
+  // between evaluations.
+  std::vector<int> dir_x_, dir_y_;
+  template <int N>
+  void jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values);
+  template <int N>
+  void state_jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values);
   // The mode the structure number stands for, and its flow graph (built when first asked).
   model::Mode structure_mode_;
   long structure_ = 0;

@@ -15,6 +15,7 @@ add_executable(lpesim_tests
   hybrid_test.cpp
   input_test.cpp
   jacobian_test.cpp
+  jacobian_width_test.cpp
   linearize_engine_test.cpp
   mgh_problems_test.cpp
   nested_engine_test.cpp

@@ -52,6 +52,40 @@ void BM_JacobianEvaluation(benchmark::State& st) {
 }
 BENCHMARK(BM_JacobianEvaluation);
 
+// The same by the original width-14 Jet per equation (jacobian_reference): the before of the
+// narrow-Jet evaluation, measured in the same binary.
+void BM_JacobianReferenceEvaluation(benchmark::State& st) {
+  DesignStep d;
+  std::vector<double> v(d.sys.sparsity().nnz());
+  for (auto _ : st) {
+    d.sys.jacobian_reference(d.x.data(), v.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+  st.counters["nonzeros"] = d.sys.sparsity().nnz();
+}
+BENCHMARK(BM_JacobianReferenceEvaluation);
+
+// d r / d y at the design point (implicit integrators), narrow Jets and the width-14 reference.
+void BM_StateJacobianEvaluation(benchmark::State& st) {
+  DesignStep d;
+  std::vector<double> v(d.sys.state_sparsity().nnz());
+  for (auto _ : st) {
+    d.sys.state_jacobian(d.x.data(), v.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+  st.counters["nonzeros"] = d.sys.state_sparsity().nnz();
+}
+BENCHMARK(BM_StateJacobianEvaluation);
+void BM_StateJacobianReferenceEvaluation(benchmark::State& st) {
+  DesignStep d;
+  std::vector<double> v(d.sys.state_sparsity().nnz());
+  for (auto _ : st) {
+    d.sys.state_jacobian_reference(d.x.data(), v.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+}
+BENCHMARK(BM_StateJacobianReferenceEvaluation);
+
 // One nested step at the design point, from the previous step's solution (slightly moved,
 // as a time step moves it).
 void BM_NestedStep(benchmark::State& st) {
