@@ -4,9 +4,10 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$root/scripts/build.sh"
-out="${1:-$root/results/reference}"
+out="$(realpath -m "${1:-$root/results/reference}")"
+cd "$root"  # the engine by its path in the checkout, so that input_echo.toml names no machine
 set +e
-"$root/build/lpesim" run "$root/model/engines/re400.toml" --solver nested --out "$out"
+"$root/build/lpesim" run model/engines/re400.toml --solver nested --out "$out"
 rc=$?
 set -e
 /usr/bin/python3 "$root/experiments/plot_startup.py" "$out/history.csv" "$out/startup.png"
