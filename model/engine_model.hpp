@@ -217,6 +217,9 @@ class EngineModel {
   // [engine] scaling = "startup": the typical scales of the unknowns and residuals at start-up
   // magnitudes instead of design ones (engine_model.cpp says the rule). Run at the end of build.
   void apply_startup_scaling();
+  // [lo, hi]: a box that holds every root the equations can have (not what is expected of one:
+  // the global back ends project their trial points into it) and inside which every residual is
+  // finite. tests/scenario_test.cpp checks the first along every committed scenario.
   int add_var(const std::string& name, const std::string& unit, double scale, double lo = -1e300, double hi = 1e300);
   int add_state(const std::string& name, const std::string& unit, double scale, double lo, double hi, double rate_time_s);
   int add_eq(EqKind k, int comp, std::initializer_list<int> vars, std::initializer_list<int> states, double scale,

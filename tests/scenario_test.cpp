@@ -67,6 +67,45 @@ TEST(Scenario, EveryCommittedScenarioAppliesToTheReferenceEngine) {
   EXPECT_GE(n, 6);  // nominal, shutdown, four regulator steps, cold guesses, dt sweep, Monte Carlo
 }
 
+// The model's bounds are a box that must hold every root its equations have: a back end that
+// honours bounds (every global adapter, solvers/backends/scaled_system.hpp) cannot reach a root
+// outside them. Nested honours none, so its solution at every step of every committed scenario
+// is checked against the box. (The gas generator's O/F of the shutdown scenario, -0.15 at 2.1 s,
+// and a closed valve's drop were outside an earlier box: newton and broyden then failed there.)
+TEST(Scenario, EveryRootOfEveryScenarioLiesInsideTheModelBounds) {
+  std::vector<std::pair<std::string, std::filesystem::path>> runs;  // engine file, scenario ("": start-up)
+  for (auto& e : std::filesystem::directory_iterator(source_path("experiments/scenarios")))
+    if (e.path().extension() == ".toml") runs.emplace_back(kEngine, e.path());
+  for (auto& e : std::filesystem::directory_iterator(source_path("model/engines")))
+    if (e.path().extension() == ".toml") runs.emplace_back(e.path().string(), "");
+  ASSERT_GE(runs.size(), 15u);
+  for (const auto& [engine, scenario] : runs) {
+    const Scenario s = scenario.empty() ? Scenario{} : read_scenario(scenario.string());
+    ScenarioRun sr = prepare_scenario_run(engine, s, 0);
+    const std::filesystem::path e = scenario.empty() ? std::filesystem::path(engine) : scenario;
+    const std::vector<model::Variable>& v = sr.model->unknowns();
+    RunConfig cfg;
+    cfg.solver = "nested";
+    cfg.t_start_s = sr.t_start_s;
+    cfg.t_end_s = sr.t_end_s;
+    cfg.y0 = sr.y0;
+    cfg.x0 = sr.x0;
+    int outside = 0;
+    std::string first;
+    cfg.observer = [&](long, double t, const double*, const double* x, const model::Mode&) {
+      for (size_t j = 0; j < v.size(); ++j)
+        if (!(x[j] >= v[j].lower && x[j] <= v[j].upper) && outside++ == 0)
+          first = v[j].name + " = " + std::to_string(x[j]) + " at t = " + std::to_string(t) + " s, bounds [" +
+                  std::to_string(v[j].lower) + ", " + std::to_string(v[j].upper) + "]";
+      return true;
+    };
+    History h;
+    RunSummary sum = run_euler(*sr.model, cfg, h);
+    EXPECT_TRUE(sum.converged) << e << ": " << sum.failure_reason;
+    EXPECT_EQ(outside, 0) << e.filename() << ": " << outside << " values outside their bounds, first " << first;
+  }
+}
+
 TEST(Scenario, SteadyStartStaysAtTheDesignPoint) {
   // No event: the engine sized to its design point must stay there under the Euler loop (the
   // sizing, the design unknowns at the design time and the loop's start agree).

@@ -37,7 +37,10 @@ void EngineModel::add_chamber(int ci) {
   c.m_ox_del = add_var(nm + ".mdot_ox_delayed_kg_s", "kg/s", mo);
   c.m_fu_del = add_var(nm + ".mdot_fu_delayed_kg_s", "kg/s", mf);
   c.m_in = add_var(nm + ".mdot_in_kg_s", "kg/s", md);
-  c.of = add_var(nm + ".of", "1", cs.design_of, 0.0, 100.0);
+  // Unbounded: O/F is the ratio of the delayed inflows, and the model lets the oxidizer flow back
+  // out through its injector (shutdown scenario: gg O/F -0.15 at 2.1 s), so a root can have any
+  // sign; the table lookup clamps O/F to its range, so the residual is finite everywhere.
+  c.of = add_var(nm + ".of", "1", cs.design_of);
   c.T = add_var(nm + ".T_K", "K", g.T_K * cs.corr_T);
   c.cstar = add_var(nm + ".cstar_m_s", "m/s", g.cstar_m_s * cs.corr_cstar);
   c.k = add_var(nm + ".gamma", "1", g.gamma);

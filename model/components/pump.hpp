@@ -57,12 +57,15 @@ template <class T>
 }
 
 // Efficiency, a parabola in the flow coefficient phi = Q/w peaking at the design point,
-// floored so that the torque of Eq. 13 stays finite at shut-off.
+// floored at kEfficiencyFloor eta_d so that the torque of Eq. 13 stays finite at shut-off
+// (smooth_max never returns less than its floor, so every root has eta >= the floor: the
+// unknown's lower bound, pump_element.cpp).
+inline constexpr double kEfficiencyFloor = 0.1;
 template <class T>
 T efficiency(const T& Q, const T& w_eff, double eta_d, double phi_d, double kappa) {
   T x = Q / (w_eff * phi_d) - 1.0;
   T eta = eta_d * (1.0 - kappa * x * x);
-  return smooth_max(eta, 0.1 * eta_d, 0.02 * eta_d);
+  return smooth_max(eta, kEfficiencyFloor * eta_d, 0.02 * eta_d);
 }
 
 }  // namespace lpesim::model::pump

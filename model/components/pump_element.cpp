@@ -2,6 +2,7 @@
 // components/pump.hpp), its pressure rise, efficiency, power and torque (Eq. 13).
 #include <cmath>
 
+#include "model/components/pump.hpp"
 #include "model/engine_model.hpp"
 
 namespace lpesim::model {
@@ -14,7 +15,9 @@ void EngineModel::add_pump_unknowns(int i) {
   e.H = add_var(nm + ".head_J_kg", "J/kg", p.H_p);
   e.acoef = add_var(nm + ".a_coef_J_kg", "J/kg", p.H_p);
   e.bcoef = add_var(nm + ".b_coef_J_s_kg_m3", "J s/(kg m^3)", std::abs(p.B) * p.w_p + 1e-12);
-  e.eta = add_var(nm + ".eta", "1", p.efficiency, 0.0, 1.0);
+  // Bounded by the efficiency law's floor, not by 0: shaft_power divides by eta, so a bound at 0
+  // let a projected trial point have an infinite residual (newton, cold_guess, line_search=none).
+  e.eta = add_var(nm + ".eta", "1", p.efficiency, pump::kEfficiencyFloor * p.efficiency, 1.0);
   double P = e.m_s * p.H_p / p.efficiency;
   e.phyd = add_var(nm + ".power_hydraulic_W", "W", P * p.efficiency);
   e.power_width = 1e-3 * vars_[e.phyd].scale;  // a model constant: kept whatever the scaling
