@@ -69,9 +69,11 @@ TEST(Scenario, EveryCommittedScenarioAppliesToTheReferenceEngine) {
 
 // The model's bounds are a box that must hold every root its equations have: a back end that
 // honours bounds (every global adapter, solvers/backends/scaled_system.hpp) cannot reach a root
-// outside them. Nested honours none, so its solution at every step of every committed scenario
-// is checked against the box. (The gas generator's O/F of the shutdown scenario, -0.15 at 2.1 s,
-// and a closed valve's drop were outside an earlier box: newton and broyden then failed there.)
+// outside them. Nested clamps only the unknowns its loops iterate on and assigns the rest by
+// closed forms, unclamped, so its solution at every step of every committed scenario and engine
+// start-up is checked against the box. (The shutdown's gas-generator O/F, -0.15 at 2.1 s, the
+// chamber's O/F before its fuel arrives, 1.3e6, and a closed valve's drop were outside an
+// earlier box: newton and broyden then failed the shutdown.)
 TEST(Scenario, EveryRootOfEveryScenarioLiesInsideTheModelBounds) {
   std::vector<std::pair<std::string, std::filesystem::path>> runs;  // engine file, scenario ("": start-up)
   for (auto& e : std::filesystem::directory_iterator(source_path("experiments/scenarios")))
