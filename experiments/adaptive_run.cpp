@@ -12,6 +12,7 @@
 #include "experiments/engine_system.hpp"
 #include "model/hybrid.hpp"
 #include "solvers/integrators/embedded_rk.hpp"
+#include "solvers/integrators/rosenbrock.hpp"
 #include "solvers/registry.hpp"
 
 namespace lpesim::experiments {
@@ -73,7 +74,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   if (!info || info->kind == solvers::BackendKind::Dae)
     throw std::invalid_argument("'" + cfg.solver + "' is not an algebraic back end for the adaptive integrator");
   const solvers::ButcherTableau* tab = solvers::find_tableau(opt.pair);
-  if (!tab) throw solvers::OptionError("the Runge-Kutta pair must be 'bs32' or 'dp54', got '" + opt.pair + "'");
+  if (!tab) throw solvers::OptionError("the Runge-Kutta pair must be 'bs32', 'dp54' or 'ros23', got '" + opt.pair + "'");
   if (!(opt.rtol > 0 && opt.rtol < 1)) throw solvers::OptionError("--rtol must be in (0, 1), got " + sec(opt.rtol));
   if (!(opt.atol >= 0 && std::isfinite(opt.atol))) throw solvers::OptionError("--atol must be >= 0, got " + sec(opt.atol));
   if (cfg.events != "locate")
@@ -230,7 +231,16 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   }
 
   const int st = tab->stages;
-  std::vector<std::vector<double>> k(st, std::vector<double>(ns)), xs(st, std::vector<double>(nx));
+  // xs[st]: the unknowns of a Jacobian evaluation (ros23's differences), warm-started from xs[0].
+  std::vector<std::vector<double>> k(st, std::vector<double>(ns)), xs(st + 1, std::vector<double>(nx));
+  std::vector<double> jac, dfdt, jac_work, typical(ns);
+  for (int q = 0; q < ns; ++q) typical[q] = m.states()[q].scale;
+  // ros23's J and T: evaluated afresh every jacobian_age_max steps (default every step), at the
+  // start, after a mode change or a time corner (restart_from below), and when a step made with
+  // an older one is rejected.
+  double jac_t = -HUGE_VAL;  // where jac was evaluated
+  bool jac_valid = false;
+  long jac_age = 0;
   std::vector<double> work, y1(ns), err(ns), ystage(ns), g0(ng), g1(ng), gy(ns), gx(nx);
   // The last converged solves along the trajectory (the accepted steps' stages and those of the
   // step being tried), oldest first, since the last mode change: each stage's guess is their
@@ -245,7 +255,10 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     else recent.push_back({ts, xv});
     if (recent.size() > 10) recent.erase(recent.begin());
   };
-  auto restart_from = [&](double ts, const std::vector<double>& xv) { recent.assign(1, {ts, xv}); };
+  auto restart_from = [&](double ts, const std::vector<double>& xv) {
+    recent.assign(1, {ts, xv});
+    jac_valid = false;
+  };
   auto forget_after = [&](double ts) {  // a rejected attempt's stages
     while (recent.size() > 1 && recent.back().t > ts) recent.pop_back();
   };
@@ -285,7 +298,9 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     std::copy(yi, yi + ns, ystage.begin());
     m.apply_limits(ystage.data());
     std::vector<double>& xi = xs[i];
+    const bool jacobian_stage = i == st;
     if (guess == "cold") xi = cold;
+    else if (jacobian_stage) xi = xs[0];
     else if (guess == "quadratic" && recent.size() >= 3) {  // Lagrange through the last three
       const Solved &a = recent[recent.size() - 3], &b = recent[recent.size() - 2], &c = recent.back();
       const double la = (ts - b.t) * (ts - c.t) / ((a.t - b.t) * (a.t - c.t));
@@ -316,7 +331,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       return false;
     }
     rates_of(xi.data(), f);
-    if (guess == "extrapolate" || guess == "quadratic") remember(ts, xi);
+    if (!jacobian_stage && (guess == "extrapolate" || guess == "quadratic")) remember(ts, xi);
     return true;
   };
 
@@ -348,7 +363,24 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     }
     xs[0] = x;
     step_corner = corner ? t_stop : HUGE_VAL;
-    const int bad = solvers::rk_step(*tab, rhs, ns, t, hstep, y.data(), k, y1.data(), err.data(), work);
+    int bad;
+    if (tab->linearly_implicit) {
+      // J and T at the step's start, once per start (a rejected step retries with them).
+      // (Never twice at one point: a rejected step retries from the same t with the same J.)
+      if (!jac_valid || (jac_t != t && (after_reject || (opt.jacobian_age_max > 0 && jac_age >= opt.jacobian_age_max)))) {
+        int evals = 0;
+        jac_valid = solvers::difference_jacobian(rhs, st, ns, t, y.data(), k[0].data(), typical.data(), 1e-6, 1.0, jac,
+                                                 dfdt, jac_work, &evals);
+        ++s.jacobian_estimates;
+        jac_t = t;
+        jac_age = 0;
+      }
+      bad = !jac_valid ? 0 : solvers::rosenbrock23_step(rhs, ns, t, hstep, y.data(), jac, dfdt, k, y1.data(), err.data(), work);
+      ++jac_age;
+      if (bad == -2) bad = 0;  // W singular: retried with a smaller step, as a failed stage
+    } else {
+      bad = solvers::rk_step(*tab, rhs, ns, t, hstep, y.data(), k, y1.data(), err.data(), work);
+    }
     if (bad >= 0) {  // a stage's solve failed: a rejection with a much smaller step
       stage_failed = bad;
       forget_after(t);

@@ -16,6 +16,13 @@
 // --guess quadratic at rtol 1e-2 the stage solves converged to another root of the algebraic
 // system after the main ignition (0.72 s) and the run ended on a wrong, clamped trajectory
 // without failing (limited_states shows cc.p_Pa and omega limited); the default guess did not.
+// ros23 (solvers/integrators/rosenbrock.hpp), the linearly implicit pair, is L-stable and takes
+// its steps by accuracy: 104-323 steps from rtol 1e-2 to 1e-4, 1 % on p_cc and omega outside
+// the ignitions from rtol 3e-3 (135 steps, 3808 solves: 0.12e9 instructions for the whole
+// command against 1.055e9 for nested Euler at dt 1e-4). Its J is differenced from stage solves
+// (n_states + 1 per step start, most of the solves); a forward difference that the solve refuses
+// (nested fails at rest with p_cc 7 Pa above ambient: "loops converged but the full residual is
+// 2.3e-5 at 'cc_fu_line: pressure drop definition'") is taken backward.
 // Time events (a digital controller's samples) enter where the corners are collected: the
 // loop steps to each exactly; a reset there belongs with the mode-change branch after a step.
 #include <string>
@@ -25,7 +32,8 @@
 namespace lpesim::experiments {
 
 struct AdaptiveOptions {
-  std::string pair = "bs32";  // "bs32" (Bogacki-Shampine 3(2)) or "dp54" (Dormand-Prince 5(4))
+  // "bs32" (Bogacki-Shampine 3(2)), "dp54" (Dormand-Prince 5(4)) or "ros23" (ode23s' Rosenbrock 2(3))
+  std::string pair = "bs32";
   double rtol = 1e-3;
   // Absolute tolerance relative to each state's scale (EngineModel::states()[k].scale):
   // atol_k = atol * scale_k; <= 0: equal to rtol.
@@ -40,6 +48,11 @@ struct AdaptiveOptions {
   // Reject a step that carries a state from inside its range to beyond it by more than its
   // tolerance (the limits would hide the overshoot from the error estimate).
   bool limit_rejection = true;
+  // ros23: J and T re-estimated at least every this many steps (1: at every step, as ode23s
+  // does; 0: only at a restart or after a rejection of a step made with an older one). ros23 is
+  // not a W-method: with an old J its error estimate misjudged a step (0 on the RE-400 start-up
+  // at rtol 3e-3: p_cc 21 % off the reference at 1.32 s, not rejected), so 1 is the default.
+  long jacobian_age_max = 1;
 };
 
 // Throws solvers::OptionError for a bad option or pair, std::invalid_argument for an unknown

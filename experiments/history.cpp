@@ -121,6 +121,7 @@ std::string RunSummary::to_json() const {
     j["stage_solve_failures"] = stage_solve_failures;
     j["stiffness_rejections"] = stiffness_rejections;
     j["limit_rejections"] = limit_rejections;
+    if (integrator == "adaptive-ros23") j["jacobian_estimates"] = jacobian_estimates;
     j["events"] = events;
     j["algebraic_solves"] = algebraic_solves;
   }

@@ -44,10 +44,11 @@ struct RunSummary {
   // The time integrator: "euler", or "adaptive-bs32" / "adaptive-dp54" (adaptive_run.hpp), which
   // also report their rejected steps (stage_solve_failures of them: a stage's solve failed;
   // stiffness_rejections: beyond the stability boundary; limit_rejections: a state carried
-  // beyond its range),
+  // beyond its range), "adaptive-ros23" also its Jacobian estimates (each n + 1 solves),
   // the events located inside a step, and every algebraic solve (stages, events, resets).
   std::string integrator = "euler";
   long steps_rejected = 0, stage_solve_failures = 0, stiffness_rejections = 0, limit_rejections = 0, events = 0, algebraic_solves = 0;
+  long jacobian_estimates = 0;
   std::string to_json() const;
 };
 

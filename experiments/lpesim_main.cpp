@@ -2,7 +2,7 @@
 //   lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S] [--out DIR]
 //                          [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]
 //                          [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]
-//                          [--integrator euler|adaptive [--rtol R] [--atol A] [--rk-pair bs32|dp54]]
+//                          [--integrator euler|adaptive [--rtol R] [--atol A] [--rk-pair bs32|dp54|ros23]]
 //   lpesim study ... | nls-suite ... | diagnose ... (see usage())
 //   lpesim solvers
 // Exit codes: 0 done; 1 the simulation failed (summary.json says when and why); 2 bad input.
@@ -30,7 +30,7 @@ int usage(const std::string& msg) {
             << "usage: lpesim run ENGINE_FILE [--solver NAME] [--dt S] [--t-end S] [--output-interval S]\n"
             << "                  [--out DIR] [--solver-option KEY=VALUE]... [--guess auto|previous|extrapolate|quadratic|cold]\n"
             << "                  [--events locate|step] [--max-wall S] [--scenario FILE [--engine-index I]] [--quiet]\n"
-            << "                  [--integrator euler|adaptive [--rtol R] [--atol A] [--rk-pair bs32|dp54]]\n"
+            << "                  [--integrator euler|adaptive [--rtol R] [--atol A] [--rk-pair bs32|dp54|ros23]]\n"
             << "       lpesim solvers\n"
             << "       lpesim linearize ENGINE_FILE (--steady | --at-time S) --inputs NAME[,NAME...] --outputs COL[,COL...]\n"
             << "                        [--dt S] [--no-plot] --out DIR\n"

@@ -47,7 +47,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     if (req.integrator != "euler" && req.integrator != "adaptive")
       throw model::InputError("--integrator must be 'euler' or 'adaptive', got '" + req.integrator + "'");
     if (req.integrator == "adaptive" && !solvers::find_tableau(req.rk_pair))
-      throw model::InputError("--rk-pair must be 'bs32' or 'dp54', got '" + req.rk_pair + "'");
+      throw model::InputError("--rk-pair must be 'bs32', 'dp54' or 'ros23', got '" + req.rk_pair + "'");
     if (req.integrator == "euler" && (req.rtol > 0 || req.atol > 0 || req.rk_pair != "bs32"))
       throw model::InputError("--rtol, --atol and --rk-pair are the adaptive integrator's (--integrator adaptive)");
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);

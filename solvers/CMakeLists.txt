@@ -9,6 +9,7 @@ add_library(lpesim_solvers STATIC
   nested/nested_solver.cpp
   nested/tearing.cpp
   integrators/embedded_rk.cpp
+  integrators/rosenbrock.cpp
   backends/broyden.cpp
   backends/ceres.cpp
   backends/homotopy.cpp

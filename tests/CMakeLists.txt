@@ -44,6 +44,7 @@ add_executable(lpesim_solver_tests
   solvers/bounds_test.cpp
   solvers/ceres_test.cpp
   solvers/embedded_rk_test.cpp
+  solvers/rosenbrock_test.cpp
   solvers/homotopy_test.cpp
   solvers/ida_test.cpp
   solvers/kinsol_test.cpp

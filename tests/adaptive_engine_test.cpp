@@ -61,6 +61,37 @@ TEST(StartupAdaptive, NestedReachesTheDesignPointWithTheEulerLoopsEvents) {
   EXPECT_NE(s.to_json().find("\"steps_rejected\": "), std::string::npos);
 }
 
+// The linearly implicit pair: limited by accuracy, not by the engine's fastest poles (about
+// -1e3 1/s), it meets 1 % at a looser tolerance in a tenth of BS32's steps.
+TEST(StartupAdaptive, Ros23MeetsOnePercentInAFractionOfTheExplicitPairsSteps) {
+  const auto& m = reference_model();
+  experiments::RunConfig cfg;
+  experiments::AdaptiveOptions ao;
+  ao.pair = "ros23";
+  ao.rtol = 3e-3;
+  experiments::History h, euler;
+  const experiments::RunSummary s = experiments::run_adaptive(m, cfg, ao, h);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  EXPECT_EQ(s.integrator, "adaptive-ros23");
+  EXPECT_EQ(s.stiffness_rejections, 0);
+  const experiments::RunSummary se = experiments::run_euler(m, cfg, euler);
+  ASSERT_FALSE(se.failed) << se.failure_reason;
+  ASSERT_EQ(h.rows(), euler.rows());
+  lpesim::testing::expect_table1(h, h.rows() - 1, 0.005);
+  const experiments::Accuracy a = against(h, euler);
+  EXPECT_EQ(a.events_missing, 0);
+  EXPECT_LE(a.event_dt_max_s, 1e-3 + 1e-9);
+  EXPECT_LE(a.pcc_max_outside, 0.01);
+  EXPECT_LE(a.omega_max_outside, 0.01);
+  // BS32 takes about 2100 steps at any tolerance (adaptive_run.hpp); ros23 about 135 here.
+  EXPECT_LT(s.steps, 300);
+  // One Jacobian estimate per step start (n_states + 1 solves each, more where a difference is
+  // refused), two new stage solves per attempt.
+  EXPECT_GE(s.jacobian_estimates, s.steps / 2);
+  EXPECT_GE(s.algebraic_solves, s.jacobian_estimates * (m.n_states() + 1) + 2 * s.steps);
+  EXPECT_NE(s.to_json().find("\"jacobian_estimates\": "), std::string::npos);
+}
+
 TEST(Adaptive, BadOptionsAreRefusedWithTheirName) {
   const auto& m = reference_model();
   experiments::RunConfig cfg;

@@ -48,7 +48,25 @@ ButcherTableau make_dp54() {
   return t;
 }
 
+ButcherTableau make_ros23() {
+  ButcherTableau t;
+  t.name = "ros23";
+  t.stages = 3;
+  t.order = 2;
+  t.embedded_order = 2;  // err = h/6 (k1 - 2 k2 + k3) is O(h^3): the controller's exponent 1/3
+  t.fsal = true;
+  t.linearly_implicit = true;
+  t.real_stability = HUGE_VAL;  // L-stable
+  t.c = {0.0, 0.5, 1.0};
+  return t;
+}
+
 }  // namespace
+
+const ButcherTableau& rosenbrock_23() {
+  static const ButcherTableau t = make_ros23();
+  return t;
+}
 
 const ButcherTableau& bogacki_shampine_32() {
   static const ButcherTableau t = make_bs32();
@@ -63,6 +81,7 @@ const ButcherTableau& dormand_prince_54() {
 const ButcherTableau* find_tableau(const std::string& name) {
   if (name == "bs32") return &bogacki_shampine_32();
   if (name == "dp54") return &dormand_prince_54();
+  if (name == "ros23") return &rosenbrock_23();
   return nullptr;
 }
 

@@ -24,6 +24,9 @@ struct ButcherTableau {
   // Where the propagated method's stability region crosses the negative real axis (|h lambda|):
   // about 2.51 for BS32's 3rd-order, 3.31 for DP54's 5th-order solution.
   double real_stability = 0;
+  // Linearly implicit (rosenbrock.hpp's ros23): the step is rosenbrock23_step, with J and T,
+  // not rk_step; a, b, e are empty and real_stability is infinite (L-stable).
+  bool linearly_implicit = false;
   std::vector<double> c, b, e;  // nodes, weights, e = b - b_hat (the error estimate's weights)
   std::vector<double> a;        // row-major stages x stages, strictly lower triangular
   double A(int i, int j) const { return a[static_cast<size_t>(i) * stages + j]; }
@@ -31,7 +34,8 @@ struct ButcherTableau {
 
 const ButcherTableau& bogacki_shampine_32();
 const ButcherTableau& dormand_prince_54();
-// "bs32" or "dp54"; nullptr for any other name.
+const ButcherTableau& rosenbrock_23();  // ode23s's pair: stages 3 (F0, F1 at h/2, F2 at h: FSAL)
+// "bs32", "dp54" or "ros23"; nullptr for any other name.
 const ButcherTableau* find_tableau(const std::string& name);
 
 // f(i, t, y, dydt): the right-hand side at stage i of the step (i = 0 the step's start); false

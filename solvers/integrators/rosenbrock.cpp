@@ -1,0 +1,82 @@
+#include "solvers/integrators/rosenbrock.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+namespace lpesim::solvers {
+
+bool difference_jacobian(const StageRhs& f, int stage, int n, double t, const double* y, const double* f0,
+                         const double* typical, double rel, double time_scale, std::vector<double>& J,
+                         std::vector<double>& T, std::vector<double>& work, int* evaluations) {
+  J.assign(static_cast<size_t>(n) * n, 0.0);
+  T.assign(n, 0.0);
+  work.resize(2 * static_cast<size_t>(n));
+  double* yp = work.data();
+  double* fp = work.data() + n;
+  int evals = 0;
+  std::copy(y, y + n, yp);
+  for (int j = 0; j < n; ++j) {
+    const double d = rel * std::max(std::fabs(y[j]), typical[j]);
+    // Forward, else backward (a state on the edge of what the right-hand side accepts).
+    yp[j] = y[j] + d;
+    ++evals;
+    bool ok = f(stage, t, yp, fp);
+    if (!ok) {
+      yp[j] = y[j] - d;
+      ++evals;
+      ok = f(stage, t, yp, fp);
+    }
+    const double dj = yp[j] - y[j];  // the step as represented
+    if (!ok) {
+      if (evaluations) *evaluations = evals;
+      return false;
+    }
+    for (int i = 0; i < n; ++i) J[static_cast<size_t>(i) * n + j] = (fp[i] - f0[i]) / dj;
+    yp[j] = y[j];
+  }
+  const double dt = rel * std::max(std::fabs(t), time_scale);
+  ++evals;
+  if (!f(stage, t + dt, y, fp)) {
+    if (evaluations) *evaluations = evals;
+    return false;
+  }
+  const double dtr = (t + dt) - t;
+  for (int i = 0; i < n; ++i) T[i] = (fp[i] - f0[i]) / dtr;
+  if (evaluations) *evaluations = evals;
+  return true;
+}
+
+int rosenbrock23_step(const StageRhs& f, int n, double t, double h, const double* y, const std::vector<double>& J,
+                      const std::vector<double>& T, std::vector<std::vector<double>>& k, double* y_new, double* err,
+                      std::vector<double>& work) {
+  static const double d = 1.0 / (2.0 + std::sqrt(2.0)), e32 = 6.0 + std::sqrt(2.0);
+  k.resize(3);
+  for (auto& ki : k) ki.resize(n);
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using Vec = Eigen::VectorXd;
+  Mat W = Mat::Identity(n, n) - h * d * Eigen::Map<const Mat>(J.data(), n, n);
+  Eigen::PartialPivLU<Mat> lu(W);
+  // PartialPivLU does not report singularity: a pivot at roundoff level of W (or not finite)
+  // is checked here.
+  const auto& U = lu.matrixLU();
+  // The scale of W's terms: 1 (the identity) and h d |J|.
+  const double wscale = 1.0 + h * d * Eigen::Map<const Mat>(J.data(), n, n).cwiseAbs().maxCoeff();
+  for (int i = 0; i < n; ++i)
+    if (!(std::fabs(U(i, i)) > 1e-14 * wscale) || !std::isfinite(U(i, i))) return -2;
+  const Eigen::Map<const Vec> F0(k[0].data(), n), Tv(T.data(), n);
+  const Vec k1 = lu.solve(F0 + h * d * Tv);
+  work.resize(n);
+  for (int q = 0; q < n; ++q) work[q] = y[q] + 0.5 * h * k1[q];
+  if (!f(1, t + 0.5 * h, work.data(), k[1].data())) return 1;
+  const Eigen::Map<const Vec> F1(k[1].data(), n);
+  const Vec k2 = lu.solve(F1 - k1) + k1;
+  for (int q = 0; q < n; ++q) y_new[q] = y[q] + h * k2[q];
+  if (!f(2, t + h, y_new, k[2].data())) return 2;
+  const Eigen::Map<const Vec> F2(k[2].data(), n);
+  const Vec k3 = lu.solve(F2 - e32 * (k2 - F1) - 2.0 * (k1 - F0) + h * d * Tv);
+  for (int q = 0; q < n; ++q) err[q] = h / 6.0 * (k1[q] - 2.0 * k2[q] + k3[q]);
+  return -1;
+}
+
+}  // namespace lpesim::solvers
