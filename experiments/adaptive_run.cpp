@@ -235,6 +235,16 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   std::vector<std::vector<double>> k(st, std::vector<double>(ns)), xs(st + 1, std::vector<double>(nx));
   std::vector<double> jac, dfdt, jac_work, typical(ns);
   for (int q = 0; q < ns; ++q) typical[q] = m.states()[q].scale;
+  // The states any equation reads (the state Jacobian's columns): the others (on RE-400 the 18
+  // fill fractions, which only guards and their own integration read) leave every rate alone
+  // within a mode, so their columns of J are zero and are not differenced.
+  std::vector<int> jac_columns;
+  {
+    std::vector<char> seen(ns, 0);
+    for (int c : sys.state_sparsity().col) seen[c] = 1;
+    for (int q = 0; q < ns; ++q)
+      if (seen[q]) jac_columns.push_back(q);
+  }
   // ros23's J and T: evaluated afresh every jacobian_age_max steps (default every step), at the
   // start, after a mode change or a time corner (restart_from below), and when a step made with
   // an older one is rejected.
@@ -370,7 +380,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       if (!jac_valid || (jac_t != t && (after_reject || (opt.jacobian_age_max > 0 && jac_age >= opt.jacobian_age_max)))) {
         int evals = 0;
         jac_valid = solvers::difference_jacobian(rhs, st, ns, t, y.data(), k[0].data(), typical.data(), 1e-6, 1.0, jac,
-                                                 dfdt, jac_work, &evals);
+                                                 dfdt, jac_work, &evals, &jac_columns);
         ++s.jacobian_estimates;
         jac_t = t;
         jac_age = 0;

@@ -18,9 +18,11 @@
 // without failing (limited_states shows cc.p_Pa and omega limited); the default guess did not.
 // ros23 (solvers/integrators/rosenbrock.hpp), the linearly implicit pair, is L-stable and takes
 // its steps by accuracy: 104-323 steps from rtol 1e-2 to 1e-4, 1 % on p_cc and omega outside
-// the ignitions from rtol 3e-3 (135 steps, 3808 solves: 0.12e9 instructions for the whole
-// command against 1.055e9 for nested Euler at dt 1e-4). Its J is differenced from stage solves
-// (n_states + 1 per step start, most of the solves); a forward difference that the solve refuses
+// the ignitions from rtol 3e-3 (135 steps, 1378 solves: 0.075e9 instructions for the whole
+// command against 1.055e9 for nested Euler at dt 1e-4; BM_StartupAdaptive 8.7 ms CPU against
+// BM_StartupNested's 153 ms on a loaded machine). Its J is differenced from stage solves, one
+// for each state an equation reads (5 of 23: no equation reads a fill fraction) and one for
+// T at every step start; a forward difference that the solve refuses
 // (nested fails at rest with p_cc 7 Pa above ambient: "loops converged but the full residual is
 // 2.3e-5 at 'cc_fu_line: pressure drop definition'") is taken backward.
 // Time events (a digital controller's samples) enter where the corners are collected: the

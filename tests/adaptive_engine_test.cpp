@@ -5,9 +5,11 @@
 // runs are named Startup* so that the sanitizer build skips them (tests/CMakeLists.txt).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "experiments/adaptive_run.hpp"
+#include "experiments/engine_system.hpp"
 #include "experiments/study_metrics.hpp"
 #include "solvers/options.hpp"
 #include "tests/design_point.hpp"
@@ -85,10 +87,16 @@ TEST(StartupAdaptive, Ros23MeetsOnePercentInAFractionOfTheExplicitPairsSteps) {
   EXPECT_LE(a.omega_max_outside, 0.01);
   // BS32 takes about 2100 steps at any tolerance (adaptive_run.hpp); ros23 about 135 here.
   EXPECT_LT(s.steps, 300);
-  // One Jacobian estimate per step start (n_states + 1 solves each, more where a difference is
-  // refused), two new stage solves per attempt.
-  EXPECT_GE(s.jacobian_estimates, s.steps / 2);
-  EXPECT_GE(s.algebraic_solves, s.jacobian_estimates * (m.n_states() + 1) + 2 * s.steps);
+  // One Jacobian estimate per step start: a solve for each state some equation reads (5 of
+  // RE-400's 23: the fill fractions are read by no equation) and one for T (more where a
+  // difference is refused), and two new stage solves per attempt.
+  experiments::EngineStepSystem sys(m);
+  std::vector<int> cols(sys.state_sparsity().col);
+  std::sort(cols.begin(), cols.end());
+  const long read = std::unique(cols.begin(), cols.end()) - cols.begin();
+  EXPECT_EQ(read, 5);
+  EXPECT_EQ(s.jacobian_estimates, s.steps) << "one per step start; a rejected step retries with its J";
+  EXPECT_GE(s.algebraic_solves, s.jacobian_estimates * (read + 1) + 2 * s.steps);
   EXPECT_NE(s.to_json().find("\"jacobian_estimates\": "), std::string::npos);
 }
 

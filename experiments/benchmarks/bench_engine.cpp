@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "experiments/adaptive_run.hpp"
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
 #include "model/engine_loader.hpp"
@@ -120,6 +121,26 @@ void BM_StartupNested(benchmark::State& st) {
 BENCHMARK(BM_StartupNested)->Unit(benchmark::kMillisecond)->MinTime(2.0)->ComputeStatistics("min", [](const std::vector<double>& v) {
   return *std::min_element(v.begin(), v.end());
 });
+
+// The same start-up by the adaptive integrator (issue 12's target: 1 % on p_cc and omega at
+// most 5 ms and at least 10x faster than BM_StartupNested in the same run): the linearly
+// implicit ros23 at rtol 3e-3 (1 %, adaptive_run.hpp) and the explicit BS32 at rtol 3e-4.
+void BM_StartupAdaptive(benchmark::State& st, const char* pair, double rtol) {
+  experiments::RunConfig cfg;
+  cfg.t_end_s = 5.0;
+  cfg.output_interval_s = 1e-3;
+  experiments::AdaptiveOptions ao;
+  ao.pair = pair;
+  ao.rtol = rtol;
+  for (auto _ : st) {
+    experiments::History h;
+    auto s = experiments::run_adaptive(engine(), cfg, ao, h);
+    if (s.failed) st.SkipWithError(s.failure_reason.c_str());
+    benchmark::DoNotOptimize(h.data.data());
+  }
+}
+BENCHMARK_CAPTURE(BM_StartupAdaptive, ros23_rtol3e-3, "ros23", 3e-3)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_StartupAdaptive, bs32_rtol3e-4, "bs32", 3e-4)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 }  // namespace
 

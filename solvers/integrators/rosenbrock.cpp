@@ -8,7 +8,8 @@ namespace lpesim::solvers {
 
 bool difference_jacobian(const StageRhs& f, int stage, int n, double t, const double* y, const double* f0,
                          const double* typical, double rel, double time_scale, std::vector<double>& J,
-                         std::vector<double>& T, std::vector<double>& work, int* evaluations) {
+                         std::vector<double>& T, std::vector<double>& work, int* evaluations,
+                         const std::vector<int>* columns) {
   J.assign(static_cast<size_t>(n) * n, 0.0);
   T.assign(n, 0.0);
   work.resize(2 * static_cast<size_t>(n));
@@ -16,7 +17,9 @@ bool difference_jacobian(const StageRhs& f, int stage, int n, double t, const do
   double* fp = work.data() + n;
   int evals = 0;
   std::copy(y, y + n, yp);
-  for (int j = 0; j < n; ++j) {
+  const int nc = columns ? static_cast<int>(columns->size()) : n;
+  for (int c = 0; c < nc; ++c) {
+    const int j = columns ? (*columns)[c] : c;
     const double d = rel * std::max(std::fabs(y[j]), typical[j]);
     // Forward, else backward (a state on the edge of what the right-hand side accepts).
     yp[j] = y[j] + d;

@@ -25,9 +25,12 @@ namespace lpesim::solvers {
 // stage index `stage` (a caller's marker for "a Jacobian evaluation"), from f0 = f(t, y):
 // column j from y + d_j e_j with d_j = rel * max(|y_j|, typical_j), and T from t + dt_T with
 // dt_T = rel * max(|t|, time_scale). False if an evaluation fails. evaluations: how many.
+// columns (optional): the only states f can depend on (the others' columns are zero and are not
+// evaluated), e.g. the states a system's structure shows in its equations.
 bool difference_jacobian(const StageRhs& f, int stage, int n, double t, const double* y, const double* f0,
                          const double* typical, double rel, double time_scale, std::vector<double>& J,
-                         std::vector<double>& T, std::vector<double>& work, int* evaluations = nullptr);
+                         std::vector<double>& T, std::vector<double>& work, int* evaluations = nullptr,
+                         const std::vector<int>* columns = nullptr);
 
 // One ros23 step of size h from (t, y) with k[0] = f(t, y) and J, T at (t, y). k is resized to 3
 // (k[1] = F1, k[2] = F2 = f(t + h, y_new)). Returns the failing stage's index, -2 if W is
