@@ -32,6 +32,15 @@ include(GNUInstallDirs)
 include(cmake/lpesimDependencies.cmake)
 include(cmake/lpesimLayers.cmake)
 
+# MPI for the Monte Carlo at scale across machines (`mpirun -n N lpesim study --engines ...`,
+# experiments/study_mpi.hpp): ON when an MPI for C++ is found (Debian's libopenmpi-dev). Only
+# the lpesim program's transport links it; the libraries and their package do not need it.
+find_package(MPI COMPONENTS CXX QUIET)
+option(LPESIM_MPI "Build lpesim study's MPI transport (mpirun -n N lpesim study --engines N)" ${MPI_CXX_FOUND})
+if(LPESIM_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "LPESIM_MPI is ON but no MPI for C++ was found (Debian: apt-get install libopenmpi-dev openmpi-bin)")
+endif()
+
 add_subdirectory(model)
 add_subdirectory(solvers)
 add_subdirectory(experiments)

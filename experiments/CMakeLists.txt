@@ -17,6 +17,8 @@ add_library(lpesim_experiments STATIC
   study_sweep.cpp
   study_metrics.cpp
   study_process.cpp
+  study_population.cpp
+  study_mpi.cpp
 )
 add_library(lpesim::experiments ALIAS lpesim_experiments)
 set_target_properties(lpesim_experiments PROPERTIES EXPORT_NAME experiments)
@@ -33,6 +35,15 @@ target_link_libraries(lpesim PRIVATE lpesim::experiments)
 # The study's defaults (engine, scenarios, sweep, plot script) are the source tree's.
 target_compile_definitions(lpesim_experiments PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(lpesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# The study's MPI transport (study_mpi.hpp), the one file that includes <mpi.h>: linked to the
+# program only, which installs it; lpesim::experiments stays free of MPI.
+if(LPESIM_MPI)
+  add_library(lpesim_study_mpi STATIC study_mpi_transport.cpp)
+  lpesim_layer_include_tree(lpesim_study_mpi PRIVATE experiments)
+  target_link_libraries(lpesim_study_mpi PRIVATE MPI::MPI_CXX)
+  target_link_libraries(lpesim PRIVATE lpesim_study_mpi)
+  target_compile_definitions(lpesim PRIVATE LPESIM_HAVE_MPI=1)
+endif()
 
 # Speed: the model and the nested step and start-up; one step per back end, side by side.
 if(LPESIM_BUILD_BENCHMARKS)

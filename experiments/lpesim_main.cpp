@@ -14,6 +14,7 @@
 #include <string>
 
 #include "experiments/study.hpp"
+#include "experiments/study_mpi.hpp"
 #include "experiments/diagnose.hpp"
 #include "experiments/linearize.hpp"
 #include "experiments/nls_suite.hpp"
@@ -37,6 +38,9 @@ int usage(const std::string& msg) {
             << "       lpesim diagnose ENGINE_FILE --t S [--dt S] [--guess extrapolate|previous] --out DIR\n"
             << "       lpesim study [--quick] [--scenarios a,b,...] [--solvers x,y,...] [--jobs N] [--keep-histories]\n"
             << "                    [--no-plots] [--engine FILE] [--scenario-dir DIR] [--sweep FILE] --out DIR\n"
+            << "       lpesim study --engines N [--scenarios monte_carlo] [--solvers METHOD,...] [--dt S | --rtol R]\n"
+            << "                    [--output-interval S] [--cases threads|processes] [--jobs N] [--mpi] --out DIR\n"
+            << "                    (a Monte Carlo at scale; under mpirun the engines are split across ranks)\n"
             << "       lpesim nls-suite [--solvers a,b,...] [--problems p,q,...] [--scales 1,10,100] --out FILE.csv  (more: nls_suite.hpp)\n";
   return 2;
 }
@@ -135,6 +139,14 @@ int study_main(int argc, char** argv) {
       else if (a == "--keep-histories") req.keep_histories = true;
       else if (a == "--no-plots") req.plots = false;
       else if (a == "--quiet") req.progress = false;
+      else if (a == "--engines") req.engines = parse_whole(a, value(), 1, 100000000, "from 1 to 100000000");
+      else if (a == "--cases") req.cases = value();
+      else if (a == "--dt") req.dt_s = parse_positive(a, value());
+      else if (a == "--rtol") {
+        req.rtol = value();
+        parse_tolerance(a, req.rtol);
+      } else if (a == "--output-interval") req.output_interval_s = parse_positive(a, value());
+      else if (a == "--mpi") req.mpi = true;
       else throw std::invalid_argument("study: unknown argument '" + a + "'");
     }
     if (req.out_dir.empty()) throw std::invalid_argument("study needs --out DIR");
@@ -164,6 +176,9 @@ int list_solvers() {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef LPESIM_HAVE_MPI
+  experiments::mpi::install(experiments::mpi::mpi_transport());  // `mpirun -n N lpesim study --engines ...`
+#endif
   if (argc < 2) return usage("no command");
   std::string cmd = argv[1];
   if (cmd == "solvers") return list_solvers();

@@ -200,9 +200,10 @@ void scatter_engine(model::EngineSpec& spec, const Scenario& s, int engine_index
 
 ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario& s, int engine_index) {
   ScenarioRun run;
-  if (s.mc_engines > 0 && (engine_index < 0 || engine_index >= s.mc_engines))
-    throw InputError(s.path + ": engine index " + std::to_string(engine_index) + " is outside 0.." +
-                     std::to_string(s.mc_engines - 1) + " of its [monte_carlo] engines");
+  // [monte_carlo] engines is how many a study runs by default; any index names one engine
+  // (its own random stream), so that `lpesim study --engines N` can go beyond it.
+  if (s.mc_engines > 0 && engine_index < 0)
+    throw InputError(s.path + ": engine index " + std::to_string(engine_index) + " is negative");
   // The start of a steady scenario: the design time of the engine as its file describes it
   // (the patched schedules below come after it and would move it).
   double t0 = 0.0;

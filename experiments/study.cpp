@@ -14,6 +14,8 @@
 #include "experiments/history.hpp"
 #include "experiments/scenario.hpp"
 #include "experiments/study_metrics.hpp"
+#include "experiments/study_mpi.hpp"
+#include "experiments/study_population.hpp"
 #include "experiments/study_process.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
@@ -764,6 +766,23 @@ void Study::write_tables(const std::vector<Row>& runs, const std::vector<Row>& c
 }  // namespace
 
 int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err) {
+  if (req.engines > 0) return population_study(req, out, err);
+  if (req.mpi && !mpi::built_with_mpi()) {
+    err << "lpesim study: --mpi: this lpesim was built without MPI (configure with -DLPESIM_MPI=ON and Debian's "
+           "libopenmpi-dev)\n";
+    return 2;
+  }
+  if (req.mpi || mpi::launched_size() > 1) {
+    // Its stages depend on each other's results and its cases on files in DIR/runs: only the
+    // Monte Carlo at scale is dealt to ranks.
+    err << "lpesim study: under MPI only the Monte Carlo at scale runs (--engines N); run the comparison study without "
+           "mpirun (--jobs N)\n";
+    return 2;
+  }
+  if (req.cases != "threads" || req.dt_s > 0 || !req.rtol.empty() || req.output_interval_s > 0) {
+    err << "lpesim study: --cases, --dt, --rtol and --output-interval belong to the Monte Carlo at scale (--engines N)\n";
+    return 2;
+  }
   Paths p;
   p.source = LPESIM_SOURCE_DIR;
   p.engine = req.engine_file.empty() ? p.source + "/model/engines/re400.toml" : req.engine_file;

@@ -32,6 +32,14 @@ struct StudyRequest {
   bool progress = true;
   bool plots = true;
   bool keep_histories = false;
+  // The Monte Carlo at scale (study_population.hpp): > 0 runs engines 0 .. engines-1 of each
+  // Monte Carlo scenario with one method, in this process ("threads") or one `lpesim run` each
+  // ("processes"); dt_s / rtol / output_interval_s (0 / "": the method's and engine's) override
+  // the [[solver]]'s shipped configuration.
+  int engines = 0;
+  std::string cases = "threads", rtol;
+  double dt_s = 0, output_interval_s = 0;
+  bool mpi = false;  // --mpi: MPI is required (an error if this program was built without it)
 };
 
 // 0: done; 1: some case could not be run at all (its row says why); 2: bad input.

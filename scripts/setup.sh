@@ -4,7 +4,8 @@ set -euo pipefail
 PKGS=(g++ cmake ninja-build pkg-config
       libeigen3-dev libceres-dev libnlopt-dev libnlopt-cxx-dev libsundials-dev
       libbenchmark-dev libgtest-dev libgmock-dev libtomlplusplus-dev libcminpack-dev nlohmann-json3-dev
-      python3-matplotlib)
+      python3-matplotlib
+      libopenmpi-dev openmpi-bin)  # MPI: `mpirun -n N lpesim study --engines ...` (CMake option LPESIM_MPI)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
