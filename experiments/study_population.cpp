@@ -21,7 +21,7 @@
 #include "experiments/history.hpp"
 #include "experiments/ida_run.hpp"
 #include "experiments/scenario.hpp"
-#include "experiments/study_metrics.hpp"
+#include "experiments/study_metrics.hpp"  // read_history_csv
 #include "experiments/study_mpi.hpp"
 #include "experiments/study_process.hpp"
 #include "experiments/study_sweep.hpp"
@@ -135,31 +135,55 @@ RunConfig run_config(ScenarioRun& sr, const Scenario& sc, const StudyConfig& c, 
   return cfg;
 }
 
-// history.csv's numbers ("%.9g", History::write_csv) read back: what the process path measures.
-void round_as_written(History& h) {
+// A number as history.csv holds it ("%.9g", History::write_csv) read back: what the process
+// path measures. Idempotent, so the process path's numbers pass through unchanged.
+double as_written(double v) {
   char buf[40];
-  for (double& v : h.data) {
-    const auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 9);
-    *res.ptr = '\0';
-    v = std::strtod(buf, nullptr);
-  }
+  const auto res = std::to_chars(buf, buf + sizeof buf - 1, v, std::chars_format::general, 9);
+  *res.ptr = '\0';
+  return std::strtod(buf, nullptr);
 }
 
 // The values at the end (of a run that got there) and the event times.
 void measure(const History& h, bool converged, Row& r, std::vector<std::string>& events) {
   const int n = h.rows();
   const size_t nc = h.columns.size();
+  // Only the numbers measured are rounded (a whole history would cost as much as a tenth of an
+  // adaptive run).
+  auto val = [&](int row, size_t c) { return as_written(h.data[static_cast<size_t>(row) * nc + c]); };
   for (const std::string& col : kEndColumns) {
     auto it = std::find(h.columns.begin(), h.columns.end(), col);
     if (it == h.columns.end()) continue;
     const size_t c = static_cast<size_t>(it - h.columns.begin());
-    r["end_" + col] = converged && n > 0 ? num(h.data[(n - 1) * nc + c]) : "";
+    r["end_" + col] = converged && n > 0 ? num(val(n - 1, c)) : "";
   }
-  const EventTimes e = event_times(h, kAmbient_Pa, kIgnitionColumns);
+  // The events of the comparison study (study_metrics.hpp: a chamber ignites at 3 x ambient,
+  // an element fills at fraction 1), timed here by the linear interpolation of the crossing
+  // between the two output rows around it, not by the first row past it: a Monte Carlo at a
+  // coarse output interval (cheaper for the adaptive integrator, which solves the algebraic
+  // system at every output row) keeps event times finer than its rows.
   events.clear();
-  for (size_t i = 0; i < e.names.size(); ++i) {
-    events.push_back(event_column(e.names[i]));
-    r[events.back()] = num(e.t_s[i]);
+  auto crossing = [&](size_t c, double threshold) {
+    if (n == 0 || val(0, c) >= threshold) return std::nan("");  // started past it: no event in this run
+    for (int k = 1; k < n; ++k) {
+      const double v1 = val(k, c);
+      if (v1 < threshold) continue;
+      const double v0 = val(k - 1, c), t0 = val(k - 1, 0), t1 = val(k, 0);
+      return t0 + (t1 - t0) * (threshold - v0) / (v1 - v0);
+    }
+    return std::nan("");
+  };
+  for (const std::string& pc : kIgnitionColumns) {
+    auto it = std::find(h.columns.begin(), h.columns.end(), pc);
+    if (it == h.columns.end()) continue;
+    events.push_back(event_column("ignition:" + pc));
+    r[events.back()] = num(crossing(static_cast<size_t>(it - h.columns.begin()), 3.0 * kAmbient_Pa));
+  }
+  for (size_t c = 0; c < nc; ++c) {
+    const std::string& name = h.columns[c];
+    if (name.size() < 5 || name.compare(name.size() - 5, 5, ".fill") != 0) continue;
+    events.push_back(event_column("fill:" + name));
+    r[events.back()] = num(crossing(c, 1.0 - 1e-12));
   }
 }
 
@@ -328,7 +352,6 @@ Result Population::run_in_process(const Case& c) const {
       fs::create_directories(dir);
       h.write_csv(dir + "/history.csv");
     }
-    round_as_written(h);
     measure(h, r["converged"] == "true", r, res.events);
   } catch (const std::exception& e) {
     // What `lpesim run` would have refused with exit code 2.

@@ -26,6 +26,7 @@ add_executable(lpesim_tests
   scenario_test.cpp
   study_metrics_test.cpp
   study_test.cpp
+  study_population_test.cpp
   summary_json_test.cpp
   table_input_test.cpp
 )
@@ -35,6 +36,10 @@ target_link_libraries(lpesim_tests PRIVATE lpesim::experiments GTest::gtest_main
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself
+if(LPESIM_MPI)
+  # study_population_test.cpp runs `mpirun -n 2 lpesim study --engines ...`.
+  target_compile_definitions(lpesim_tests PRIVATE LPESIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 gtest_discover_tests(lpesim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # Solver-only tests: small problems with known roots, no engine (they see solvers/ and tests/
