@@ -161,7 +161,8 @@ void measure(const History& h, bool converged, Row& r, std::vector<std::string>&
   // an element fills at fraction 1), timed here by the linear interpolation of the crossing
   // between the two output rows around it, not by the first row past it: a Monte Carlo at a
   // coarse output interval (cheaper for the adaptive integrator, which solves the algebraic
-  // system at every output row) keeps event times finer than its rows.
+  // system at every output row) keeps ignition times finer than its rows. A fill fraction is
+  // clamped at 1, so a fill is timed at the first full row all the same.
   events.clear();
   auto crossing = [&](size_t c, double threshold) {
     if (n == 0 || val(0, c) >= threshold) return std::nan("");  // started past it: no event in this run
@@ -655,16 +656,16 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
   }
   mpi::World w;
   if (req.mpi || launched > 0) w = mpi::init();
-  // Only rank 0 speaks: every rank reads the same inputs and meets the same errors.
-  std::ostringstream quiet;
-  std::ostream& err = w.rank == 0 ? err_in : quiet;
+  // Only rank 0 speaks: every rank reads the same inputs and meets the same errors. A rank's
+  // own error (a file it cannot read) is said when rank 0 had none.
+  std::ostringstream quiet, rank_err;
+  std::ostream& err = w.rank == 0 ? err_in : rank_err;
   std::ostream& o = w.rank == 0 ? out : quiet;
   auto done = [&](int rc) {
     if (w.active) rc = mpi::max_over_ranks(rc);
     mpi::finalize();
     return rc;
   };
-
   Paths p;
   p.source = LPESIM_SOURCE_DIR;
   p.engine = req.engine_file.empty() ? p.source + "/model/engines/re400.toml" : req.engine_file;
@@ -674,6 +675,7 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
   SweepFile sweep;
   std::vector<Scenario> scs;
   std::vector<StudyConfig> cfgs;
+  int input_rc = 0;
   try {
     if (req.out_dir.empty()) throw model::InputError("--out DIR is required");
     if (req.jobs < 1) throw model::InputError("--jobs must be at least 1");
@@ -729,16 +731,26 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
     if (scs.empty()) throw model::InputError("--engines: no Monte Carlo scenario in " + p.scenarios);
   } catch (const model::InputError& e) {
     err << "lpesim study: bad input: " << e.what() << "\n";
-    return done(2);
+    input_rc = 2;
   } catch (const std::runtime_error& e) {
     err << "lpesim study: bad input: " << e.what() << "\n";
-    return done(2);
+    input_rc = 2;
   }
-  try {
-    fs::create_directories(req.out_dir + "/runs");
-  } catch (const fs::filesystem_error& e) {
-    err << "lpesim study: cannot create the output folder: " << e.what() << "\n";
-    return done(2);
+  if (input_rc == 0) try {
+      fs::create_directories(req.out_dir + "/runs");
+    } catch (const fs::filesystem_error& e) {
+      err << "lpesim study: cannot create the output folder: " << e.what() << "\n";
+      input_rc = 2;
+    }
+  // Every rank runs, or none: the ranks meet in the same collective calls.
+  if (w.active) {
+    const int any = mpi::max_over_ranks(input_rc), rank0 = mpi::max_over_ranks(w.rank == 0 ? input_rc : 0);
+    if (w.rank > 0 && input_rc != 0 && rank0 == 0) err_in << "lpesim study (MPI rank " << w.rank << "): " << rank_err.str();
+    if (any != 0) input_rc = 2;
+  }
+  if (input_rc != 0) {
+    mpi::finalize();
+    return input_rc;
   }
   Population pop(req, p, std::move(sweep), std::move(scs), std::move(cfgs), w, o, err);
   int rc = pop.run();

@@ -13,8 +13,8 @@
 // the results, identical to a local run's but for the wall-time columns.
 //
 // DIR/runs.csv: one row per engine (the run's counters, its failure, the values of the
-// design-point columns at the end and the event times: ignitions, fills, each interpolated
-// between the output rows around it). DIR/aggregate.csv:
+// design-point columns at the end and the event times: ignitions interpolated between the
+// output rows around them, fills). DIR/aggregate.csv:
 // their distributions over the engines (n, mean, sd, min, percentiles, max). DIR/tables.md:
 // counts, failures and the aggregate, with the wall time of the study.
 #include <ostream>

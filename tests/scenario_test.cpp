@@ -144,7 +144,9 @@ TEST(Scenario, MonteCarloEnginesAreReproducibleAndDistinct) {
   EXPECT_NE(inertia(0), inertia(1));
   for (int i = 0; i < s.mc_engines; ++i)  // truncated at 3 sigma
     EXPECT_LE(std::abs(inertia(i) / nominal - 1.0), 3.0 * s.mc_scatter_percent / 100.0 + 1e-12) << i;
-  EXPECT_THROW(prepare_scenario_run(kEngine, s, s.mc_engines), model::InputError);
+  // `engines` is a study's default count, not a limit (lpesim study --engines N goes beyond it).
+  EXPECT_NE(inertia(s.mc_engines), inertia(0));
+  EXPECT_THROW(prepare_scenario_run(kEngine, s, -1), model::InputError);
 }
 
 TEST(Scenario, BadFilesAreLocatedErrors) {
