@@ -36,7 +36,7 @@ target_link_libraries(lpesim_tests PRIVATE lpesim::experiments GTest::gtest_main
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself
-if(LPESIM_MPI)
+if(LPESIM_MPI AND MPIEXEC_EXECUTABLE)
   # study_population_test.cpp runs `mpirun -n 2 lpesim study --engines ...`.
   target_compile_definitions(lpesim_tests PRIVATE LPESIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
