@@ -5,7 +5,9 @@
 #include <random>
 #include <sstream>
 
+#include "model/engine_input.hpp"
 #include "model/engine_loader.hpp"
+#include "model/sizing.hpp"
 #include "model/toml_reader.hpp"
 
 namespace lpesim::experiments {
@@ -198,7 +200,11 @@ void scatter_engine(model::EngineSpec& spec, const Scenario& s, int engine_index
 
 }  // namespace
 
-ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario& s, int engine_index) {
+namespace {
+// prepare_scenario_run's body: build(patch) makes the model with the scenario's patch applied
+// after sizing; design_time() is the unmodified engine's design time.
+template <class Build, class DesignTime>
+ScenarioRun prepare_run(const Scenario& s, int engine_index, const Build& build, const DesignTime& design_time) {
   ScenarioRun run;
   // [monte_carlo] engines is how many a study runs by default; any index names one engine
   // (its own random stream), so that `lpesim study --engines N` can go beyond it.
@@ -207,7 +213,7 @@ ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario&
   // The start of a steady scenario: the design time of the engine as its file describes it
   // (the patched schedules below come after it and would move it).
   double t0 = 0.0;
-  if (s.steady_start) t0 = model::load_engine(engine_file)->design_time();
+  if (s.steady_start) t0 = design_time();
   auto patch = [&](model::EngineSpec& spec) {
     for (const auto& v : s.valves) {
       model::ElementSpec& e = valve_of(spec, s, v.element, "[[valve]]");
@@ -237,9 +243,7 @@ ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario&
     if (s.smoothing_scale > 0) spec.smoothing_scale = s.smoothing_scale;
     if (!s.scaling.empty()) spec.scaling = s.scaling;
   };
-  run.model = model::load_engine(engine_file, patch);
-  const auto& sim = run.model->spec().simulation;
-  (void)sim;
+  run.model = build(patch);
   if (s.steady_start) {
     run.t_start_s = t0;
     run.y0 = run.model->design_states();
@@ -247,6 +251,40 @@ ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario&
   }
   run.t_end_s = run.t_start_s + s.duration_s;
   return run;
+}
+}  // namespace
+
+ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario& s, int engine_index) {
+  return prepare_run(
+      s, engine_index, [&](const auto& patch) { return model::load_engine(engine_file, patch); },
+      [&] { return model::load_engine(engine_file)->design_time(); });
+}
+
+SizedEngine read_sized_engine(const std::string& engine_file) {
+  // model::load_engine's steps (engine_loader.cpp), stopped before its after-sizing patch.
+  SizedEngine e;
+  e.path = engine_file;
+  e.spec = model::read_engine_file(engine_file);
+  try {
+    e.table = model::CombustionTable::load(e.spec.table_path);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& x) {
+    throw InputError(std::string(x.what()) + " (engine.combustion_table of " + engine_file + ")");
+  }
+  model::size_engine(e.spec, e.table);
+  return e;
+}
+
+ScenarioRun prepare_scenario_run(const SizedEngine& engine, const Scenario& s, int engine_index) {
+  auto build = [&](const auto& patch) {
+    model::EngineSpec spec = engine.spec;
+    patch(spec);
+    return std::make_unique<model::EngineModel>(std::move(spec), engine.table);
+  };
+  return prepare_run(s, engine_index, build, [&] {
+    return model::EngineModel(model::EngineSpec(engine.spec), engine.table).design_time();
+  });
 }
 
 }  // namespace lpesim::experiments

@@ -75,4 +75,15 @@ struct ScenarioRun {
 // Throws model::InputError (an element the scenario names is not a valve of this engine...).
 ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario& s, int engine_index);
 
+// An engine file read and sized once (model::load_engine up to its after-sizing patch), for
+// many runs: the Monte Carlo at scale applies each engine's scatter to a copy. The same model
+// as prepare_scenario_run(engine_file, ...) builds, number for number.
+struct SizedEngine {
+  std::string path;
+  model::EngineSpec spec;
+  model::CombustionTable table;
+};
+SizedEngine read_sized_engine(const std::string& engine_file);
+ScenarioRun prepare_scenario_run(const SizedEngine& engine, const Scenario& s, int engine_index);
+
 }  // namespace lpesim::experiments

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -295,6 +296,7 @@ class Population {
       : req_(req), p_(std::move(p)), sweep_(std::move(sweep)), scs_(std::move(scs)), cfgs_(std::move(cfgs)), w_(w),
         out_(out), err_(err) {}
   int run();
+  void set_sized_engine(std::unique_ptr<SizedEngine> e) { sized_ = std::move(e); }
 
  private:
   Result run_in_process(const Case& c) const;
@@ -311,6 +313,7 @@ class Population {
   std::ostream& out_;
   std::ostream& err_;
   std::vector<Case> cases_;
+  std::unique_ptr<SizedEngine> sized_;  // read by every worker, written by none
 };
 
 Row Population::base_row(const Case& c) const {
@@ -331,7 +334,8 @@ Result Population::run_in_process(const Case& c) const {
   res.row = base_row(c);
   Row& r = res.row;
   try {
-    ScenarioRun sr = prepare_scenario_run(p_.engine, *c.sc, c.engine);
+    // The engine file read and sized once for the study; each case patches and scatters a copy.
+    ScenarioRun sr = prepare_scenario_run(*sized_, *c.sc, c.engine);
     RunConfig cfg = run_config(sr, *c.sc, c.cfg, req_.output_interval_s, sweep_.max_wall_s);
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
     solvers::check_options(*info, cfg.options);
@@ -675,6 +679,7 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
   SweepFile sweep;
   std::vector<Scenario> scs;
   std::vector<StudyConfig> cfgs;
+  std::unique_ptr<SizedEngine> sized;
   int input_rc = 0;
   try {
     if (req.out_dir.empty()) throw model::InputError("--out DIR is required");
@@ -729,6 +734,7 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
     for (const auto& n : req.scenarios)
       if (!found.count(n)) throw model::InputError("--scenarios: no scenario named '" + n + "' in " + p.scenarios);
     if (scs.empty()) throw model::InputError("--engines: no Monte Carlo scenario in " + p.scenarios);
+    if (req.cases == "threads") sized = std::make_unique<SizedEngine>(read_sized_engine(p.engine));
   } catch (const model::InputError& e) {
     err << "lpesim study: bad input: " << e.what() << "\n";
     input_rc = 2;
@@ -753,6 +759,7 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
     return input_rc;
   }
   Population pop(req, p, std::move(sweep), std::move(scs), std::move(cfgs), w, o, err);
+  pop.set_sized_engine(std::move(sized));
   int rc = pop.run();
   if (w.rank == 0 && !req.keep_histories && req.cases == "threads") {
     std::error_code ec;
