@@ -346,6 +346,7 @@ Result Population::run_in_process(const Case& c) const {
     } else if (c.cfg.integrator == "adaptive") {
       AdaptiveOptions ao;
       if (!c.cfg.rtol.empty()) ao.rtol = std::strtod(c.cfg.rtol.c_str(), nullptr);
+      ao.pair = c.cfg.pair;
       s = run_adaptive(*sr.model, cfg, ao, h);
     } else {
       s = run_euler(*sr.model, cfg, h);

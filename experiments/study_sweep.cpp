@@ -17,6 +17,7 @@ std::vector<std::string> StudyConfig::args() const {
   std::vector<std::string> a{"--solver", backend()};
   if (integrator != "euler") a.insert(a.end(), {"--integrator", integrator});
   if (!rtol.empty()) a.insert(a.end(), {"--rtol", rtol});
+  if (integrator == "adaptive" && pair != "bs32") a.insert(a.end(), {"--rk-pair", pair});
   for (auto& [k, v] : options) a.insert(a.end(), {"--solver-option", k + "=" + v});
   if (guess != "auto") a.insert(a.end(), {"--guess", guess});
   if (dt_s > 0) a.insert(a.end(), {"--dt", short_number(dt_s)});
@@ -45,6 +46,7 @@ std::vector<StudyConfig> SolverSweep::configs(bool quick_mode) const {
         StudyConfig c;
         c.solver = name;
         c.integrator = integrator;
+        c.pair = pair;
         if (o < options.size()) c.options = options[o];
         if (g < guesses.size()) c.guess = guesses[g];
         // The shipped step is the engine's: only other steps are named.
@@ -87,7 +89,7 @@ SweepFile read_sweep(const std::string& path) {
     if (!e.is_table()) rd.fail(&e, "solver", "expected a table");
     const toml::table& t = *e.as_table();
     rd.only(t, "solver", {"name", "quick", "options", "guesses", "dts", "quick_options", "quick_guesses", "rtol_sweep",
-                        "integrator"});
+                        "integrator", "pair"});
     SolverSweep s;
     s.name = rd.str(t, "solver", "name");
     const std::string p = "solver." + s.name;
@@ -96,9 +98,16 @@ SweepFile read_sweep(const std::string& path) {
       s.integrator = rd.str(t, p, "integrator");
       if (s.integrator != "euler" && s.integrator != "adaptive")
         rd.fail(t.get("integrator"), p + ".integrator", "is 'euler' or 'adaptive'");
-      if (s.integrator == "adaptive" && (s.name.find('+') == std::string::npos || s.name.substr(s.name.find('+')) != "+adaptive"))
-        rd.fail(t.get("name"), p, "an adaptive method is named BACKEND+adaptive, e.g. \"nested+adaptive\"");
+      if (t.get("pair")) {
+        s.pair = rd.str(t, p, "pair");
+        if (s.pair != "bs32" && s.pair != "dp54" && s.pair != "ros23")
+          rd.fail(t.get("pair"), p + ".pair", "is 'bs32', 'dp54' or 'ros23' (lpesim run --rk-pair)");
+      }
+      const std::string suffix = s.name.find('+') == std::string::npos ? "" : s.name.substr(s.name.find('+'));
+      if (s.integrator == "adaptive" && suffix != "+adaptive" && suffix != "+" + s.pair)
+        rd.fail(t.get("name"), p, "an adaptive method is named BACKEND+adaptive or BACKEND+PAIR, e.g. \"nested+adaptive\", \"nested+ros23\"");
     }
+    if (t.get("pair") && s.integrator != "adaptive") rd.fail(t.get("pair"), p + ".pair", "is the adaptive integrator's (integrator = \"adaptive\")");
     if (const toml::node* o = t.get("options")) {
       if (!o->is_array()) rd.fail(o, p + ".options", "expected an array of option tables");
       for (auto& oe : *o->as_array()) s.options.push_back(string_table(rd, oe, p + ".options"));

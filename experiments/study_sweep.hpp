@@ -16,13 +16,14 @@ struct StudyConfig {
   // The time integrator (lpesim run --integrator): "euler", or "adaptive" with its --rtol
   // (empty: its default); an adaptive method is named BACKEND+adaptive ("nested+adaptive").
   std::string integrator = "euler", rtol;
+  std::string pair = "bs32";  // the adaptive integrator's pair (lpesim run --rk-pair)
   std::string backend() const { return integrator == "euler" ? solver : solver.substr(0, solver.find('+')); }
   // A name that is also the command-line fragment that reruns it with `lpesim run`.
   std::string label() const;
   std::vector<std::string> args() const;  // the same, as separate arguments
   bool operator==(const StudyConfig& o) const {
     return solver == o.solver && options == o.options && guess == o.guess && dt_s == o.dt_s &&
-           integrator == o.integrator && rtol == o.rtol;
+           integrator == o.integrator && rtol == o.rtol && pair == o.pair;
   }
 };
 
@@ -34,7 +35,8 @@ struct SolverSweep {
   std::vector<double> dts;
   int quick_options = 1, quick_guesses = 1;
   std::vector<std::string> rtol_sweep;  // a DAE back end's or an adaptive method's work-precision settings
-  std::string integrator = "euler";     // "adaptive": name is BACKEND+adaptive
+  std::string integrator = "euler";     // "adaptive": name is BACKEND+adaptive, or BACKEND+PAIR
+  std::string pair = "bs32";            // the adaptive integrator's pair (key `pair`)
   std::string backend() const { return integrator == "euler" ? name : name.substr(0, name.find('+')); }
   // Every combination (the first is the back end as shipped); quick: the reduced set.
   std::vector<StudyConfig> configs(bool quick_mode) const;
