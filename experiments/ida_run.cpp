@@ -25,7 +25,9 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
       return s;
     }
   std::vector<double> w = dae.initial_w();
-  solvers::SolveReport r = solvers::integrate_ida(dae, cfg.t_start_s, cfg.t_end_s, cfg.output_interval_s, w, cfg.options);
+  solvers::IdaWork work;
+  solvers::SolveReport r =
+      solvers::integrate_ida(dae, cfg.t_start_s, cfg.t_end_s, cfg.output_interval_s, w, cfg.options, &work);
   s.steps = r.steps;
   s.nonlinear_iterations = r.iterations;
   s.residual_evaluations = r.residual_evaluations;
@@ -37,7 +39,13 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
                {"events", static_cast<long>(r.events)},
                {"reinitialisations", static_cast<long>(r.reinitialisations)},
                {"reinit_guess", reinit},
-               {"reinit_guess_failures", static_cast<long>(dae.reinit_failures())}};
+               {"reinit_guess_failures", static_cast<long>(dae.reinit_failures())},
+               {"consistent_ic", work.consistent_ic},
+               {"root_evaluations", work.root_evaluations},
+               {"klu_symbolic_analyses", work.symbolic_analyses},
+               {"klu_factorizations", work.factorizations},
+               {"klu_refactorizations", work.refactorizations},
+               {"klu_pivot_refreshes", work.pivot_refreshes}};
   if (!r.converged) {
     s.failed = true;
     s.failed_steps = 1;

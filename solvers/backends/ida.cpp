@@ -11,7 +11,7 @@
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 #include <sunlinsol/sunlinsol_dense.h>
-#include <sunlinsol/sunlinsol_klu.h>
+#include <klu.h>
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunmatrix/sunmatrix_sparse.h>
 
@@ -20,9 +20,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
@@ -43,6 +45,10 @@ std::vector<OptionDoc> ida_option_docs() {
       real_option("min_step", "0", nonnegative(),
                   "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"),
       bool_option("suppress_alg", "false", "exclude algebraic components from the local error test"),
+      choice_option("rate_tolerance", "scale", {"scale", "value"},
+                    "error weight of the algebraic unknowns that are the states' rates (y' = x[rate]): 'scale', "
+                    "absolute tolerance (atol + rtol) times their scale; 'value', like every other component "
+                    "(rtol |x| + atol scale)"),
       integer_option("max_events", "10000", at_least(0),
                      "give up after this many root events (guards against chattering modes)"),
       choice_option("reinit_guess", "nested", {"nested", "previous"},
@@ -61,6 +67,7 @@ struct Settings {
   long max_steps;
   double initial_step, max_step, min_step;
   bool suppress_alg;
+  bool rates_by_scale;
   int max_events;
 };
 
@@ -77,6 +84,7 @@ Settings read_settings(const OptionMap& m) {
   s.max_step = o.real("max_step");
   s.min_step = o.real("min_step");
   s.suppress_alg = o.flag("suppress_alg");
+  s.rates_by_scale = o.text("rate_tolerance") == "scale";
   s.max_events = o.integer("max_events");
   return s;
 }
@@ -91,6 +99,147 @@ BackendInfo ida_backend_info() {
 
 namespace {
 
+// A SUNLinearSolver on KLU (SUNDIALS' generic linear solver interface: a table of operations
+// and a content) that does the symbolic analysis (BTF, then the COLAMD fill-reducing ordering)
+// once per sparsity pattern, not once per Jacobian or per re-initialisation.
+//
+// Why not SUNLinSol_KLU: it analyses the pattern again at every SUNLinSolInitialize, that is at
+// every IDAReInit and IDACalcIC, and it can only be made to choose new pivots by
+// SUNLinSol_KLUReInit, which throws the analysis away too; this adapter used to call that at
+// every Jacobian, and the analyses were a quarter of a start-up's instructions. Its refactor
+// path also fails for good on the first exactly zero pivot (klu_refactor halts on it, and the
+// step-size retries refactor with the same pivot order), which an old pivot order can meet
+// across the model's mode changes and kinks (it did, at the starter's burn-out).
+//
+// Here the numeric factorisation is klu_refactor on the previous pivot order (no partial
+// pivoting search, no allocation) while it stays sound, and klu_factor (pivots chosen anew on
+// the same analysis) when it is not: after every (re-)initialisation, i.e. in a new mode; when
+// klu_refactor meets a zero pivot; and when KLU's cheap estimate of the reciprocal condition
+// number (smallest over largest |U_kk|) falls below kMinRcond, SUNDIALS' own test
+// (unit roundoff^(2/3), sunlinsol_klu.c), which there only triggers a condition-number
+// estimate first.
+//
+// The matrix is CSR (the model's pattern); KLU reads it as the CSC matrix of A^T, factors that,
+// and klu_tsolve solves A x = b with it (what SUNLinSol_KLU does for CSR).
+static_assert(std::is_same_v<sunindextype, SuiteSparse_long>, "SUNDIALS and KLU index types differ");
+
+struct Klu {
+  klu_l_common common{};
+  klu_l_symbolic* symbolic = nullptr;
+  klu_l_numeric* numeric = nullptr;
+  bool fresh_pivots = true;                // the next setup factors with pivoting (klu_factor)
+  std::vector<sunindextype> ptr, idx;      // the pattern the analysis is of
+  IdaWork* counts = nullptr;
+  int last_flag = 0;
+
+  static constexpr double kMinRcond = 3.666852862501036e-11;  // (2^-52)^(2/3)
+
+  ~Klu() {
+    if (numeric) klu_l_free_numeric(&numeric, &common);
+    if (symbolic) klu_l_free_symbolic(&symbolic, &common);
+  }
+};
+
+Klu& klu_of(SUNLinearSolver S) { return *static_cast<Klu*>(S->content); }
+
+SUNLinearSolver_Type klu_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
+SUNLinearSolver_ID klu_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
+
+// IDA calls this at IDAInit/IDAReInit (through IDACalcIC or the first IDASolve): a new mode, so
+// the first factorisation chooses its pivots; the analysis of the pattern is kept.
+int klu_initialize(SUNLinearSolver S) {
+  klu_of(S).fresh_pivots = true;
+  return klu_of(S).last_flag = SUNLS_SUCCESS;
+}
+
+int klu_setup(SUNLinearSolver S, SUNMatrix A) {
+  Klu& k = klu_of(S);
+  if (SUNMatGetID(A) != SUNMATRIX_SPARSE) return k.last_flag = SUNLS_ILL_INPUT;
+  const sunindextype n = SUNSparseMatrix_NP(A);
+  sunindextype* ptr = SUNSparseMatrix_IndexPointers(A);
+  sunindextype* idx = SUNSparseMatrix_IndexValues(A);
+  double* val = SUNSparseMatrix_Data(A);
+  const sunindextype nnz = ptr[n];
+  const bool same_pattern = k.symbolic && static_cast<sunindextype>(k.ptr.size()) == n + 1 &&
+                            std::equal(ptr, ptr + n + 1, k.ptr.begin()) &&
+                            static_cast<sunindextype>(k.idx.size()) == nnz && std::equal(idx, idx + nnz, k.idx.begin());
+  if (!same_pattern) {
+    if (k.numeric) klu_l_free_numeric(&k.numeric, &k.common);
+    if (k.symbolic) klu_l_free_symbolic(&k.symbolic, &k.common);
+    k.symbolic = klu_l_analyze(n, ptr, idx, &k.common);
+    ++k.counts->symbolic_analyses;
+    // Out of memory or an invalid pattern: no step size helps.
+    if (!k.symbolic) return k.last_flag = SUNLS_PACKAGE_FAIL_UNREC;
+    k.ptr.assign(ptr, ptr + n + 1);
+    k.idx.assign(idx, idx + nnz);
+    k.fresh_pivots = true;
+  }
+  if (!k.fresh_pivots && k.numeric) {
+    ++k.counts->refactorizations;
+    if (klu_l_refactor(ptr, idx, val, k.symbolic, k.numeric, &k.common) &&
+        klu_l_rcond(k.symbolic, k.numeric, &k.common) && k.common.rcond >= Klu::kMinRcond)
+      return k.last_flag = SUNLS_SUCCESS;
+    ++k.counts->pivot_refreshes;
+  }
+  if (k.numeric) klu_l_free_numeric(&k.numeric, &k.common);
+  k.numeric = klu_l_factor(ptr, idx, val, k.symbolic, &k.common);
+  ++k.counts->factorizations;
+  // Singular (or out of memory): recoverable, IDA retries with a smaller step, whose matrix
+  // (with a larger cj on the state rows) is another one.
+  if (!k.numeric) return k.last_flag = SUNLS_PACKAGE_FAIL_REC;
+  k.fresh_pivots = false;
+  return k.last_flag = SUNLS_SUCCESS;
+}
+
+int klu_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, realtype) {
+  Klu& k = klu_of(S);
+  if (!k.numeric) return k.last_flag = SUNLS_MEM_NULL;
+  const sunindextype n = SUNSparseMatrix_NP(A);
+  double* xd = N_VGetArrayPointer(x);
+  const double* bd = N_VGetArrayPointer(b);
+  if (xd != bd) std::memcpy(xd, bd, static_cast<size_t>(n) * sizeof(double));
+  const bool ok = SUNSparseMatrix_SparseType(A) == CSR_MAT ? klu_l_tsolve(k.symbolic, k.numeric, n, 1, xd, &k.common)
+                                                           : klu_l_solve(k.symbolic, k.numeric, n, 1, xd, &k.common);
+  return k.last_flag = ok ? SUNLS_SUCCESS : SUNLS_PACKAGE_FAIL_REC;
+}
+
+sunindextype klu_last_flag(SUNLinearSolver S) { return klu_of(S).last_flag; }
+
+int klu_free(SUNLinearSolver S) {
+  if (!S) return SUNLS_SUCCESS;
+  delete static_cast<Klu*>(S->content);
+  S->content = nullptr;
+  SUNLinSolFreeEmpty(S);
+  return SUNLS_SUCCESS;
+}
+
+// A new KLU linear solver counting into counts (which must outlive it), or nullptr.
+SUNLinearSolver new_klu_solver(SUNContext ctx, IdaWork* counts) {
+  SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
+  if (!S) return nullptr;
+  Klu* k = new Klu;
+  k->counts = counts;
+  if (!klu_l_defaults(&k->common)) {
+    delete k;
+    SUNLinSolFreeEmpty(S);
+    return nullptr;
+  }
+  k->common.ordering = 1;  // COLAMD, SUNLinSol_KLU's default (SUNKLU_ORDERING_DEFAULT)
+  S->content = k;
+  S->ops->gettype = klu_type;
+  S->ops->getid = klu_id;
+  S->ops->initialize = klu_initialize;
+  S->ops->setup = klu_setup;
+  S->ops->solve = klu_solve;
+  S->ops->lastflag = klu_last_flag;
+  S->ops->free = klu_free;
+  return S;
+}
+
+}  // namespace
+
+namespace {
+
 // IDA's memory, owned like the other SUNDIALS objects (sundials_handles.hpp); the Run declares
 // its owners in creation order, so that destruction frees IDA memory first, the context last.
 void free_ida(void* mem) { IDAFree(&mem); }
@@ -102,7 +251,6 @@ struct Callbacks {
   DaeSystem* dae = nullptr;
   const SparsityPattern* pattern = nullptr;
   bool dense = false;
-  SUNLinearSolver klu = nullptr;
   std::vector<double> jac_values;
   std::string exception;
   std::string last_message;  // IDA's last error or warning text, silenced from stderr
@@ -160,11 +308,6 @@ int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMat
       idx[k] = p.col[k];
       val[k] = c.jac_values[k];
     }
-    // KLU otherwise refactors with the pivot order of its first factorisation; across the
-    // model's mode changes and kinks the values move so much that an old pivot can be ~0
-    // (seen on the engine at the starter's burn-out). A fresh factorisation per new Jacobian
-    // costs little at this size and keeps the pivots sound.
-    if (c.klu) SUNLinSol_KLUReInit(c.klu, J, p.nnz(), SUNKLU_REINIT_PARTIAL);
   }
   return 0;
 }
@@ -219,8 +362,9 @@ std::string check_structure(DaeSystem& dae, const std::vector<double>& w) {
 
 class Run {
  public:
-  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, SolveReport& rep)
-      : dae_(dae), s_(s), t0_(t0), t_end_(t_end), dt_(dt), w_(w), rep_(rep) {}
+  Run(DaeSystem& dae, const Settings& s, double t0, double t_end, double dt, std::vector<double>& w, SolveReport& rep,
+      IdaWork& work)
+      : dae_(dae), s_(s), t0_(t0), t_end_(t_end), dt_(dt), w_(w), rep_(rep), work_(work) {}
 
   void execute() {
     rep_.t_reached = t0_;
@@ -317,10 +461,11 @@ class Run {
 
     ctx_ = sundials::make_context();
     if (!ctx_) return fail("SUNContext_Create failed");
-    yy_ = N_VNew_Serial(n_, ctx_);
-    yp_ = N_VNew_Serial(n_, ctx_);
-    id_ = N_VNew_Serial(n_, ctx_);
-    atol_ = N_VNew_Serial(n_, ctx_);
+    // IDA clones its work vectors from yy_, so they all use the compiled operations.
+    yy_ = sundials::new_serial_vector(n_, ctx_);
+    yp_ = sundials::new_serial_vector(n_, ctx_);
+    id_ = sundials::new_serial_vector(n_, ctx_);
+    atol_ = sundials::new_serial_vector(n_, ctx_);
     if (!yy_ || !yp_ || !id_ || !atol_) return fail("N_VNew_Serial failed");
     const std::vector<double>& scales = dae_.scales();
     for (int i = 0; i < n_; ++i) {
@@ -330,6 +475,22 @@ class Run {
       // A missing (zero or non-finite) scale must not give a zero or infinite error weight.
       const double sc = std::abs(scales[i]);
       N_VGetArrayPointer(atol_)[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
+    }
+    // The algebraic unknowns that are the states' rates (the DAE's y' = x[rate], so the
+    // algebraic columns of the state rows): IDA never tests y' of a state, and its copy in x
+    // is, near equilibrium, a small difference of large terms (the stabilizer diaphragm's
+    // acceleration on the start-up: about 0.05 m/s^2 from forces of 600 N), whose error
+    // estimate a test relative to its value holds to below Newton's accuracy. On the RE-400
+    // start-up at rtol 1e-4 that failed the error test at every step from 1.3 to 2.0 s, at
+    // order 1 (600 of 4200 steps). 'scale' tests them relative to their scale instead.
+    if (s_.rates_by_scale) {
+      const SparsityPattern& p = *cb_.pattern;
+      for (int k = 0; k < ns; ++k)
+        for (int q = p.row_ptr[k]; q < p.row_ptr[k + 1]; ++q)
+          if (const int j = p.col[q]; j >= ns) {
+            const double sc = std::abs(scales[j]);
+            N_VGetArrayPointer(atol_)[j] = (s_.atol + s_.rtol) * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
+          }
     }
 
     ida_ = IDACreate(ctx_);
@@ -357,8 +518,9 @@ class Run {
       if (A_) LS_ = SUNLinSol_Dense(yy_, A_, ctx_);
     } else {
       A_ = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_);
-      if (A_) LS_ = SUNLinSol_KLU(yy_, A_, ctx_);
-      cb_.klu = LS_;
+      // The library's SUNMatZero_Sparse is an unoptimised loop (see sundials_handles.hpp).
+      if (A_) A_.get()->ops->zero = sundials::serial_ops::zero_sparse;
+      if (A_) LS_ = new_klu_solver(ctx_, &work_);
     }
     if (!A_ || !LS_) return fail("creating the matrix or linear solver failed");
     if (!check("IDASetLinearSolver", IDASetLinearSolver(m, LS_, A_))) return false;
@@ -379,6 +541,7 @@ class Run {
     // tout1 only gives IDACalcIC the direction and a time scale; it must differ from t.
     double tout1 = std::min(output_time(k_), tstop_);
     if (!(tout1 > t + teps_)) tout1 = t + 1e-3 * (t_end_ - t0_);
+    ++work_.consistent_ic;
     int flag = IDACalcIC(ida_, IDA_YA_YDP_INIT, tout1);
     if (flag < 0) return fail_ida("IDACalcIC", flag, t);
     if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_, yy_, yp_))) return false;
@@ -392,6 +555,7 @@ class Run {
     if (!check("IDAReInit", IDAReInit(ida_, t, yy_, yp_))) return false;
     // IDAReInit zeroes IDA's counters, and the IDACalcIC that follows zeroes the linear solver's.
     std::fill(std::begin(seen_), std::end(seen_), 0L);
+    seen_nge_ = 0;
     ++rep_.reinitialisations;
     return start_segment(t);
   }
@@ -432,20 +596,23 @@ class Run {
   // Adds IDA's counters, less what was already added since the last (re-)initialisation.
   void harvest() {
     if (!ida_) return;
-    long nst = 0, nre = 0, nje = 0, nni = 0, netf = 0, ncfn = 0;
+    long nst = 0, nre = 0, nje = 0, nni = 0, netf = 0, ncfn = 0, nge = 0;
     IDAGetNumSteps(ida_, &nst);
     IDAGetNumResEvals(ida_, &nre);
     IDAGetNumJacEvals(ida_, &nje);
     IDAGetNumNonlinSolvIters(ida_, &nni);
     IDAGetNumErrTestFails(ida_, &netf);
     IDAGetNumNonlinSolvConvFails(ida_, &ncfn);
-    const long now[6] = {nst, nre, nje, nni, netf, ncfn};
-    int* dst[6] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.iterations,
-                   &rep_.error_test_failures, &rep_.nonlinear_convergence_failures};
-    for (int i = 0; i < 6; ++i) {
+    if (dae_.n_events() > 0) IDAGetNumGEvals(ida_, &nge);
+    const long now[kCounters] = {nst, nre, nje, nni, netf, ncfn};
+    int* dst[kCounters] = {&rep_.steps, &rep_.residual_evaluations, &rep_.jacobian_evaluations, &rep_.iterations,
+                           &rep_.error_test_failures, &rep_.nonlinear_convergence_failures};
+    for (int i = 0; i < kCounters; ++i) {
       *dst[i] += static_cast<int>(now[i] - seen_[i]);
       seen_[i] = now[i];
     }
+    work_.root_evaluations += nge - seen_nge_;
+    seen_nge_ = nge;
   }
 
   DaeSystem& dae_;
@@ -453,12 +620,15 @@ class Run {
   double t0_, t_end_, dt_;
   std::vector<double>& w_;
   SolveReport& rep_;
+  IdaWork& work_;
 
   int n_ = 0;
   double teps_ = 0, tstop_ = 0;
   long long n_out_ = 1, k_ = 1;
   std::vector<double> breakpoints_;
-  long seen_[6] = {0, 0, 0, 0, 0, 0};
+  static constexpr int kCounters = 6;
+  long seen_[kCounters] = {0, 0, 0, 0, 0, 0};
+  long seen_nge_ = 0;
 
   Callbacks cb_;
   sundials::Context ctx_;
@@ -471,14 +641,16 @@ class Run {
 }  // namespace
 
 SolveReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval, std::vector<double>& w,
-                        const OptionMap& options) {
+                        const OptionMap& options, IdaWork* work) {
   const auto start = std::chrono::steady_clock::now();
   const Settings s = read_settings(options);
   SolveReport rep;
+  IdaWork counted;
   {
-    Run run(dae, s, t0, t_end, output_interval, w, rep);
+    Run run(dae, s, t0, t_end, output_interval, w, rep, counted);
     run.execute();
   }
+  if (work) *work = counted;
   rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return rep;
 }

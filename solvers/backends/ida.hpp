@@ -13,6 +13,17 @@ namespace lpesim::solvers {
 // The documented options of the `ida` back end, with their defaults.
 std::vector<OptionDoc> ida_option_docs();
 
+// What integrate_ida counts beyond SolveReport: the work of its sparse linear algebra and of its
+// restarts (for the "backend" object of a run's summary).
+struct IdaWork {
+  long symbolic_analyses = 0;  // KLU analyses of the pattern (BTF + ordering): one per pattern
+  long factorizations = 0;     // numeric factorisations choosing their pivots (klu_factor)
+  long refactorizations = 0;   // numeric factorisations on the previous pivot order (klu_refactor)
+  long pivot_refreshes = 0;    // of those, rejected (a zero pivot, or rcond too small) and factored afresh
+  long consistent_ic = 0;      // IDACalcIC calls: at t0 and after every restart
+  long root_evaluations = 0;   // evaluations of the root functions (IDAGetNumGEvals)
+};
+
 // Integrates dae from t0 to t_end. On entry w holds the states y (first n_states entries, taken
 // as exact) and a guess of the algebraic x; IDACalcIC makes x and y' consistent at t0 and after
 // every event and breakpoint. On exit w is the solution at report.t_reached.
@@ -27,7 +38,8 @@ std::vector<OptionDoc> ida_option_docs();
 // failures (IDA errors, exceptions from the DaeSystem) never throw: converged = false with the
 // termination type and reason. The report's DAE fields count steps, failures, events and
 // re-initialisations, summed over every (re-)initialisation; t_reached is where it stopped.
+// work, if given, receives the counts above (the KLU ones stay 0 with linear_solver = dense).
 SolveReport integrate_ida(DaeSystem& dae, double t0, double t_end, double output_interval,
-                        std::vector<double>& w, const OptionMap& options);
+                        std::vector<double>& w, const OptionMap& options, IdaWork* work = nullptr);
 
 }  // namespace lpesim::solvers

@@ -8,7 +8,11 @@
 #include <sundials/sundials_context.h>
 #include <sundials/sundials_linearsolver.h>
 #include <sundials/sundials_matrix.h>
+#include <sunmatrix/sunmatrix_sparse.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <utility>
 
 namespace lpesim::solvers::sundials {
@@ -57,6 +61,217 @@ inline Context make_context() {
   SUNContext c = nullptr;
   if (SUNContext_Create(nullptr, &c) != 0) return Context();
   return Context(c);
+}
+
+// Debian 12 ships SUNDIALS 6.4 built without optimisation (-O0: every loop of its serial vector
+// keeps its index and sum on the stack), so on the engine's 203 unknowns IDA spent about 40 % of
+// its instructions in N_VLinearSum, N_VWrmsNorm, N_VLinearCombination, ... The operations below
+// are the serial vector's own, with the semantics of the SUNDIALS 6 documentation ("Description
+// of the NVECTOR operations"), compiled here with the project's flags. They are installed into
+// a serial vector's table of operations (a documented extension point: a vector type is its
+// table); clones copy the table (N_VCloneEmpty_Serial -> N_VCopyOps), so every vector the
+// integrator makes from the one it is given uses them. Aliasing (z the same as x or y) is
+// allowed by SUNDIALS and harmless here: every element is read before it is written.
+namespace serial_ops {
+
+inline realtype* d(N_Vector v) { return NV_DATA_S(v); }
+inline sunindextype len(N_Vector v) { return NV_LENGTH_S(v); }
+
+inline void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  const realtype *xd = d(x), *yd = d(y);
+  realtype* zd = d(z);
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+}
+inline void constant(realtype c, N_Vector z) { std::fill(d(z), d(z) + len(z), c); }
+inline void prod(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) d(z)[i] = d(x)[i] * d(y)[i];
+}
+inline void div(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) d(z)[i] = d(x)[i] / d(y)[i];
+}
+inline void scale(realtype c, N_Vector x, N_Vector z) {
+  const realtype* xd = d(x);
+  realtype* zd = d(z);
+  const sunindextype n = len(x);
+  if (c == 1.0) {
+    if (xd != zd) std::memmove(zd, xd, static_cast<size_t>(n) * sizeof(realtype));
+    return;
+  }
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+}
+inline void abs(N_Vector x, N_Vector z) {
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) d(z)[i] = std::abs(d(x)[i]);
+}
+inline void inv(N_Vector x, N_Vector z) {
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) d(z)[i] = 1.0 / d(x)[i];
+}
+inline void add_const(N_Vector x, realtype b, N_Vector z) {
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) d(z)[i] = d(x)[i] + b;
+}
+inline realtype dot(N_Vector x, N_Vector y) {
+  realtype s = 0;
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) s += d(x)[i] * d(y)[i];
+  return s;
+}
+inline realtype max_norm(N_Vector x) {
+  realtype m = 0;
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) m = std::max(m, std::abs(d(x)[i]));
+  return m;
+}
+inline realtype wsqr_sum(N_Vector x, N_Vector w) {
+  realtype s = 0;
+  const realtype *xd = d(x), *wd = d(w);
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) {
+    const realtype p = xd[i] * wd[i];
+    s += p * p;
+  }
+  return s;
+}
+inline realtype wsqr_sum_mask(N_Vector x, N_Vector w, N_Vector id) {
+  realtype s = 0;
+  const realtype *xd = d(x), *wd = d(w), *md = d(id);
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i)
+    if (md[i] > 0.0) {
+      const realtype p = xd[i] * wd[i];
+      s += p * p;
+    }
+  return s;
+}
+inline realtype wrms_norm(N_Vector x, N_Vector w) {
+  return std::sqrt(wsqr_sum(x, w) / static_cast<realtype>(len(x)));
+}
+inline realtype wrms_norm_mask(N_Vector x, N_Vector w, N_Vector id) {
+  return std::sqrt(wsqr_sum_mask(x, w, id) / static_cast<realtype>(len(x)));
+}
+inline realtype wl2_norm(N_Vector x, N_Vector w) { return std::sqrt(wsqr_sum(x, w)); }
+inline realtype min(N_Vector x) {
+  const sunindextype n = len(x);
+  realtype m = n > 0 ? d(x)[0] : 0.0;
+  for (sunindextype i = 1; i < n; ++i) m = std::min(m, d(x)[i]);
+  return m;
+}
+inline realtype l1_norm(N_Vector x) {
+  realtype s = 0;
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) s += std::abs(d(x)[i]);
+  return s;
+}
+// z = sum_i c[i] X[i]; z may be X[0] (IDA's predictor and interpolation do that), not a later
+// X[i] (as in SUNDIALS' own). One pass per vector, its data pointer held in a local.
+inline int linear_combination(int nv, realtype* c, N_Vector* X, N_Vector z) {
+  if (nv < 1) return -1;
+  const sunindextype n = len(z);
+  realtype* zd = d(z);
+  const realtype* x0 = d(X[0]);
+  const realtype c0 = c[0];
+  if (x0 != zd || c0 != 1.0)
+    for (sunindextype j = 0; j < n; ++j) zd[j] = c0 * x0[j];
+  for (int i = 1; i < nv; ++i) {
+    const realtype* xi = d(X[i]);
+    const realtype ci = c[i];
+    for (sunindextype j = 0; j < n; ++j) zd[j] += ci * xi[j];
+  }
+  return 0;
+}
+// Z[i] = a[i] x + Y[i].
+inline int scale_add_multi(int nv, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+  if (nv < 1) return -1;
+  const sunindextype n = len(x);
+  for (int i = 0; i < nv; ++i)
+    for (sunindextype j = 0; j < n; ++j) d(Z[i])[j] = a[i] * d(x)[j] + d(Y[i])[j];
+  return 0;
+}
+inline int dot_prod_multi(int nv, N_Vector x, N_Vector* Y, realtype* out) {
+  if (nv < 1) return -1;
+  for (int i = 0; i < nv; ++i) out[i] = dot(x, Y[i]);
+  return 0;
+}
+inline int linear_sum_vector_array(int nv, realtype a, N_Vector* X, realtype b, N_Vector* Y, N_Vector* Z) {
+  if (nv < 1) return -1;
+  for (int i = 0; i < nv; ++i) linear_sum(a, X[i], b, Y[i], Z[i]);
+  return 0;
+}
+inline int scale_vector_array(int nv, realtype* c, N_Vector* X, N_Vector* Z) {
+  if (nv < 1) return -1;
+  for (int i = 0; i < nv; ++i) scale(c[i], X[i], Z[i]);
+  return 0;
+}
+inline int const_vector_array(int nv, realtype c, N_Vector* Z) {
+  if (nv < 1) return -1;
+  for (int i = 0; i < nv; ++i) constant(c, Z[i]);
+  return 0;
+}
+inline int wrms_norm_vector_array(int nv, N_Vector* X, N_Vector* W, realtype* out) {
+  if (nv < 1) return -1;
+  for (int i = 0; i < nv; ++i) out[i] = wrms_norm(X[i], W[i]);
+  return 0;
+}
+inline int wrms_norm_mask_vector_array(int nv, N_Vector* X, N_Vector* W, N_Vector id, realtype* out) {
+  if (nv < 1) return -1;
+  for (int i = 0; i < nv; ++i) out[i] = wrms_norm_mask(X[i], W[i], id);
+  return 0;
+}
+
+// Installs the operations above into v's table (which v's clones copy). The rest of the table
+// (clone, destroy, constraint masks, ...) stays SUNDIALS' own.
+inline void install(N_Vector v) {
+  N_Vector_Ops o = v->ops;
+  o->nvlinearsum = linear_sum;
+  o->nvconst = constant;
+  o->nvprod = prod;
+  o->nvdiv = div;
+  o->nvscale = scale;
+  o->nvabs = abs;
+  o->nvinv = inv;
+  o->nvaddconst = add_const;
+  o->nvdotprod = dot;
+  o->nvmaxnorm = max_norm;
+  o->nvwrmsnorm = wrms_norm;
+  o->nvwrmsnormmask = wrms_norm_mask;
+  o->nvmin = min;
+  o->nvwl2norm = wl2_norm;
+  o->nvl1norm = l1_norm;
+  o->nvlinearcombination = linear_combination;
+  o->nvscaleaddmulti = scale_add_multi;
+  o->nvdotprodmulti = dot_prod_multi;
+  o->nvlinearsumvectorarray = linear_sum_vector_array;
+  o->nvscalevectorarray = scale_vector_array;
+  o->nvconstvectorarray = const_vector_array;
+  o->nvwrmsnormvectorarray = wrms_norm_vector_array;
+  o->nvwrmsnormmaskvectorarray = wrms_norm_mask_vector_array;
+  o->nvdotprodlocal = dot;
+  o->nvmaxnormlocal = max_norm;
+  o->nvminlocal = min;
+  o->nvl1normlocal = l1_norm;
+  o->nvwsqrsumlocal = wsqr_sum;
+  o->nvwsqrsummasklocal = wsqr_sum_mask;
+}
+
+// SUNMatZero of a sparse matrix (IDA calls it before every Jacobian): values and structure.
+inline int zero_sparse(SUNMatrix A) {
+  std::memset(SM_DATA_S(A), 0, static_cast<size_t>(SM_NNZ_S(A)) * sizeof(realtype));
+  std::memset(SM_INDEXVALS_S(A), 0, static_cast<size_t>(SM_NNZ_S(A)) * sizeof(sunindextype));
+  std::memset(SM_INDEXPTRS_S(A), 0, static_cast<size_t>(SM_NP_S(A) + 1) * sizeof(sunindextype));
+  return 0;
+}
+
+}  // namespace serial_ops
+
+// A serial vector of length n whose arithmetic is compiled here (serial_ops), or a null handle.
+inline Vector new_serial_vector(sunindextype n, SUNContext ctx) {
+  N_Vector v = N_VNew_Serial(n, ctx);
+  if (v) serial_ops::install(v);
+  return Vector(v);
 }
 
 }  // namespace lpesim::solvers::sundials
