@@ -13,6 +13,7 @@ add_executable(lpesim_tests
   diagnose_test.cpp
   global_startup_test.cpp
   hybrid_test.cpp
+  ida_engine_test.cpp
   input_test.cpp
   jacobian_test.cpp
   jacobian_width_test.cpp
@@ -45,6 +46,7 @@ add_executable(lpesim_solver_tests
   solvers/ceres_test.cpp
   solvers/embedded_rk_test.cpp
   solvers/homotopy_test.cpp
+  solvers/ida_klu_test.cpp
   solvers/ida_test.cpp
   solvers/kinsol_test.cpp
   solvers/linearize_test.cpp

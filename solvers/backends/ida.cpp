@@ -45,10 +45,9 @@ std::vector<OptionDoc> ida_option_docs() {
       real_option("min_step", "0", nonnegative(),
                   "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"),
       bool_option("suppress_alg", "false", "exclude algebraic components from the local error test"),
-      choice_option("rate_tolerance", "scale", {"scale", "value"},
-                    "error weight of the algebraic unknowns that are the states' rates (y' = x[rate]): 'scale', "
-                    "absolute tolerance (atol + rtol) times their scale; 'value', like every other component "
-                    "(rtol |x| + atol scale)"),
+      real_option("rate_floor", "0.01", nonnegative(),
+                  "the algebraic unknowns that are the states' rates (y' = x[rate]) are tested relative to "
+                  "max(|x|, rate_floor * scale), not to |x| alone; 0: like every other component"),
       integer_option("max_events", "10000", at_least(0),
                      "give up after this many root events (guards against chattering modes)"),
       choice_option("reinit_guess", "nested", {"nested", "previous"},
@@ -67,7 +66,7 @@ struct Settings {
   long max_steps;
   double initial_step, max_step, min_step;
   bool suppress_alg;
-  bool rates_by_scale;
+  double rate_floor;
   int max_events;
 };
 
@@ -84,7 +83,7 @@ Settings read_settings(const OptionMap& m) {
   s.max_step = o.real("max_step");
   s.min_step = o.real("min_step");
   s.suppress_alg = o.flag("suppress_alg");
-  s.rates_by_scale = o.text("rate_tolerance") == "scale";
+  s.rate_floor = o.real("rate_floor");
   s.max_events = o.integer("max_events");
   return s;
 }
@@ -477,19 +476,21 @@ class Run {
       N_VGetArrayPointer(atol_)[i] = s_.atol * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
     }
     // The algebraic unknowns that are the states' rates (the DAE's y' = x[rate], so the
-    // algebraic columns of the state rows): IDA never tests y' of a state, and its copy in x
-    // is, near equilibrium, a small difference of large terms (the stabilizer diaphragm's
-    // acceleration on the start-up: about 0.05 m/s^2 from forces of 600 N), whose error
-    // estimate a test relative to its value holds to below Newton's accuracy. On the RE-400
-    // start-up at rtol 1e-4 that failed the error test at every step from 1.3 to 2.0 s, at
-    // order 1 (600 of 4200 steps). 'scale' tests them relative to their scale instead.
-    if (s_.rates_by_scale) {
+    // algebraic columns of the state rows): near equilibrium a rate is a small difference of
+    // large terms (the stabilizer diaphragm's acceleration on the start-up: about 0.05 m/s^2
+    // from forces of 600 N, its scale 250 m/s^2), and a test relative to its value alone holds
+    // its error estimate to below what Newton's tolerance leaves in those terms: on the RE-400
+    // start-up at rtol 1e-4 the error test then failed at every step from 1.3 to 2.0 s, at
+    // order 1 (about 600 of 4200 steps). A floor of rate_floor times its scale under |x| in the
+    // test (IDA never tests y' of a state itself) ends that; the states are tested as before.
+    if (s_.rate_floor > 0) {
       const SparsityPattern& p = *cb_.pattern;
       for (int k = 0; k < ns; ++k)
         for (int q = p.row_ptr[k]; q < p.row_ptr[k + 1]; ++q)
           if (const int j = p.col[q]; j >= ns) {
             const double sc = std::abs(scales[j]);
-            N_VGetArrayPointer(atol_)[j] = (s_.atol + s_.rtol) * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
+            N_VGetArrayPointer(atol_)[j] =
+                (s_.atol + s_.rate_floor * s_.rtol) * (sc > 0 && std::isfinite(sc) ? sc : 1.0);
           }
     }
 

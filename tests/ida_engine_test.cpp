@@ -1,0 +1,107 @@
+// IDA on the RE-400 start-up at the tolerance of the speed target (rtol 1e-4): the work it does
+// (one KLU analysis, one restart per event and breakpoint, no error test failing at every step)
+// and the trajectory it gives, against IDA at rtol 1e-10 and against nested Euler.
+// Named Startup* so that the sanitizer build skips it (seconds of integration).
+#include <gtest/gtest.h>
+
+#include <string>
+#include <variant>
+
+#include "engine_fixture.hpp"
+#include "experiments/engine_dae.hpp"
+#include "experiments/euler_run.hpp"
+#include "experiments/ida_run.hpp"
+#include "experiments/study_metrics.hpp"
+
+using namespace lpesim;
+using lpesim::testing::reference_model;
+
+namespace {
+
+struct IdaRun {
+  experiments::RunSummary summary;
+  experiments::History history;
+};
+
+IdaRun run_ida(const std::string& rtol, const std::string& atol = "") {
+  experiments::RunConfig cfg;
+  cfg.solver = "ida";
+  cfg.options.set("rtol", rtol);
+  if (!atol.empty()) cfg.options.set("atol", atol);
+  IdaRun r;
+  r.summary = experiments::run_ida(reference_model(), cfg, r.history);
+  return r;
+}
+
+long backend_count(const experiments::RunSummary& s, const std::string& key) {
+  for (const auto& d : s.backend)
+    if (d.key == key) return std::get<long>(d.value);
+  ADD_FAILURE() << "no backend entry " << key;
+  return -1;
+}
+
+experiments::Accuracy against(const experiments::History& run, const experiments::History& ref) {
+  return experiments::compare_runs(run, ref, 7.0e6, 1500.0, 101325.0, 0.01, "p_cc_Pa", "omega_rad_s",
+                                   {"p_cc_Pa", "p_gg_Pa"});
+}
+
+const IdaRun& at_1e4() {
+  static const IdaRun r = run_ida("1e-4");
+  return r;
+}
+
+}  // namespace
+
+TEST(StartupIda, WorkIsOneAnalysisAndOneRestartPerEventOrBreakpoint) {
+  const experiments::RunSummary& s = at_1e4().summary;
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  // The breakpoints the run stops at (valve-schedule and starter corners inside (0, 5 s)).
+  experiments::History scratch;
+  const experiments::EngineDae dae(reference_model(), scratch, 5.0, true);
+  long breakpoints = 0;
+  for (double b : dae.breakpoints()) breakpoints += b > 0.0 && b < 5.0;
+  ASSERT_GT(breakpoints, 0);
+  const long events = backend_count(s, "events"), reinits = backend_count(s, "reinitialisations");
+  EXPECT_GT(events, 0);
+  EXPECT_EQ(reinits, events + breakpoints);
+  EXPECT_EQ(backend_count(s, "consistent_ic"), reinits + 1);
+  // KLU: the pattern (the union over the modes) is analysed once; every Jacobian is factored
+  // once, mostly on the previous pivots.
+  EXPECT_EQ(backend_count(s, "klu_symbolic_analyses"), 1);
+  const long f = backend_count(s, "klu_factorizations"), rf = backend_count(s, "klu_refactorizations"),
+             fresh = backend_count(s, "klu_pivot_refreshes");
+  EXPECT_EQ(f + rf - fresh, s.jacobian_evaluations);
+  EXPECT_GE(f, reinits + 1);
+  EXPECT_GT(rf, 10 * f);
+  // With the rates tested relative to their value alone (rate_floor = 0), the error test failed
+  // at every step from 1.3 to 2.0 s (about 800 failures in 4200 steps); with the floor, about 1
+  // in 14.
+  EXPECT_LT(backend_count(s, "error_test_failures"), s.steps / 8);
+}
+
+TEST(StartupIda, TrajectoryWithinToleranceOfTheTightReferenceAndOfNested) {
+  const IdaRun& run = at_1e4();
+  ASSERT_FALSE(run.summary.failed) << run.summary.failure_reason;
+  const IdaRun ref = run_ida("1e-10", "1e-12");
+  ASSERT_FALSE(ref.summary.failed) << ref.summary.failure_reason;
+  const experiments::Accuracy a = against(run.history, ref.history);
+  EXPECT_LE(a.pcc_max_outside, 1e-4);
+  EXPECT_LE(a.omega_max_outside, 1e-4);
+  EXPECT_LE(a.pcc_rms, 3e-4);
+  EXPECT_EQ(a.events_missing, 0);
+  EXPECT_LE(a.event_dt_max_s, 1e-3);  // the output grid
+  // The same hybrid events as the tight reference: no chattering root, none missed.
+  EXPECT_EQ(backend_count(run.summary, "events"), backend_count(ref.summary, "events"));
+
+  experiments::RunConfig cfg;
+  cfg.solver = "nested";
+  cfg.dt_s = 1e-4;
+  experiments::History nested;
+  const experiments::RunSummary ns = experiments::run_euler(reference_model(), cfg, nested);
+  ASSERT_FALSE(ns.failed) << ns.failure_reason;
+  const experiments::Accuracy b = against(run.history, nested);
+  // Nested Euler at dt 1e-4 is itself 1.5e-4 (p_cc) from the reference outside the ignitions.
+  EXPECT_LE(b.pcc_max_outside, 3e-4);
+  EXPECT_LE(b.omega_max_outside, 3e-4);
+  EXPECT_EQ(b.events_missing, 0);
+}
