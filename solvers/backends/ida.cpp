@@ -99,7 +99,7 @@ BackendInfo ida_backend_info() {
 namespace {
 
 // A SUNLinearSolver on KLU (SUNDIALS' generic linear solver interface: a table of operations
-// and a content) that does the symbolic analysis (BTF, then the COLAMD fill-reducing ordering)
+// and a content) that does the symbolic analysis (BTF, then the AMD fill-reducing ordering)
 // once per sparsity pattern, not once per Jacobian or per re-initialisation.
 //
 // Why not SUNLinSol_KLU: it analyses the pattern again at every SUNLinSolInitialize, that is at
@@ -108,7 +108,8 @@ namespace {
 // every Jacobian, and the analyses were a quarter of a start-up's instructions. Its refactor
 // path also fails for good on the first exactly zero pivot (klu_refactor halts on it, and the
 // step-size retries refactor with the same pivot order), which an old pivot order can meet
-// across the model's mode changes and kinks (it did, at the starter's burn-out).
+// across the model's mode changes and kinks (this adapter's earlier comment records one at the
+// starter's burn-out).
 //
 // Here the numeric factorisation is klu_refactor on the previous pivot order (no partial
 // pivoting search, no allocation) while it stays sound, and klu_factor (pivots chosen anew on
@@ -223,7 +224,10 @@ SUNLinearSolver new_klu_solver(SUNContext ctx, IdaWork* counts) {
     SUNLinSolFreeEmpty(S);
     return nullptr;
   }
-  k->common.ordering = 1;  // COLAMD, SUNLinSol_KLU's default (SUNKLU_ORDERING_DEFAULT)
+  // AMD (KLU's own default; SUNLinSol_KLU chooses COLAMD): on the engine's DAE (n 203, 543
+  // nonzeros, 61 diagonal blocks) L + U has 1043 nonzeros against COLAMD's 1236, and the
+  // start-up at rtol 1e-4 takes 4 % fewer instructions for the same steps.
+  k->common.ordering = 0;
   S->content = k;
   S->ops->gettype = klu_type;
   S->ops->getid = klu_id;
