@@ -13,6 +13,7 @@ add_executable(lpesim_tests
   diagnose_test.cpp
   global_startup_test.cpp
   hybrid_test.cpp
+  ida_engine_test.cpp
   input_test.cpp
   jacobian_test.cpp
   jacobian_width_test.cpp
@@ -51,6 +52,7 @@ add_executable(lpesim_solver_tests
   solvers/embedded_rk_test.cpp
   solvers/rosenbrock_test.cpp
   solvers/homotopy_test.cpp
+  solvers/ida_klu_test.cpp
   solvers/ida_test.cpp
   solvers/kinsol_test.cpp
   solvers/linearize_test.cpp
