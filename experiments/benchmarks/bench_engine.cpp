@@ -10,6 +10,7 @@
 #include "experiments/adaptive_run.hpp"
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
+#include "experiments/ida_run.hpp"
 #include "model/engine_loader.hpp"
 #include "solvers/nested/nested_solver.hpp"
 
@@ -141,6 +142,26 @@ void BM_StartupAdaptive(benchmark::State& st, const char* pair, double rtol) {
 }
 BENCHMARK_CAPTURE(BM_StartupAdaptive, ros23_rtol3e-3, "ros23", 3e-3)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK_CAPTURE(BM_StartupAdaptive, bs32_rtol3e-4, "bs32", 3e-4)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+
+// And by SUNDIALS IDA on the whole DAE at rtol 1e-4 (issue 12's target: at most half of
+// BM_StartupNested in the same run, with today's accuracy).
+// Its step sequence depends on the output interval (each output time is a stop), so both:
+// history.csv's default 1 ms and the 0.1 s of the callgrind command.
+void BM_StartupIda(benchmark::State& st, double output_interval_s) {
+  experiments::RunConfig cfg;
+  cfg.solver = "ida";
+  cfg.t_end_s = 5.0;
+  cfg.output_interval_s = output_interval_s;
+  cfg.options.set("rtol", "1e-4");
+  for (auto _ : st) {
+    experiments::History h;
+    auto s = experiments::run_ida(engine(), cfg, h);
+    if (s.failed) st.SkipWithError(s.failure_reason.c_str());
+    benchmark::DoNotOptimize(h.data.data());
+  }
+}
+BENCHMARK_CAPTURE(BM_StartupIda, output_1ms, 1e-3)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_StartupIda, output_100ms, 0.1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 }  // namespace
 
