@@ -115,7 +115,7 @@ void EngineStepSystem::set_step(const double* y, double t, const model::Mode* mo
 }
 
 template <int N>
-void EngineStepSystem::jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
+[[gnu::flatten]] void EngineStepSystem::jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
   const auto& eqs = m_.equations();
   for (int i : eqs_w) {
     const auto& q = eqs[i];

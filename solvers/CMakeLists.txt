@@ -26,10 +26,12 @@ add_library(lpesim::solvers ALIAS lpesim_solvers)
 set_target_properties(lpesim_solvers PROPERTIES EXPORT_NAME solvers)
 lpesim_layer_include_tree(lpesim_solvers PUBLIC solvers)
 # PUBLIC: solvers/backends/sparse_lu.hpp includes Eigen. Every other library is used in .cpp
-# files only (no header of solvers/ includes ceres, nlopt, cminpack, SUNDIALS or btf.h).
+# files only (no header of solvers/ includes ceres, nlopt, cminpack, SUNDIALS, btf.h or klu.h).
+# KLU (sparse_lu.cpp) through SUNDIALS' own imported target SUNDIALS::KLU (the libklu, libamd,
+# libcolamd, libbtf and libsuitesparseconfig SUNDIALS was built with; Debian's libsuitesparse-dev).
 target_link_libraries(lpesim_solvers
   PUBLIC Eigen3::Eigen
   PRIVATE Ceres::ceres NLopt::nlopt PkgConfig::CMINPACK SuiteSparse::BTF
           SUNDIALS::kinsol_shared SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
           SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
-          SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared)
+          SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared SUNDIALS::KLU)

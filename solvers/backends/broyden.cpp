@@ -27,6 +27,7 @@ namespace {
 using namespace nwt;
 
 struct BroydenConfig {
+  SparseJacobianLU::Method lu = SparseJacobianLU::Method::Klu;
   double tolerance = 1e-8;
   int max_iterations = 50;
   LineSearchOptions ls;
@@ -37,7 +38,7 @@ struct BroydenConfig {
 
 class BroydenSolver final : public AlgebraicSolver {
  public:
-  explicit BroydenSolver(BroydenConfig c) : c_(c) {}
+  explicit BroydenSolver(BroydenConfig c) : c_(c), lu_(c.lu) {}
   std::string name() const override { return "broyden"; }
 
   SolveReport solve(AlgebraicSystem& system, double* x) override {
@@ -234,6 +235,7 @@ class BroydenSolver final : public AlgebraicSolver {
 
 std::vector<OptionDoc> broyden_docs() {
   std::vector<OptionDoc> d = newton_docs();
+  d.push_back(sparse_lu_option_doc());
   d.push_back(bool_option("jacobian_on_failure", "true",
                            "when the damping fails (or the step is not finite) with an updated matrix, recompute the "
                            "exact Jacobian at the current point and retry"));
@@ -262,6 +264,7 @@ BackendInfo broyden_backend() {
     c.tolerance = o.real("tolerance");
     c.max_iterations = o.integer("max_iterations");
     c.ls = read_line_search(o);
+    c.lu = sparse_lu_method(o);
     c.jacobian_on_failure = o.flag("jacobian_on_failure");
     c.reuse_jacobian_across_solves = o.flag("reuse_jacobian_across_solves");
     c.max_updates = o.integer("max_updates");

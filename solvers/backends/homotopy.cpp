@@ -77,6 +77,7 @@ double norm2(const std::vector<double>& v) {
 enum class Predictor { Tangent, Secant };
 
 struct HomotopyConfig {
+  SparseJacobianLU::Method lu = SparseJacobianLU::Method::Klu;
   double tolerance = 1e-8;
   double initial_step = 1.0;
   double min_step = 1e-6;
@@ -89,7 +90,7 @@ struct HomotopyConfig {
 
 class HomotopySolver final : public AlgebraicSolver {
  public:
-  explicit HomotopySolver(HomotopyConfig c) : c_(c) {}
+  explicit HomotopySolver(HomotopyConfig c) : c_(c), lu_(c.lu) {}
   std::string name() const override { return "homotopy"; }
 
   SolveReport solve(AlgebraicSystem& system, double* x) override {
@@ -289,6 +290,7 @@ std::vector<OptionDoc> homotopy_docs() {
       choice_option("predictor", "tangent", {"tangent", "secant"},
                     "tangent: J t = -r(z0) with the latest factorisation (one solve per accepted step); secant: "
                     "through the last two path points (the first step uses the tangent)"),
+      sparse_lu_option_doc(),
   };
 }
 
@@ -300,7 +302,7 @@ std::vector<BackendInfo> homotopy_backends() {
   b.kind = BackendKind::Algebraic;
   b.summary =
       "Newton (global) homotopy r(z) - (1 - lambda) r(z0) traced from lambda = 0 to 1, tangent or secant "
-      "predictor, Newton corrector, adaptive lambda steps (first step the whole way), Eigen SparseLU";
+      "predictor, Newton corrector, adaptive lambda steps (first step the whole way), sparse LU (KLU or Eigen SparseLU)";
   b.options = homotopy_docs();
   b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
     const OptionValues o("homotopy", docs, m);
@@ -314,6 +316,7 @@ std::vector<BackendInfo> homotopy_backends() {
     c.corrector_tolerance = o.real("corrector_tolerance");
     c.contraction = o.real("contraction");
     c.predictor = o.text("predictor") == "secant" ? Predictor::Secant : Predictor::Tangent;
+    c.lu = sparse_lu_method(o);
     return std::make_unique<HomotopySolver>(c);
   };
   return {std::move(b)};

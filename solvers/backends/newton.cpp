@@ -1,5 +1,5 @@
 // The `newton` back end: Newton's method with an exact Jacobian every iteration, factorised by
-// Eigen::SparseLU (SparseJacobianLU, sparse_lu.hpp), damped by the line search of
+// KLU or Eigen::SparseLU (SparseJacobianLU, sparse_lu.hpp), damped by the line search of
 // line_search.hpp. Its registry entry lists broyden (broyden.cpp) after it.
 #include <algorithm>
 #include <chrono>
@@ -24,6 +24,7 @@ namespace {
 using namespace nwt;
 
 struct NewtonConfig {
+  SparseJacobianLU::Method lu = SparseJacobianLU::Method::Klu;
   double tolerance = 1e-8;
   int max_iterations = 50;
   LineSearchOptions ls;
@@ -31,7 +32,7 @@ struct NewtonConfig {
 
 class NewtonSolver final : public AlgebraicSolver {
  public:
-  explicit NewtonSolver(NewtonConfig c) : c_(c) {}
+  explicit NewtonSolver(NewtonConfig c) : c_(c), lu_(c.lu) {}
   std::string name() const override { return "newton"; }
 
   SolveReport solve(AlgebraicSystem& system, double* x) override {
@@ -140,15 +141,17 @@ std::vector<BackendInfo> newton_backends() {
     b.name = "newton";
     b.kind = BackendKind::Algebraic;
     b.summary =
-        "Newton, exact Jacobian every iteration, Eigen SparseLU, damped by Deuflhard's natural monotonicity test "
+        "Newton, exact Jacobian every iteration, sparse LU (KLU refactorisations, or Eigen SparseLU), damped by Deuflhard's natural monotonicity test "
         "(or Armijo or nonmonotone GLL backtracking, or full steps)";
     b.options = newton_docs();
+    b.options.push_back(sparse_lu_option_doc());
     b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
       const OptionValues o("newton", docs, m);
       NewtonConfig c;
       c.tolerance = o.real("tolerance");
       c.max_iterations = o.integer("max_iterations");
       c.ls = read_line_search(o);
+      c.lu = sparse_lu_method(o);
       return std::make_unique<NewtonSolver>(c);
     };
     v.push_back(std::move(b));

@@ -69,6 +69,7 @@ double norm2(const std::vector<double>& v) {
 }
 
 struct PtcConfig {
+  SparseJacobianLU::Method lu = SparseJacobianLU::Method::Klu;
   double tolerance = 1e-8;
   int max_iterations = 100;
   bool auto_dtau0 = true;
@@ -79,7 +80,7 @@ struct PtcConfig {
 
 class PtcSolver final : public AlgebraicSolver {
  public:
-  explicit PtcSolver(PtcConfig c) : c_(c) {}
+  explicit PtcSolver(PtcConfig c) : c_(c), lu_(c.lu) {}
   std::string name() const override { return "ptc"; }
 
   SolveReport solve(AlgebraicSystem& system, double* x) override {
@@ -204,6 +205,7 @@ std::vector<OptionDoc> ptc_docs() {
       real_option("dtau_increment", "1", at_least(1.0),
                   "factor >= 1 on the SER update dtau_{k+1} = dtau_k * increment * |r_k|/|r_{k+1}| (1 = "
                   "Kelley-Keyes; PETSc's TSPSEUDO default is 1.1)"),
+      sparse_lu_option_doc(),
   };
 }
 
@@ -215,7 +217,7 @@ std::vector<BackendInfo> ptc_backends() {
   b.kind = BackendKind::Algebraic;
   b.summary =
       "pseudo-transient continuation (Kelley-Keyes), (I/dtau + J) d = -r in scaled unknowns, SER time steps, "
-      "Eigen SparseLU; becomes Newton as dtau grows";
+      "sparse LU (KLU or Eigen SparseLU); becomes Newton as dtau grows";
   b.options = ptc_docs();
   b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
     const OptionValues o("ptc", docs, m);
@@ -226,6 +228,7 @@ std::vector<BackendInfo> ptc_backends() {
     if (!c.auto_dtau0) c.dtau0 = o.real("dtau0");
     c.dtau_max = o.real("dtau_max");
     c.increment = o.real("dtau_increment");
+    c.lu = sparse_lu_method(o);
     if (!c.auto_dtau0 && c.dtau0 > c.dtau_max) throw o.error("dtau0", "must not exceed dtau_max (" + o.text("dtau_max") + ")");
     return std::make_unique<PtcSolver>(c);
   };

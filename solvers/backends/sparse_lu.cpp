@@ -1,6 +1,10 @@
 #include "solvers/backends/sparse_lu.hpp"
 
+#include <klu.h>
+
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 
 namespace lpesim::solvers {
 
@@ -12,7 +16,55 @@ int value_index(const Eigen::SparseMatrix<double>& A, int row, int c) {
   const int* e = rows + A.outerIndexPtr()[c + 1];
   return static_cast<int>(std::lower_bound(b, e, row) - rows);
 }
+
+std::string klu_status_words(int status) {
+  switch (status) {
+    case KLU_OK: return "ok";
+    case KLU_SINGULAR: return "singular";
+    case KLU_OUT_OF_MEMORY: return "out of memory";
+    case KLU_INVALID: return "invalid matrix";
+    case KLU_TOO_LARGE: return "integer overflow";
+    default: return "status " + std::to_string(status);
+  }
+}
 }  // namespace
+
+// KLU's handles, each freed by its own klu_free_* (with the Common it was made with, which is
+// why Klu lives behind a pointer: the deleters hold &common).
+struct SparseJacobianLU::Klu {
+  struct FreeSymbolic {
+    klu_common* c;
+    void operator()(klu_symbolic* s) const { klu_free_symbolic(&s, c); }
+  };
+  struct FreeNumeric {
+    klu_common* c;
+    void operator()(klu_numeric* s) const { klu_free_numeric(&s, c); }
+  };
+  klu_common common;
+  std::unique_ptr<klu_symbolic, FreeSymbolic> symbolic{nullptr, FreeSymbolic{&common}};
+  std::unique_ptr<klu_numeric, FreeNumeric> numeric{nullptr, FreeNumeric{&common}};
+  std::string analyze_error;           // non-empty: klu_analyze failed on this pattern
+  std::vector<unsigned char> live;     // entry k nonzero at the last fresh factorisation; empty: none usable
+  double fresh_growth = 0;             // klu_rgrowth of the last fresh factorisation
+  std::vector<double> rhs;
+  Klu() { klu_defaults(&common); }
+  Klu(const Klu&) = delete;
+  Klu& operator=(const Klu&) = delete;
+};
+
+SparseJacobianLU::SparseJacobianLU(Method m) : method_(m) {}
+SparseJacobianLU::~SparseJacobianLU() = default;
+SparseJacobianLU::SparseJacobianLU(SparseJacobianLU&&) noexcept = default;
+SparseJacobianLU& SparseJacobianLU::operator=(SparseJacobianLU&&) noexcept = default;
+
+void SparseJacobianLU::set_method(Method m) {
+  if (m == method_) return;
+  method_ = m;
+  analyzed_ = false;
+  n_ = 0;
+  klu_.reset();
+  eigen_.reset();
+}
 
 void SparseJacobianLU::build(const SparsityPattern& p, bool with_diagonal) {
   const int n = p.rows;
@@ -33,10 +85,20 @@ void SparseJacobianLU::build(const SparsityPattern& p, bool with_diagonal) {
     diag_pos_.resize(n);
     for (int i = 0; i < n; ++i) diag_pos_[i] = value_index(A_, i, i);
   }
-  lu_.analyzePattern(A_);  // sets no status (info() is only meaningful after factorize)
-  analyzed_ = true;
+  n_ = n;
   b_.resize(n);
   x_.resize(n);
+  ++counts_.analyses;
+  if (method_ == Method::Klu) {
+    klu_ = std::make_unique<Klu>();
+    klu_->symbolic.reset(klu_analyze(n, A_.outerIndexPtr(), A_.innerIndexPtr(), &klu_->common));
+    if (!klu_->symbolic) klu_->analyze_error = "klu_analyze: " + klu_status_words(klu_->common.status);
+    klu_->rhs.resize(n);
+  } else {
+    eigen_ = std::make_unique<Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>>();
+    eigen_->analyzePattern(A_);  // sets no status (info() is only meaningful after factorize)
+  }
+  analyzed_ = true;
 }
 
 bool SparseJacobianLU::factorize(const double* csr_values, double shift, std::string& why) {
@@ -49,23 +111,97 @@ bool SparseJacobianLU::factorize(const double* csr_values, double shift, std::st
     return false;
   }
   double* v = A_.valuePtr();
-  std::fill(v, v + A_.nonZeros(), 0.0);
+  const int nz = static_cast<int>(A_.nonZeros());
+  std::fill(v, v + nz, 0.0);
   for (size_t k = 0; k < pos_.size(); ++k) v[pos_[k]] += csr_values[k];
   if (shift != 0.0)
     for (int p : diag_pos_) v[p] += shift;
-  lu_.factorize(A_);
-  if (lu_.info() != Eigen::Success) {
-    why = "Eigen::SparseLU: " + lu_.lastErrorMessage();
+  for (int k = 0; k < nz; ++k)
+    if (!std::isfinite(v[k])) {
+      why = "matrix entry " + std::to_string(k) + " not finite";
+      if (klu_) klu_->live.clear(), klu_->numeric.reset();  // the factors of before are not this matrix's
+      return false;
+    }
+  return method_ == Method::Klu ? factorize_klu(why) : factorize_eigen(why);
+}
+
+bool SparseJacobianLU::factorize_eigen(std::string& why) {
+  ++counts_.fresh;
+  eigen_->factorize(A_);
+  if (eigen_->info() != Eigen::Success) {
+    why = "Eigen::SparseLU: " + eigen_->lastErrorMessage();
     return false;
   }
   return true;
 }
 
+bool SparseJacobianLU::factorize_klu(std::string& why) {
+  Klu& k = *klu_;
+  if (!k.symbolic) {
+    why = k.analyze_error;
+    return false;
+  }
+  int* Ap = A_.outerIndexPtr();
+  int* Ai = A_.innerIndexPtr();
+  double* Ax = A_.valuePtr();
+  const int nz = static_cast<int>(A_.nonZeros());
+  // klu_refactor keeps the pivot sequence: only on the nonzeros the fresh factorisation saw.
+  bool same = k.numeric && static_cast<int>(k.live.size()) == nz;
+  for (int e = 0; same && e < nz; ++e) same = (Ax[e] != 0.0) == (k.live[e] != 0);
+  if (same) {
+    if (klu_refactor(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common) && k.common.status == KLU_OK &&
+        klu_rgrowth(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common) &&
+        k.common.rgrowth >= kMinGrowthRatio * k.fresh_growth) {
+      ++counts_.refactors;
+      return true;
+    }
+    ++counts_.rejected;
+  }
+  ++counts_.fresh;
+  k.live.clear();
+  k.numeric.reset();  // before klu_factor: at most one numeric object alive
+  k.numeric.reset(klu_factor(Ap, Ai, Ax, k.symbolic.get(), &k.common));
+  if (!k.numeric || k.common.status != KLU_OK) {
+    k.numeric.reset();
+    why = "KLU: " + klu_status_words(k.common.status);
+    if (k.common.status == KLU_SINGULAR && k.common.singular_col >= 0 && k.common.singular_col < n_)
+      why += " (zero pivot in column " + std::to_string(k.common.singular_col) + ")";
+    return false;
+  }
+  klu_rgrowth(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common);
+  k.fresh_growth = std::isfinite(k.common.rgrowth) ? k.common.rgrowth : 0.0;
+  k.live.resize(nz);
+  for (int e = 0; e < nz; ++e) k.live[e] = Ax[e] != 0.0;
+  return true;
+}
+
 void SparseJacobianLU::solve(const double* b, double* x) {
-  const int n = static_cast<int>(b_.size());
+  const int n = n_;
+  if (method_ == Method::Klu) {
+    Klu& k = *klu_;
+    if (!k.numeric) {  // no usable factorisation: say so in the result, which callers check
+      std::fill(x, x + n, std::nan(""));
+      return;
+    }
+    std::copy(b, b + n, k.rhs.begin());
+    klu_solve(k.symbolic.get(), k.numeric.get(), n, 1, k.rhs.data(), &k.common);
+    std::copy(k.rhs.begin(), k.rhs.end(), x);
+    return;
+  }
   for (int i = 0; i < n; ++i) b_[i] = b[i];
-  x_ = lu_.solve(b_);
+  x_ = eigen_->solve(b_);
   for (int i = 0; i < n; ++i) x[i] = x_[i];
+}
+
+OptionDoc sparse_lu_option_doc() {
+  return choice_option("linear_solver", "klu", {"klu", "eigen"},
+                       "sparse LU of the Jacobian: klu (SuiteSparse KLU: symbolic analysis once per pattern, "
+                       "klu_refactor while the nonzeros stay the same and the pivots stay good) or eigen "
+                       "(Eigen::SparseLU, a numeric factorisation every time)");
+}
+
+SparseJacobianLU::Method sparse_lu_method(const OptionValues& o) {
+  return o.text("linear_solver") == "eigen" ? SparseJacobianLU::Method::Eigen : SparseJacobianLU::Method::Klu;
 }
 
 }  // namespace lpesim::solvers

@@ -61,7 +61,8 @@ TEST(HomotopyBackend, IsRegisteredWithDocumentedOptions) {
     EXPECT_FALSE(o.help.empty()) << o.key;
     d[o.key] = o.default_value;
   }
-  EXPECT_EQ(d.size(), 8u);
+  EXPECT_EQ(d.size(), 9u);
+  EXPECT_EQ(d["linear_solver"], "klu");
   EXPECT_EQ(d["tolerance"], "1e-8");
   EXPECT_EQ(d["initial_step"], "1");
   EXPECT_EQ(d["min_step"], "1e-6");
