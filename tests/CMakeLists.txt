@@ -24,6 +24,7 @@ add_executable(lpesim_tests
   residual_ops_test.cpp
   robustness_test.cpp
   scenario_test.cpp
+  sparse_lu_engine_test.cpp
   study_metrics_test.cpp
   study_test.cpp
   summary_json_test.cpp
@@ -60,6 +61,7 @@ add_executable(lpesim_solver_tests
   solvers/options_test.cpp
   solvers/ptc_test.cpp
   solvers/report_test.cpp
+  solvers/sparse_lu_test.cpp
   solvers/time_varying_system_test.cpp
 )
 lpesim_layer_include_tree(lpesim_solver_tests PRIVATE tests)

@@ -3,7 +3,7 @@
 // at a filling event (the step after the cutoff valve CV11 has filled and the oxidizer starts
 // into the branches, from the previous step's solution). A back end that fails the step is
 // reported as an error, not timed.
-// Run: build/lpesim_bench --benchmark_filter=Step/ --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Run: taskset -c 0 build/lpesim_bench_backends --benchmark_filter=Step/ --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -66,13 +66,14 @@ StepCase filling_step(const std::string& filled) {
   return c;
 }
 
-void run_step(benchmark::State& st, const std::string& name, const StepCase& c) {
+void run_step(benchmark::State& st, const std::string& name, const StepCase& c,
+              const solvers::OptionMap& options = solvers::OptionMap()) {
   const auto& m = engine();
   const auto* info = solvers::find_backend(name);
   experiments::EngineStepSystem sys(m);
   std::vector<double> delayed(m.delay_sources().size(), 0.0);
   sys.set_step(c.y.data(), c.t, &c.mode, delayed.data());
-  std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(solvers::OptionMap());
+  std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(options);
   std::vector<double> x;
   solvers::SolveReport rep;
   for (auto _ : st) {
@@ -100,6 +101,20 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("Step/design/" + b.name).c_str(), [n = b.name](benchmark::State& s) { run_step(s, n, design); })
         ->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("Step/filling_cv11/" + b.name).c_str(), [n = b.name](benchmark::State& s) { run_step(s, n, filling); })
+        ->Unit(benchmark::kMicrosecond);
+  }
+  // The back ends on SparseJacobianLU with its other method (Eigen::SparseLU, a numeric
+  // factorisation every time; the default is KLU with refactorisations): the before and after
+  // of the KLU change, in the same binary.
+  solvers::OptionMap eigen_lu;
+  eigen_lu.set("linear_solver", "eigen");
+  for (const char* name : {"newton", "broyden", "ptc", "homotopy"}) {
+    const std::string n = name;
+    benchmark::RegisterBenchmark(("Step/design/" + n + "[linear_solver=eigen]").c_str(),
+                                 [n, eigen_lu](benchmark::State& s) { run_step(s, n, design, eigen_lu); })
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("Step/filling_cv11/" + n + "[linear_solver=eigen]").c_str(),
+                                 [n, eigen_lu](benchmark::State& s) { run_step(s, n, filling, eigen_lu); })
         ->Unit(benchmark::kMicrosecond);
   }
   benchmark::RunSpecifiedBenchmarks();

@@ -47,7 +47,14 @@ struct SparseJacobianLU::Klu {
   std::vector<unsigned char> live;     // entry k nonzero at the last fresh factorisation; empty: none usable
   double fresh_growth = 0;             // klu_rgrowth of the last fresh factorisation
   std::vector<double> rhs;
-  Klu() { klu_defaults(&common); }
+  Klu() {
+    klu_defaults(&common);
+    // Plain partial pivoting (the largest entry of the column), not KLU's default preference for
+    // the diagonal down to 1e-3 of the largest: BTF's diagonal is a structural matching, not a
+    // numerical one, and with 1e-3 a row-permuted, diagonally dominant random matrix solved 1e-10
+    // away from a dense LU (tests/solvers/sparse_lu_test.cpp).
+    common.tol = 1.0;
+  }
   Klu(const Klu&) = delete;
   Klu& operator=(const Klu&) = delete;
 };

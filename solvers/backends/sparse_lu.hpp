@@ -2,8 +2,8 @@
 // A sparse LU of a Jacobian given in a SparsityPattern's CSR order, used by the newton, broyden,
 // ptc and homotopy back ends. Two methods behind the one interface:
 //
-//  - Klu (the default): SuiteSparse's KLU (BTF, then AMD on each diagonal block, threshold
-//    partial pivoting). klu_analyze runs once per pattern (build). The pattern is the union over
+//  - Klu (the default): SuiteSparse's KLU (BTF, then AMD on each diagonal block, partial
+//    pivoting: tol 1, the largest entry of each column). klu_analyze runs once per pattern (build). The pattern is the union over
 //    the model's modes, and the block triangular form of the union holds for every mode's subset
 //    of it, so one symbolic analysis serves every mode. klu_factor (a fresh pivot sequence) runs
 //    the first time, whenever the set of exactly-nonzero entries differs from the one the last
@@ -41,8 +41,8 @@ class SparseJacobianLU {
     long rejected = 0;   // klu_refactor failed or with poor pivots, redone by klu_factor
   };
   // A refactorisation whose reciprocal pivot growth (klu_rgrowth) falls below this times that of
-  // the last fresh factorisation is redone fresh: threshold partial pivoting (KLU's tol 1e-3)
-  // chose the old pivots for other values, and a thousandfold growth means they no longer fit.
+  // the last fresh factorisation is redone fresh: partial pivoting chose the old pivots for
+  // other values, and a thousandfold growth means they no longer fit.
   static constexpr double kMinGrowthRatio = 1e-3;
 
   explicit SparseJacobianLU(Method m = Method::Klu);
