@@ -114,6 +114,9 @@ void EngineStepSystem::set_step(const double* y, double t, const model::Mode* mo
   ctx_.delayed = delayed;
 }
 
+// flatten: every call below inlined into the loop (the model's templated residual, the Jet
+// operators and JetNX::u were out-of-line calls passing Jets through memory): about 10 % of the
+// Jacobian's time (BM_JacobianEvaluation, taskset -c 0, against the build without it).
 template <int N>
 [[gnu::flatten]] void EngineStepSystem::jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
   const auto& eqs = m_.equations();
