@@ -103,17 +103,19 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("Step/filling_cv11/" + b.name).c_str(), [n = b.name](benchmark::State& s) { run_step(s, n, filling); })
         ->Unit(benchmark::kMicrosecond);
   }
-  // The back ends on SparseJacobianLU with its other method (Eigen::SparseLU, a numeric
-  // factorisation every time; the default is KLU with refactorisations): the before and after
-  // of the KLU change, in the same binary.
-  solvers::OptionMap eigen_lu;
-  eigen_lu.set("linear_solver", "eigen");
+  // The back ends on SparseJacobianLU with their other method (newton, broyden, homotopy:
+  // Eigen::SparseLU, a numeric factorisation every time, where the default is KLU with
+  // refactorisations; ptc: KLU, where its default is Eigen): the before and after of the KLU
+  // change, in the same binary.
   for (const char* name : {"newton", "broyden", "ptc", "homotopy"}) {
     const std::string n = name;
-    benchmark::RegisterBenchmark(("Step/design/" + n + "[linear_solver=eigen]").c_str(),
+    const std::string other = n == "ptc" ? "klu" : "eigen";
+    solvers::OptionMap eigen_lu;
+    eigen_lu.set("linear_solver", other);
+    benchmark::RegisterBenchmark(("Step/design/" + n + "[linear_solver=" + other + "]").c_str(),
                                  [n, eigen_lu](benchmark::State& s) { run_step(s, n, design, eigen_lu); })
         ->Unit(benchmark::kMicrosecond);
-    benchmark::RegisterBenchmark(("Step/filling_cv11/" + n + "[linear_solver=eigen]").c_str(),
+    benchmark::RegisterBenchmark(("Step/filling_cv11/" + n + "[linear_solver=" + other + "]").c_str(),
                                  [n, eigen_lu](benchmark::State& s) { run_step(s, n, filling, eigen_lu); })
         ->Unit(benchmark::kMicrosecond);
   }

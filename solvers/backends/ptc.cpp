@@ -69,7 +69,7 @@ double norm2(const std::vector<double>& v) {
 }
 
 struct PtcConfig {
-  SparseJacobianLU::Method lu = SparseJacobianLU::Method::Klu;
+  SparseJacobianLU::Method lu = SparseJacobianLU::Method::Eigen;
   double tolerance = 1e-8;
   int max_iterations = 100;
   bool auto_dtau0 = true;
@@ -205,7 +205,12 @@ std::vector<OptionDoc> ptc_docs() {
       real_option("dtau_increment", "1", at_least(1.0),
                   "factor >= 1 on the SER update dtau_{k+1} = dtau_k * increment * |r_k|/|r_{k+1}| (1 = "
                   "Kelley-Keyes; PETSc's TSPSEUDO default is 1.1)"),
-      sparse_lu_option_doc(),
+      // Eigen by default: the diagonal of J + I/dtau merges KLU's BTF blocks (a refactorisation
+      // of the design-point matrix costs ~27 us instead of ~2 us without it), and as dtau grows
+      // by orders of magnitude the old pivots fail the growth test, so KLU ends up factorising
+      // afresh (~58 us) after a refused refactorisation, where Eigen's factorisation takes ~48 us
+      // (Step/design/ptc: 153 us with klu, 122 us with eigen in one run, taskset -c 0).
+      sparse_lu_option_doc("eigen"),
   };
 }
 
@@ -217,7 +222,7 @@ std::vector<BackendInfo> ptc_backends() {
   b.kind = BackendKind::Algebraic;
   b.summary =
       "pseudo-transient continuation (Kelley-Keyes), (I/dtau + J) d = -r in scaled unknowns, SER time steps, "
-      "sparse LU (KLU or Eigen SparseLU); becomes Newton as dtau grows";
+      "sparse LU (Eigen SparseLU, or KLU); becomes Newton as dtau grows";
   b.options = ptc_docs();
   b.make = [docs = b.options](const OptionMap& m) -> std::unique_ptr<AlgebraicSolver> {
     const OptionValues o("ptc", docs, m);

@@ -200,8 +200,8 @@ void SparseJacobianLU::solve(const double* b, double* x) {
   for (int i = 0; i < n; ++i) x[i] = x_[i];
 }
 
-OptionDoc sparse_lu_option_doc() {
-  return choice_option("linear_solver", "klu", {"klu", "eigen"},
+OptionDoc sparse_lu_option_doc(const std::string& def) {
+  return choice_option("linear_solver", def, {"klu", "eigen"},
                        "sparse LU of the Jacobian: klu (SuiteSparse KLU: symbolic analysis once per pattern, "
                        "klu_refactor while the nonzeros stay the same and the pivots stay good) or eigen "
                        "(Eigen::SparseLU, a numeric factorisation every time)");

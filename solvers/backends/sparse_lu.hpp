@@ -90,8 +90,9 @@ class SparseJacobianLU {
   Eigen::VectorXd b_, x_;
 };
 
-// The `linear_solver` option of the back ends on SparseJacobianLU (klu | eigen), declared once.
-OptionDoc sparse_lu_option_doc();
+// The `linear_solver` option of the back ends on SparseJacobianLU (klu | eigen), declared once;
+// def is the back end's default.
+OptionDoc sparse_lu_option_doc(const std::string& def = "klu");
 SparseJacobianLU::Method sparse_lu_method(const OptionValues& o);
 
 }  // namespace lpesim::solvers

@@ -75,7 +75,7 @@ TEST(PtcBackend, IsRegisteredWithDocumentedOptions) {
   for (const auto& o : b.options) EXPECT_FALSE(o.help.empty()) << o.key;
   const auto d = defaults_of("ptc");
   EXPECT_EQ(d.size(), 6u);
-  EXPECT_EQ(d.at("linear_solver"), "klu");
+  EXPECT_EQ(d.at("linear_solver"), "eigen");
   EXPECT_EQ(d.at("tolerance"), "1e-8");
   EXPECT_EQ(d.at("max_iterations"), "100");
   EXPECT_EQ(d.at("dtau0"), "auto");
