@@ -17,6 +17,7 @@
 #include "experiments/study_mpi.hpp"
 #include "experiments/study_population.hpp"
 #include "experiments/study_process.hpp"
+#include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
 #include "solvers/registry.hpp"
@@ -27,26 +28,10 @@ namespace lpesim::experiments {
 
 namespace {
 
-using Row = std::map<std::string, std::string>;
+using namespace study_rows;
 
 constexpr double kErrorGoal = 0.01;   // "1 % error" of the ranking
 constexpr double kEventWindow = 0.01; // +-10 ms around ignitions excluded from the *_outside maxima
-
-std::string num(double v) {
-  if (!std::isfinite(v)) return "";
-  char b[40];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
-double as_num(const Row& r, const std::string& k) {
-  auto it = r.find(k);
-  if (it == r.end() || it->second.empty()) return std::nan("");
-  return std::strtod(it->second.c_str(), nullptr);
-}
-std::string get(const Row& r, const std::string& k) {
-  auto it = r.find(k);
-  return it == r.end() ? "" : it->second;
-}
 
 // ---- rows on disk ---------------------------------------------------------------------------
 void write_row(const std::string& path, const Row& r) {
@@ -518,24 +503,6 @@ double median_of(const std::string& list) {
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
-std::string csv(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string o = "\"";
-  for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return o + "\"";
-}
-
-void write_csv(const std::string& path, const std::vector<std::string>& cols, const std::vector<Row>& rows,
-               const std::string& header) {
-  std::string t = header;
-  for (size_t i = 0; i < cols.size(); ++i) t += (i ? "," : "") + cols[i];
-  t += "\n";
-  for (const Row& r : rows) {
-    for (size_t i = 0; i < cols.size(); ++i) t += (i ? "," : "") + csv(get(r, cols[i]));
-    t += "\n";
-  }
-  write_file_atomically(path, t);
-}
 
 void Study::write_outputs() {
   // The role of a configuration in the tables.

@@ -25,6 +25,7 @@
 #include "experiments/study_metrics.hpp"  // read_history_csv
 #include "experiments/study_mpi.hpp"
 #include "experiments/study_process.hpp"
+#include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
 #include "solvers/registry.hpp"
@@ -35,7 +36,7 @@ namespace lpesim::experiments {
 
 namespace {
 
-using Row = std::map<std::string, std::string>;
+using namespace study_rows;
 using Clock = std::chrono::steady_clock;
 
 constexpr double kAmbient_Pa = 101325.0;  // the ignition criterion's ambient (study.cpp's)
@@ -47,30 +48,10 @@ const std::vector<std::string> kEndColumns = {"p_cc_Pa",  "omega_rad_s", "p_gg_P
                                               "mdot_ox_pump_kg_s", "mdot_fu_pump_kg_s", "power_turbine_W"};
 const std::vector<std::string> kIgnitionColumns = {"p_cc_Pa", "p_gg_Pa"};
 
-std::string num(double v) {
-  if (!std::isfinite(v)) return "";
-  char b[40];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
-std::string get(const Row& r, const std::string& k) {
-  auto it = r.find(k);
-  return it == r.end() ? "" : it->second;
-}
-double as_num(const Row& r, const std::string& k) {
-  const std::string v = get(r, k);
-  return v.empty() ? std::nan("") : std::strtod(v.c_str(), nullptr);
-}
 std::string one_line(std::string s) {
   for (char& c : s)
     if (c == '\n' || c == '\t' || c == '\r') c = ' ';
   return s;
-}
-std::string csv(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string o = "\"";
-  for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return o + "\"";
 }
 std::string rel(const std::string& path, const std::string& base) {
   std::error_code ec;
@@ -496,18 +477,6 @@ int Population::run() {
          << " could not run; " << num(wall) << " s wall; results in " << req_.out_dir << "\n";
   }
   return unrunnable ? 1 : 0;
-}
-
-void write_csv(const std::string& path, const std::vector<std::string>& cols, const std::vector<Row>& rows,
-               const std::string& header) {
-  std::string t = header;
-  for (size_t i = 0; i < cols.size(); ++i) t += (i ? "," : "") + cols[i];
-  t += "\n";
-  for (const Row& r : rows) {
-    for (size_t i = 0; i < cols.size(); ++i) t += (i ? "," : "") + csv(get(r, cols[i]));
-    t += "\n";
-  }
-  write_file_atomically(path, t);
 }
 
 void Population::write_outputs(const std::vector<Result>& results, double wall_s) {
