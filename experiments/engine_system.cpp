@@ -114,11 +114,10 @@ void EngineStepSystem::set_step(const double* y, double t, const model::Mode* mo
   ctx_.delayed = delayed;
 }
 
-// flatten: every call below inlined into the loop (the model's templated residual, the Jet
-// operators and JetNX::u were out-of-line calls passing Jets through memory): about 10 % of the
-// Jacobian's time (BM_JacobianEvaluation, taskset -c 0, against the build without it).
+// Not [[gnu::flatten]]: it bought about 10 % of BM_JacobianEvaluation (ratios 0.88-1.07 in 4
+// runs) but made this file take over 6 minutes and 2 GB to compile under ASan in CI.
 template <int N>
-[[gnu::flatten]] void EngineStepSystem::jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
+void EngineStepSystem::jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values) {
   const auto& eqs = m_.equations();
   for (int i : eqs_w) {
     const auto& q = eqs[i];
