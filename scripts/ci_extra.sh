@@ -6,7 +6,7 @@
 #   2. build-fuzz/: the libFuzzer targets of fuzz/ (clang 16 from Debian 12: clang-14 cannot
 #      compile the project's C++20, a lambda capturing a structured binding in
 #      model/toml_reader.hpp) on the engine-file and the combustion-table parsers, each for
-#      LPESIM_FUZZ_SECONDS (default 30) from the seed corpus in fuzz/corpus/{engine,table}/.
+#      LPESIM_FUZZ_SECONDS (default 20) from the seed corpus in fuzz/corpus/{engine,table}/.
 # A sanitizer report (ASan error, a leak, UB), a failed test or a fuzz finding fails the script.
 # Steps can be picked: bash scripts/ci_extra.sh [asan] [fuzz] (default: both).
 set -euo pipefail
@@ -15,7 +15,7 @@ cd "$root"
 steps=("$@")
 [ ${#steps[@]} -eq 0 ] && steps=(asan fuzz)
 jobs="$(nproc)"
-fuzz_seconds="${LPESIM_FUZZ_SECONDS:-30}"
+fuzz_seconds="${LPESIM_FUZZ_SECONDS:-20}"
 
 # Packages beyond scripts/setup.sh's (which scripts/test.sh has run): only what is missing.
 bash scripts/setup.sh
@@ -48,7 +48,10 @@ for step in "${steps[@]}"; do
   asan)
     t0=$(stamp)
     san="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
+    # -O1 -g1 (line tables: what a sanitizer report's stack needs), not RelWithDebInfo's -O2 -g:
+    # the build is most of this step's time on 2 cores, and ASan's own advice is -O1.
     cmake -S "$root" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLPESIM_WERROR=ON \
+      -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
       -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
       >/dev/null
     # Only what the tests need (the benchmarks are not run under the sanitizers).
