@@ -1,5 +1,6 @@
 #include "experiments/scenario.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -60,6 +61,16 @@ class Scatter {
 };
 
 }  // namespace
+
+std::vector<std::string> scenario_files(const std::string& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.path().extension() == ".toml") files.push_back(e.path().string());
+  if (ec) throw model::InputError(dir + ": cannot list scenarios: " + ec.message());
+  std::sort(files.begin(), files.end());
+  return files;
+}
 
 Scenario read_scenario(const std::string& path) {
   toml::table root = model::parse_toml_file(path);

@@ -64,6 +64,10 @@ struct Scenario {
 
 Scenario read_scenario(const std::string& path);
 
+// The scenario files (*.toml) of a folder, sorted by path; throws model::InputError if the
+// folder cannot be listed.
+std::vector<std::string> scenario_files(const std::string& dir);
+
 // One run of a scenario: the (patched, perhaps scattered) model and where it starts.
 struct ScenarioRun {
   std::unique_ptr<model::EngineModel> model;

@@ -791,12 +791,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
     for (const auto& n : req.solvers)
       if (std::none_of(sweep.solvers.begin(), sweep.solvers.end(), [&](const SolverSweep& s) { return s.name == n; }))
         throw model::InputError("--solvers: '" + n + "' has no [[solver]] entry in " + p.sweep);
-    std::vector<std::string> files;
-    std::error_code ec;
-    for (auto& e : fs::directory_iterator(p.scenarios, ec))
-      if (e.path().extension() == ".toml") files.push_back(e.path().string());
-    if (ec) throw model::InputError(p.scenarios + ": cannot list scenarios: " + ec.message());
-    std::sort(files.begin(), files.end());
+    const std::vector<std::string> files = scenario_files(p.scenarios);
     std::set<std::string> names;
     for (auto& f : files) {
       Scenario s = read_scenario(f);

@@ -684,12 +684,7 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
       }
       cfgs.push_back(c);
     }
-    std::vector<std::string> files;
-    std::error_code ec;
-    for (auto& e : fs::directory_iterator(p.scenarios, ec))
-      if (e.path().extension() == ".toml") files.push_back(e.path().string());
-    if (ec) throw model::InputError(p.scenarios + ": cannot list scenarios: " + ec.message());
-    std::sort(files.begin(), files.end());
+    const std::vector<std::string> files = scenario_files(p.scenarios);
     std::set<std::string> found;
     for (auto& f : files) {
       Scenario s = read_scenario(f);
