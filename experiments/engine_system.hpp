@@ -35,12 +35,16 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   std::string variable_name(int i) const override { return m_.unknowns()[i].name; }
   std::string equation_name(int i) const override { return m_.equation_names()[i]; }
   double residual_one(int eq, const double* x) override { return m_.residual(eq, x, y_, ctx_); }
+  void residual_rows(const int* rows, int n, const double* x, double* r) override {
+    m_.residual_rows(rows, n, x, y_, ctx_, r);
+  }
   double derivative_one(int eq, int var, const double* x) override;
   // Both capabilities, once a step is set; the structure changes with the mode's contents.
   solvers::Capabilities capabilities() override;
   // ClosedForms: the model's closed forms; a sequence is the model's PreparedOps for its steps.
   bool solve_one(int eq, int var, double* x) override { return m_.solve_for(eq, var, x, y_, ctx_); }
   std::unique_ptr<solvers::ClosedFormSequence> prepare(const int* eq, const int* var, int n) override;
+  bool defines(int eq, int var) const override { return m_.defines(eq, var); }
   // FlowNetwork: the liquid network in the current mode.
   const solvers::FlowGraph& flow_graph() override;
 

@@ -474,6 +474,17 @@ inline bool EngineModel::solve_closed_form(int i, int var, double* x, const doub
   }
 }
 
+bool EngineModel::defines(int i, int var) const {
+  const Eq& q = eqs_[i];
+  switch (q.kind) {  // the laws: residual() writes them out, they define no unknown
+    case EqKind::DpDef: case EqKind::Orifice: case EqKind::PumpRise: case EqKind::NodeBalance: case EqKind::ChMach:
+    case EqKind::StSpout: case EqKind::StRatio:
+      return false;
+    default:
+      return var == q.v[0];
+  }
+}
+
 bool EngineModel::solve_for(int i, int var, double* x, const double* y, const Context& c) const {
   return solve_closed_form(i, var, x, y, c);
 }

@@ -165,6 +165,14 @@ class EngineModel {
   double residual(int i, const double* x, const double* y, const Context& c) const;
   void residuals(const double* x, const double* y, const Context& c, double* r) const;
   double reference_residual(int i, const double* x, const double* y, const Context& c) const;
+  // Residuals of rows[k] into r[k], k < n: residual(rows[k]) for each (a nested solve's final
+  // check of the rows its plan did not leave exact, see defines).
+  void residual_rows(const int* rows, int n, const double* x, const double* y, const Context& c, double* r) const;
+  // True iff solving equation i for var evaluates the equation's own definition U(v[0]) = f
+  // (var is v[0], and i is no law): the value solve_for or a prepared step assigns is then the f
+  // that residual i subtracts, computed by the same op from the same operands, so residual i is
+  // exactly zero there while the unknowns it reads keep their values.
+  bool defines(int i, int var) const;
   // Solves equation i for unknown var in closed form where the model has one; false otherwise.
   bool solve_for(int i, int var, double* x, const double* y, const Context& c) const;
   // solve_for on eq[k], var[k] in turn up to the first without a closed form; returns how many

@@ -371,6 +371,23 @@ template <OpKind K>
   return reference_residual(i, x, y, c);
 }
 
+// One dispatch per row; each row's ops start without a lookup carried from another row (a
+// linked lookup then locates its own cell).
+[[gnu::flatten]] void EngineModel::residual_rows(const int* rows, int n, const double* x, const double* y,
+                                                 const Context& c, double* r) const {
+  OpScratch s(*c.mode);
+  for (int k = 0; k < n; ++k) {
+    const PreparedOp& o = res_ops_[res_pos_[rows[k]]];
+    s.have_props = false;
+    switch (o.kind) {
+#define LPESIM_CASE(K) case OpKind::K: r[k] = residual_of<OpKind::K>(o, x, y, c, s); break;
+      LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
+#undef LPESIM_CASE
+      case OpKind::KindCount: r[k] = reference_residual(rows[k], x, y, c); break;
+    }
+  }
+}
+
 void EngineModel::link_lookups(PreparedOp* ops, int n) {
   for (int k = 0; k < n; ++k) {
     PreparedOp& o = ops[k];

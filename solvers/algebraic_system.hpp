@@ -52,6 +52,12 @@ class ClosedForms {
   // The steps eq[k], var[k], k < n, compiled (the arrays are copied). The sequence belongs to
   // this system and is valid while Capabilities::structure stays the same.
   virtual std::unique_ptr<ClosedFormSequence> prepare(const int* eq, const int* var, int n) = 0;
+  // True iff the closed form of eq for var is the equation's own definition of var, x[var] =
+  // f(x), evaluated as residual eq evaluates it: right after the closed form has set x[var],
+  // residual eq is then exactly zero, and stays so while the other unknowns it reads keep their
+  // values. (A nested solve needs not evaluate such rows in its final check when its plan
+  // proves those values final.) False when not known.
+  virtual bool defines(int /*eq*/, int /*var*/) const { return false; }
 };
 
 // The liquid network of the unknowns, for plans that follow the liquid.
@@ -93,6 +99,10 @@ class AlgebraicSystem {
   // Single-equation access, for single-variable methods: r_eq(x), and d r_eq / d x_var at x.
   virtual double residual_one(int eq, const double* x) = 0;
   virtual double derivative_one(int eq, int var, const double* x) = 0;
+  // Residuals rows[k] into r[k], k < n: residual_one on each unless the system has better.
+  virtual void residual_rows(const int* rows, int n, const double* x, double* r) {
+    for (int k = 0; k < n; ++k) r[k] = residual_one(rows[k], x);
+  }
   // The optional capabilities this system offers now (none by default).
   virtual Capabilities capabilities() { return {}; }
 };

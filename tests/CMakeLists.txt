@@ -61,6 +61,7 @@ add_executable(lpesim_solver_tests
   solvers/minpack_test.cpp
   solvers/nan_region_test.cpp
   solvers/nested_budget_test.cpp
+  solvers/nested_exact_rows_test.cpp
   solvers/nested_plan_test.cpp
   solvers/nested_tearing_test.cpp
   solvers/newton_test.cpp

@@ -222,3 +222,25 @@ TEST(Startup, PlainNewtonRaphsonLoopsReachTheSameEndState) {
     EXPECT_NEAR(h.at(a, col), ref.at(b, col), 1e-6 * std::abs(ref.at(b, col))) << col;
   EXPECT_GT(s.nonlinear_iterations, 10 * d.nonlinear_iterations);
 }
+
+// The final check skips the definitions the plan proves exactly zero (skip_exact_rows, by
+// default): the start-up is bit for bit the one that evaluates every row, with most rows
+// skipped. (Every committed scenario verifies the skipped rows: scenario_test.cpp.)
+TEST(Startup, SkippingTheProvedRowsChangesNoBit) {
+  experiments::RunSummary d;
+  const auto& ref = nominal_startup(&d);
+  const nlohmann::json backend = nlohmann::json::parse(d.to_json()).at("backend");
+  const long rows = backend.at("rows").get<long>(), checked = backend.at("checked_rows").get<long>();
+  EXPECT_EQ(rows, reference_model().n_unknowns());
+  EXPECT_LT(checked, rows / 2);  // 67 of 180 in the last plan: the laws, inverses and closing rows
+  EXPECT_GT(checked, 0);
+  experiments::RunConfig cfg;
+  cfg.options.set("skip_exact_rows", "false");
+  experiments::History h;
+  auto s = experiments::run_euler(reference_model(), cfg, h);
+  ASSERT_FALSE(s.failed) << s.failure_reason;
+  EXPECT_EQ(nlohmann::json::parse(s.to_json()).at("backend").at("checked_rows").get<long>(), rows);
+  ASSERT_EQ(h.data.size(), ref.data.size());
+  EXPECT_TRUE(h.data == ref.data);
+  EXPECT_EQ(s.max_scaled_residual, d.max_scaled_residual);
+}

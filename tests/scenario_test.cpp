@@ -108,6 +108,33 @@ TEST(Scenario, EveryRootOfEveryScenarioLiesInsideTheModelBounds) {
   }
 }
 
+// Nested's final check skips the rows its plan proves exactly zero (a definition assigned by
+// its own closed form after every unknown it reads: nested_solver.cpp, prove_exact_rows);
+// verify_exact_rows evaluates them too and fails the step if one is not exactly 0.0. Every
+// committed scenario and engine start-up, every step.
+TEST(Scenario, EveryRowNestedSkipsIsExactlyZeroInEveryScenario) {
+  std::vector<std::pair<std::string, std::filesystem::path>> runs;
+  for (auto& e : std::filesystem::directory_iterator(source_path("experiments/scenarios")))
+    if (e.path().extension() == ".toml") runs.emplace_back(kEngine, e.path());
+  for (auto& e : std::filesystem::directory_iterator(source_path("model/engines")))
+    if (e.path().extension() == ".toml") runs.emplace_back(e.path().string(), "");
+  ASSERT_GE(runs.size(), 15u);
+  for (const auto& [engine, scenario] : runs) {
+    const Scenario s = scenario.empty() ? Scenario{} : read_scenario(scenario.string());
+    ScenarioRun sr = prepare_scenario_run(engine, s, 0);
+    RunConfig cfg;
+    cfg.solver = "nested";
+    cfg.options.set("verify_exact_rows", "true");
+    cfg.t_start_s = sr.t_start_s;
+    cfg.t_end_s = sr.t_end_s;
+    cfg.y0 = sr.y0;
+    cfg.x0 = sr.x0;
+    History h;
+    RunSummary sum = run_euler(*sr.model, cfg, h);
+    EXPECT_TRUE(sum.converged) << (scenario.empty() ? engine : scenario.string()) << ": " << sum.failure_reason;
+  }
+}
+
 TEST(Scenario, SteadyStartStaysAtTheDesignPoint) {
   // No event: the engine sized to its design point must stay there under the Euler loop (the
   // sizing, the design unknowns at the design time and the loop's start agree).

@@ -23,6 +23,8 @@ std::vector<OptionDoc> NestedOptions::docs() {
           choice_option("order", "auto", {"auto", "given"}, "the loops when no flow graph is followed: auto = block triangular form (SuiteSparse BTF: maximum matching + strongly connected components), each block of more than one equation torn by Cellier's heuristic, one loop per tear, a block's loops nested; given = the unknowns of option tears torn first, in that nesting order, the rest ordered as auto would; the plan is built at the first solve and again for a system of another size or pattern"),
           text_option("tears", "", "order=given: comma-separated unknowns to tear (names as the system calls them, or indices), outermost loop first"),
           bool_option("print_plan", "false", "print each plan (its loops and what closes them) to stderr when it is built"),
+          bool_option("skip_exact_rows", "true", "the final check (every row's scaled residual at most tolerance) skips the rows the plan proves exactly zero: a definition x[v] = f(x) assigned by its own closed form (ClosedForms::defines) after the last write of every unknown its row reads, in the plan's order (a loop's tear at the loop's start; each converged loop's last body evaluation is at its root); false: evaluates every row"),
+          bool_option("verify_exact_rows", "false", "evaluate the rows skip_exact_rows skips as well: a skipped row whose residual is not exactly zero fails the solve (invalid_input), naming the row (the system's ClosedForms::defines or the plan is wrong): a check for tests and for new models"),
           integer_option("max_evaluations", "10000000", at_least(1), "loop body evaluations allowed per solve; the work of nested loops grows as max_iterations^depth, so a deep plan fails when it has used these up")};
 }
 
@@ -39,6 +41,8 @@ NestedOptions NestedOptions::from(const OptionMap& m) {
   o.predict = v.flag("predict");
   o.follow_graph = v.flag("follow_graph");
   o.print_plan = v.flag("print_plan");
+  o.skip_exact_rows = v.flag("skip_exact_rows");
+  o.verify_exact_rows = v.flag("verify_exact_rows");
   o.max_evaluations = v.integer("max_evaluations");
   if (v.text("order") == "given") o.incidence.order = IncidenceOptions::Order::Given;
   const std::string tears = v.text("tears");
@@ -96,7 +100,7 @@ void NestedSolver::ensure_plan(AlgebraicSystem& sys, const Capabilities& c) {
   } else if (!have_plan_ || graph_ || !planned_for(sys)) {
     plan_from_incidence(sys);
   } else if (!same) {
-    prepare(c);
+    prepare(sys, c);
   }
 }
 
@@ -138,7 +142,12 @@ Details NestedSolver::run_details() const {
   // say "plan depth D"): 3 on an engine whose regulator divides inside a branch.
   long levels = 0;
   for (const LoopTotal& e : totals) levels = std::max(levels, static_cast<long>(e.depth) + 1);
-  return {{"plans", plans_ + (have_plan_ ? 1 : 0)}, {"plan_depth", levels}, {"loops", std::move(loops)}};
+  // checked_rows: how many rows the current plan's final check evaluates (the others it proves
+  // exactly zero: prove_exact_rows), of rows.
+  const long rows = static_cast<long>(exact_row_.size());
+  const long checked = all_rows_ ? rows : static_cast<long>(checked_rows_.size());
+  return {{"plans", plans_ + (have_plan_ ? 1 : 0)}, {"plan_depth", levels}, {"rows", rows},
+          {"checked_rows", checked}, {"loops", std::move(loops)}};
 }
 
 bool NestedSolver::planned_for(const AlgebraicSystem& sys) const {
@@ -175,10 +184,10 @@ void NestedSolver::install(Plan p, AlgebraicSystem& sys, bool graph, const Capab
   top_ = compile(plan_.steps);
   body_.clear();
   for (const Loop& L : plan_.loops) body_.push_back(compile(L.body));
-  prepare(c);
+  prepare(sys, c);
 }
 
-void NestedSolver::prepare(const Capabilities& c) {
+void NestedSolver::prepare(const AlgebraicSystem& sys, const Capabilities& c) {
   seqs_.clear();
   auto blocks = [&](Blocks& bs) {
     for (Block& b : bs) {
@@ -192,6 +201,55 @@ void NestedSolver::prepare(const Capabilities& c) {
   blocks(top_);
   for (Blocks& b : body_) blocks(b);
   structure_ = c.structure;
+  prove_exact_rows(sys, c);
+}
+
+// Why a skipped row is exactly zero. The plan runs its steps in one order, each loop's body
+// once per iterate; a converged loop's last evaluation is at the root it returns
+// (solve_scalar stops right after evaluating f there), so the last run of every step comes
+// after the last run of every step before it in that order. A step that assigns x[v] by its
+// row's own definition (defines(eq, v)), where every other unknown of the row (the pattern is
+// the union over modes) was last written before it and v is not written again after it, keeps
+// x[v] - f(x) = 0 bit for bit to the end: its residual needs no evaluation. Every other row
+// (laws, closing equations, inverses, steps solved by Newton) is evaluated.
+void NestedSolver::prove_exact_rows(const AlgebraicSystem& sys, const Capabilities& c) {
+  const int n = sys.size();
+  exact_row_.assign(n, 0);
+  checked_rows_.clear();
+  all_rows_ = !opt_.skip_exact_rows || !c.closed_forms;
+  if (all_rows_) return;
+  struct Assign { int eq, var, pos; };
+  std::vector<Assign> assigns;
+  std::vector<int> last(n, -1);  // position of each unknown's last write
+  int pos = 0;
+  auto walk = [&](auto&& self, const Blocks& blocks) -> void {
+    for (const Block& b : blocks) {
+      if (b.loop >= 0) {
+        last[plan_.loops[b.loop].var] = pos++;  // the tear, set at each iterate before the body
+        self(self, body_[b.loop]);
+        continue;
+      }
+      for (int k = 0; k < b.count; ++k) {
+        const int eq = eq_[b.first + k], var = var_[b.first + k];
+        last[var] = pos;
+        assigns.push_back({eq, var, pos++});
+      }
+    }
+  };
+  walk(walk, top_);
+  const SparsityPattern& sp = sys.sparsity();
+  for (const Assign& a : assigns) {
+    if (last[a.var] != a.pos || !c.closed_forms->defines(a.eq, a.var)) continue;
+    bool final = true;
+    for (int j = sp.row_ptr[a.eq]; j < sp.row_ptr[a.eq + 1] && final; ++j) {
+      const int v = sp.col[j];
+      final = v == a.var || (last[v] >= 0 && last[v] < a.pos);
+    }
+    exact_row_[a.eq] = final;
+  }
+  for (int i = 0; i < n; ++i)
+    if (!exact_row_[i]) checked_rows_.push_back(i);
+  rr_.resize(checked_rows_.size());
 }
 
 NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
@@ -213,6 +271,7 @@ NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
 // (the first step with the derivative of its last solve, as the loops do).
 bool NestedSolver::assign_by_newton(int eq, int var, AlgebraicSystem& sys, double* x) {
   SlopeMemory& mem = assign_slope_[eq];
+  if (!all_rows_ && exact_row_[eq]) unproven_ = true;  // within the tolerance, not exact
   for (int k = 0; k < opt_.max_iterations; ++k) {
     double r = sys.residual_one(eq, x);
     ++equation_evals_;
@@ -369,13 +428,37 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
   lo_ = sys.lower_bounds().data();
   hi_ = sys.upper_bounds().data();
   scale_ = sys.variable_scales().data();
+  unproven_ = false;
   bool ok = run(top_, sys, x);
   r_.resize(n);
-  sys.residual(x, r_.data());
-  rep.residual_norm = max_norm(r_.data(), n);
+  const bool every_row = all_rows_ || unproven_;
+  if (every_row) {
+    sys.residual(x, r_.data());
+    rep.residual_norm = max_norm(r_.data(), n);
+  } else {
+    const int m = static_cast<int>(checked_rows_.size());
+    sys.residual_rows(checked_rows_.data(), m, x, rr_.data());
+    rep.residual_norm = max_norm(rr_.data(), m);
+  }
   rep.iterations = iterations_;
   rep.residual_evaluations = 1 + static_cast<int>((equation_evals_ + n - 1) / n);
   rep.converged = ok && rep.residual_norm <= opt_.tolerance;
+  if (!every_row && (!rep.converged || opt_.verify_exact_rows)) {  // a failure is judged on every row
+    sys.residual(x, r_.data());
+    rep.residual_norm = max_norm(r_.data(), n);
+    if (opt_.verify_exact_rows && ok)
+      for (int i = 0; i < n; ++i)
+        if (exact_row_[i] && r_[i] != 0.0) {
+          char v[32];
+          std::snprintf(v, sizeof v, "%.3e", r_[i]);
+          failure_ = "row '" + sys.equation_name(i) +
+                     "' was proved exactly zero (a definition assigned after every unknown it reads), but its "
+                     "residual is " + v + ": the system's ClosedForms::defines or the plan is wrong";
+          failure_termination_ = Termination::InvalidInput;
+          rep.converged = false;
+          break;
+        }
+  }
   if (rep.converged) {
     // "converged; plan depth D, L loops, E equation evaluations": the plan's words are in
     // reason_ already; E and the tail are written after them and the whole copied once (this

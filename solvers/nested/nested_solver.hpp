@@ -32,6 +32,10 @@ struct NestedOptions {
   IncidenceOptions incidence;     // order auto (BTF + tearing) or given (with tears)
   bool follow_graph = true;       // follow the system's flow graph where it offers one
   bool print_plan = false;        // describe each plan on stderr when it is built
+  // The final check: false evaluates every row; true skips the rows the plan proves exactly
+  // zero (prove_exact_rows in nested_solver.cpp).
+  bool skip_exact_rows = true;
+  bool verify_exact_rows = false;  // evaluate the skipped rows too: each must be exactly zero
   // Loop body evaluations allowed per solve: the work of nested loops multiplies with their
   // depth (max_iterations^depth), so a deep plan must end as a failure, not run for hours.
   long max_evaluations = 10000000;
@@ -105,7 +109,15 @@ class NestedSolver final : public AlgebraicSolver {
   // The runs of assignments compiled by the system's ClosedForms, for structure_ (0: never).
   std::vector<std::unique_ptr<ClosedFormSequence>> seqs_;
   long structure_ = 0;
-  void prepare(const Capabilities& c);
+  void prepare(const AlgebraicSystem& sys, const Capabilities& c);
+  // The rows the final check evaluates (checked_rows_; all when all_rows_), from the plan, the
+  // pattern and ClosedForms::defines; exact_row_[eq] marks the others.
+  void prove_exact_rows(const AlgebraicSystem& sys, const Capabilities& c);
+  std::vector<int> checked_rows_;
+  std::vector<uint8_t> exact_row_;
+  bool all_rows_ = true;
+  bool unproven_ = false;  // this solve assigned an exact row by Newton: check every row
+  std::vector<double> rr_;  // the checked rows' residuals
   // The system's bounds and scales, looked up once per solve.
   const double *lo_ = nullptr, *hi_ = nullptr, *scale_ = nullptr;
   std::vector<double> r_;

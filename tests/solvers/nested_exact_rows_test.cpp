@@ -1,0 +1,135 @@
+// The nested back end's final check skips the rows its plan proves exactly zero (a definition
+// assigned by its own closed form after every unknown it reads), evaluates the others, and with
+// verify_exact_rows finds a system whose ClosedForms::defines claims too much.
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "solvers/nested/nested_solver.hpp"
+#include "solvers/options.hpp"
+#include "tests/solvers/test_problems.hpp"
+
+using namespace lpesim::solvers;
+using namespace lpesim::solvers::nested;
+
+namespace {
+
+// r0 = x0 - 2 and r1 = x1 - x0^2 - bias define x0 and x1; r2 = x2 + x1 - 5 is a law, solved
+// for x2 by its inverse. The closed forms are x0 = 2, x1 = x0^2, x2 = 5 - x1: with bias = 0
+// the first two are each row's own definition, as defines() says; with bias != 0 defines()
+// says so wrongly (row 1 is then 'bias' after its assignment).
+class Chain final : public lpesim::solvers::testing::TestSystem, public ClosedForms {
+ public:
+  explicit Chain(double bias) : bias_(bias), structure_(new_structure_number()) {
+    set_structure({{0}, {0, 1}, {1, 2}});
+    start = {0.0, 0.0, 0.0};
+    root = {2.0, 4.0, 1.0};
+  }
+  Capabilities capabilities() override { return {this, nullptr, structure_}; }
+  bool solve_one(int eq, int var, double* x) override {
+    if (eq != var) return false;
+    x[var] = eq == 0 ? 2.0 : eq == 1 ? x[0] * x[0] : 5.0 - x[1];
+    return true;
+  }
+  std::unique_ptr<ClosedFormSequence> prepare(const int* eq, const int* var, int n) override {
+    struct Seq final : ClosedFormSequence {
+      Chain* c;
+      std::vector<int> eq, var;
+      int solve(int first, double* x) override {
+        int k = first;
+        while (k < static_cast<int>(eq.size()) && c->solve_one(eq[k], var[k], x)) ++k;
+        return k - first;
+      }
+    };
+    auto s = std::make_unique<Seq>();
+    s->c = this;
+    s->eq.assign(eq, eq + n);
+    s->var.assign(var, var + n);
+    return s;
+  }
+  bool defines(int eq, int var) const override { return eq == var && eq < 2; }
+  void residual_rows(const int* rows, int n, const double* x, double* r) override {
+    rows_evaluated += n;
+    TestSystem::residual_rows(rows, n, x, r);
+  }
+  long rows_evaluated = 0;
+
+ protected:
+  void eval_residual(const double* x, double* r) override {
+    r[0] = x[0] - 2.0;
+    r[1] = x[1] - x[0] * x[0] - bias_;
+    r[2] = x[2] + x[1] - 5.0;
+  }
+  void eval_jacobian(const double* x, double* v) override {
+    v[0] = 1;
+    v[1] = -2 * x[0];
+    v[2] = 1;
+    v[3] = 1;
+    v[4] = 1;
+  }
+
+ private:
+  double bias_;
+  long structure_;
+};
+
+long checked_rows(const NestedSolver& s) {
+  for (const auto& [key, value] : s.run_details())
+    if (key == "checked_rows") return std::get<long>(value);
+  return -1;
+}
+
+}  // namespace
+
+TEST(NestedExactRows, OnlyTheLawIsEvaluatedAndTheSolveIsExact) {
+  Chain sys(0.0);
+  NestedSolver s{NestedOptions{}};
+  std::vector<double> x = sys.start;
+  SolveReport r = s.solve(sys, x.data());
+  ASSERT_TRUE(r.converged) << r.reason;
+  EXPECT_EQ(x, sys.root);
+  EXPECT_EQ(checked_rows(s), 1);
+  EXPECT_EQ(sys.rows_evaluated, 1);    // r2 only
+  EXPECT_EQ(sys.residual_calls, 0);    // no full residual
+}
+
+TEST(NestedExactRows, WithoutSkippingEveryRowIsEvaluated) {
+  Chain sys(0.0);
+  NestedOptions o;
+  o.skip_exact_rows = false;
+  NestedSolver s{o};
+  std::vector<double> x = sys.start;
+  ASSERT_TRUE(s.solve(sys, x.data()).converged);
+  EXPECT_EQ(checked_rows(s), 3);
+  EXPECT_EQ(sys.rows_evaluated, 0);
+  EXPECT_EQ(sys.residual_calls, 1);
+}
+
+// A system that claims a definition it does not have: skipping trusts it (the solve
+// converges with row 1 at 1e-3, above the tolerance), verify_exact_rows names the row.
+TEST(NestedExactRows, VerificationFindsAWrongDefinition) {
+  {
+    Chain sys(1e-3);
+    NestedSolver s{NestedOptions{}};
+    std::vector<double> x = sys.start;
+    EXPECT_TRUE(s.solve(sys, x.data()).converged);
+    EXPECT_GT(sys.residual_norm(x.data()), 1e-4);
+  }
+  Chain sys(1e-3);
+  NestedOptions o;
+  o.verify_exact_rows = true;
+  NestedSolver s{o};
+  std::vector<double> x = sys.start;
+  SolveReport r = s.solve(sys, x.data());
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.termination, Termination::InvalidInput);
+  EXPECT_NE(r.reason.find("row 'r1' was proved exactly zero"), std::string::npos) << r.reason;
+  EXPECT_NEAR(r.residual_norm, 1e-3, 1e-12);
+}
+
+TEST(NestedExactRows, OptionsParse) {
+  NestedOptions o = NestedOptions::from(OptionMap({{"skip_exact_rows", "false"}, {"verify_exact_rows", "true"}}));
+  EXPECT_FALSE(o.skip_exact_rows);
+  EXPECT_TRUE(o.verify_exact_rows);
+  EXPECT_TRUE(NestedOptions::from(OptionMap{}).skip_exact_rows);
+}
