@@ -385,7 +385,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
         jac_t = t;
         jac_age = 0;
       }
-      bad = !jac_valid ? 0 : solvers::rosenbrock23_step(rhs, ns, t, hstep, y.data(), jac, dfdt, k, y1.data(), err.data(), work);
+      bad = !jac_valid ? 0 : solvers::rosenbrock23_step(rhs, ns, t, hstep, y.data(), jac, dfdt, k, y1.data(), err.data(), work,
+                                                                       &jac_columns);
       ++jac_age;
       if (bad == -2) bad = 0;  // W singular: retried with a smaller step, as a failed stage
     } else {

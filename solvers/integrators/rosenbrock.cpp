@@ -52,32 +52,59 @@ bool difference_jacobian(const StageRhs& f, int stage, int n, double t, const do
 
 int rosenbrock23_step(const StageRhs& f, int n, double t, double h, const double* y, const std::vector<double>& J,
                       const std::vector<double>& T, std::vector<std::vector<double>>& k, double* y_new, double* err,
-                      std::vector<double>& work) {
+                      std::vector<double>& work, const std::vector<int>* columns) {
   static const double d = 1.0 / (2.0 + std::sqrt(2.0)), e32 = 6.0 + std::sqrt(2.0);
   k.resize(3);
   for (auto& ki : k) ki.resize(n);
   using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   using Vec = Eigen::VectorXd;
-  Mat W = Mat::Identity(n, n) - h * d * Eigen::Map<const Mat>(J.data(), n, n);
-  Eigen::PartialPivLU<Mat> lu(W);
-  // PartialPivLU does not report singularity: a pivot at roundoff level of W (or not finite)
-  // is checked here.
+  const double hd = h * d;
+  // W = I - h d J. With J nonzero in the columns C only, W z = b is, C first, the block
+  // triangular [[I - h d J_CC, 0], [-h d J_NC, I]]: (I - h d J_CC) z_C = b_C, then
+  // z_i = b_i + h d sum_c J_ic z_c for the rest (and W is singular iff I - h d J_CC is).
+  std::vector<int> all;
+  if (!columns) {
+    all.resize(n);
+    for (int j = 0; j < n; ++j) all[j] = j;
+  }
+  const std::vector<int>& C = columns ? *columns : all;
+  const int m = static_cast<int>(C.size());
+  Mat A(m, m);
+  double jmax = 0.0;
+  for (double v : J) jmax = std::max(jmax, std::fabs(v));
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b) A(a, b) = (a == b ? 1.0 : 0.0) - hd * J[static_cast<size_t>(C[a]) * n + C[b]];
+  Eigen::PartialPivLU<Mat> lu(A);
+  // PartialPivLU does not report singularity: a pivot at roundoff level of W's terms, 1 (the
+  // identity) and h d |J|, or not finite, is checked here.
   const auto& U = lu.matrixLU();
-  // The scale of W's terms: 1 (the identity) and h d |J|.
-  const double wscale = 1.0 + h * d * Eigen::Map<const Mat>(J.data(), n, n).cwiseAbs().maxCoeff();
-  for (int i = 0; i < n; ++i)
+  const double wscale = 1.0 + hd * jmax;
+  for (int i = 0; i < m; ++i)
     if (!(std::fabs(U(i, i)) > 1e-14 * wscale) || !std::isfinite(U(i, i))) return -2;
+  Vec bC(m);
+  auto solve = [&](const Vec& b) {
+    for (int a = 0; a < m; ++a) bC[a] = b[C[a]];
+    const Vec zC = lu.solve(bC);
+    Vec z = b;
+    if (m < n)
+      for (int i = 0; i < n; ++i) {
+        const double* Ji = J.data() + static_cast<size_t>(i) * n;
+        for (int a = 0; a < m; ++a) z[i] += hd * Ji[C[a]] * zC[a];
+      }
+    for (int a = 0; a < m; ++a) z[C[a]] = zC[a];
+    return z;
+  };
   const Eigen::Map<const Vec> F0(k[0].data(), n), Tv(T.data(), n);
-  const Vec k1 = lu.solve(F0 + h * d * Tv);
+  const Vec k1 = solve(F0 + hd * Tv);
   work.resize(n);
   for (int q = 0; q < n; ++q) work[q] = y[q] + 0.5 * h * k1[q];
   if (!f(1, t + 0.5 * h, work.data(), k[1].data())) return 1;
   const Eigen::Map<const Vec> F1(k[1].data(), n);
-  const Vec k2 = lu.solve(F1 - k1) + k1;
+  const Vec k2 = solve(F1 - k1) + k1;
   for (int q = 0; q < n; ++q) y_new[q] = y[q] + h * k2[q];
   if (!f(2, t + h, y_new, k[2].data())) return 2;
   const Eigen::Map<const Vec> F2(k[2].data(), n);
-  const Vec k3 = lu.solve(F2 - e32 * (k2 - F1) - 2.0 * (k1 - F0) + h * d * Tv);
+  const Vec k3 = solve(F2 - e32 * (k2 - F1) - 2.0 * (k1 - F0) + hd * Tv);
   for (int q = 0; q < n; ++q) err[q] = h / 6.0 * (k1[q] - 2.0 * k2[q] + k3[q]);
   return -1;
 }

@@ -34,9 +34,10 @@ bool difference_jacobian(const StageRhs& f, int stage, int n, double t, const do
 
 // One ros23 step of size h from (t, y) with k[0] = f(t, y) and J, T at (t, y). k is resized to 3
 // (k[1] = F1, k[2] = F2 = f(t + h, y_new)). Returns the failing stage's index, -2 if W is
-// singular, or -1.
+// singular, or -1. columns (optional): J's only nonzero columns (difference_jacobian's), so
+// that W's solves reduce to those columns' block (the engine's: 5 of 23).
 int rosenbrock23_step(const StageRhs& f, int n, double t, double h, const double* y, const std::vector<double>& J,
                       const std::vector<double>& T, std::vector<std::vector<double>>& k, double* y_new, double* err,
-                      std::vector<double>& work);
+                      std::vector<double>& work, const std::vector<int>* columns = nullptr);
 
 }  // namespace lpesim::solvers

@@ -122,3 +122,37 @@ TEST(Rosenbrock, AFailedEvaluationIsReportedNotUsed) {
   J.assign(1, 1.0 / (0.1 * d));
   EXPECT_EQ(rosenbrock23_step(kNonlinear, 1, 0.0, 0.1, &y, J, T, k, &y1, &err, w), -2);
 }
+
+// W's solves on J's nonzero columns only (columns, as the engine passes them: f reads 2 of its
+// 4 states) give the step the full LU gives, to rounding; and a singular W is found there too.
+TEST(Rosenbrock, TheSolvesOnJsNonzeroColumnsEqualTheFullSolves) {
+  // y0' = -50 y0 + y2^2 - t, y1' = y0 - y2, y2' = -3 y2 + sin y0, y3' = y2: J's columns 0 and 2.
+  const StageRhs f = [](int, double t, const double* y, double* d) {
+    d[0] = -50 * y[0] + y[2] * y[2] - t;
+    d[1] = y[0] - y[2];
+    d[2] = -3 * y[2] + std::sin(y[0]);
+    d[3] = y[2];
+    return true;
+  };
+  const std::vector<double> y = {0.3, -1.0, 0.7, 2.0}, typical(4, 1.0);
+  const std::vector<int> cols = {0, 2};
+  std::vector<std::vector<double>> k(3, std::vector<double>(4));
+  std::vector<double> J, T, jw, work;
+  f(0, 0.1, y.data(), k[0].data());
+  ASSERT_TRUE(difference_jacobian(f, 3, 4, 0.1, y.data(), k[0].data(), typical.data(), 1e-7, 1.0, J, T, jw, nullptr, &cols));
+  for (double h : {1e-3, 0.05, 2.0}) {
+    std::vector<double> a(4), ea(4), b(4), eb(4);
+    auto k2 = k;
+    ASSERT_EQ(rosenbrock23_step(f, 4, 0.1, h, y.data(), J, T, k, a.data(), ea.data(), work), -1);
+    ASSERT_EQ(rosenbrock23_step(f, 4, 0.1, h, y.data(), J, T, k2, b.data(), eb.data(), work, &cols), -1);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(a[i], b[i], 1e-13 * (1 + std::fabs(a[i]))) << "h " << h << " y" << i;
+      EXPECT_NEAR(ea[i], eb[i], 1e-13 * (1 + std::fabs(ea[i]))) << "h " << h << " err" << i;
+    }
+  }
+  // J_00 = 1 / (h d) makes I - h d J singular in the column block.
+  std::vector<double> Js(16, 0.0), y1(4), e(4);
+  const double h = 0.1, d = 1.0 / (2.0 + std::sqrt(2.0));
+  Js[0] = 1.0 / (h * d);
+  EXPECT_EQ(rosenbrock23_step(f, 4, 0.1, h, y.data(), Js, T, k, y1.data(), e.data(), work, &cols), -2);
+}
