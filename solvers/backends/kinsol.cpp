@@ -573,13 +573,15 @@ class KinsolSolver final : public AlgebraicSolver {
     const int n = P_.n();
     const int nnz = std::max(P_.nnz(), 1);
     const bool fp = c_.strategy == Strategy::FixedPoint;
-    u_ = N_VNew_Serial(n, ctx_);
-    ones_ = N_VNew_Serial(n, ctx_);
-    fscale_ = N_VNew_Serial(n, ctx_);
-    cons_ = N_VNew_Serial(n, ctx_);
+    // Serial vectors with their arithmetic compiled here (Debian's SUNDIALS 6.4 is built at -O0;
+    // KINSOL's clones of u_ copy its operations).
+    u_ = sundials::new_serial_vector(n, ctx_);
+    ones_ = sundials::new_serial_vector(n, ctx_);
+    fscale_ = sundials::new_serial_vector(n, ctx_);
+    cons_ = sundials::new_serial_vector(n, ctx_);
     if (fp) {
-      rvec_ = N_VNew_Serial(n, ctx_);
-      dvec_ = N_VNew_Serial(n, ctx_);
+      rvec_ = sundials::new_serial_vector(n, ctx_);
+      dvec_ = sundials::new_serial_vector(n, ctx_);
     }
     if (!u_ || !ones_ || !fscale_ || !cons_ || (fp && (!rvec_ || !dvec_))) return (why = "N_VNew_Serial failed"), false;
     N_VConst(1.0, ones_);
