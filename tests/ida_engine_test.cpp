@@ -4,6 +4,8 @@
 // Named Startup* so that the sanitizer build skips it (seconds of integration).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <variant>
 
@@ -23,9 +25,10 @@ struct IdaRun {
   experiments::History history;
 };
 
-IdaRun run_ida(const std::string& rtol, const std::string& atol = "") {
+IdaRun run_ida(const std::string& rtol, const std::string& atol = "", double output_interval_s = 1e-3) {
   experiments::RunConfig cfg;
   cfg.solver = "ida";
+  cfg.output_interval_s = output_interval_s;
   cfg.options.set("rtol", rtol);
   if (!atol.empty()) cfg.options.set("atol", atol);
   IdaRun r;
@@ -85,8 +88,11 @@ TEST(StartupIda, TrajectoryWithinToleranceOfTheTightReferenceAndOfNested) {
   const IdaRun ref = run_ida("1e-10", "1e-12");
   ASSERT_FALSE(ref.summary.failed) << ref.summary.failure_reason;
   const experiments::Accuracy a = against(run.history, ref.history);
-  EXPECT_LE(a.pcc_max_outside, 1e-4);
-  EXPECT_LE(a.omega_max_outside, 1e-4);
+  // 4.8e-5 and 3.5e-5 when IDA aimed at every output time; 3.7e-5 and 2.7e-5 since it steps
+  // regardless of them (build/lpesim run model/engines/re400.toml --solver ida
+  // --solver-option rtol=1e-4 against rtol=1e-10, atol=1e-12).
+  EXPECT_LE(a.pcc_max_outside, 6e-5);
+  EXPECT_LE(a.omega_max_outside, 6e-5);
   EXPECT_LE(a.pcc_rms, 3e-4);
   EXPECT_EQ(a.events_missing, 0);
   EXPECT_LE(a.event_dt_max_s, 1e-3);  // the output grid
@@ -104,4 +110,31 @@ TEST(StartupIda, TrajectoryWithinToleranceOfTheTightReferenceAndOfNested) {
   EXPECT_LE(b.pcc_max_outside, 3e-4);
   EXPECT_LE(b.omega_max_outside, 3e-4);
   EXPECT_EQ(b.events_missing, 0);
+}
+
+// history.csv's 1 ms output interval against 0.1 s: the same steps, Newton iterations,
+// Jacobians, root evaluations and events (outputs are interpolated within the steps taken), so
+// the same trajectory. When IDA aimed at every output time the 1 ms run took 3371 steps against
+// 3361, 8591 root evaluations against 3621, and 60 % more instructions.
+TEST(StartupIda, WorkDoesNotDependOnTheOutputInterval) {
+  const IdaRun& fine = at_1e4();
+  const IdaRun coarse = run_ida("1e-4", "", 0.1);
+  ASSERT_FALSE(fine.summary.failed) << fine.summary.failure_reason;
+  ASSERT_FALSE(coarse.summary.failed) << coarse.summary.failure_reason;
+  EXPECT_EQ(fine.summary.steps, coarse.summary.steps);
+  EXPECT_EQ(fine.summary.nonlinear_iterations, coarse.summary.nonlinear_iterations);
+  EXPECT_EQ(fine.summary.residual_evaluations, coarse.summary.residual_evaluations);
+  EXPECT_EQ(fine.summary.jacobian_evaluations, coarse.summary.jacobian_evaluations);
+  for (const char* key : {"root_evaluations", "events", "reinitialisations", "error_test_failures"})
+    EXPECT_EQ(backend_count(fine.summary, key), backend_count(coarse.summary, key)) << key;
+  ASSERT_EQ(coarse.history.rows(), 51);
+  ASSERT_EQ(fine.history.rows(), 5001);
+  const size_t nc = fine.history.columns.size();
+  ASSERT_EQ(coarse.history.columns, fine.history.columns);
+  for (int r = 0; r < coarse.history.rows(); ++r)
+    for (size_t c = 0; c < nc; ++c) {
+      const double a = coarse.history.data[r * nc + c], b = fine.history.data[100 * r * nc + c];
+      // The output times themselves differ by rounding (0.1 k against 0.001 (100 k)).
+      EXPECT_NEAR(a, b, 1e-9 * std::max(1.0, std::abs(a))) << fine.history.columns[c] << " at row " << r;
+    }
 }

@@ -1,9 +1,10 @@
 // The `ida` back end: SUNDIALS IDA (6.x) on a DaeSystem.
 //
-// Outputs are taken in IDA_NORMAL mode, each IDASolve call aiming at the next output time (or the
-// next breakpoint, if earlier), so that max_steps bounds the work per output interval and IDA's
-// own interpolation gives the solution at the output time. Breakpoints are IDA stop times; roots
-// and breakpoints end a segment, after which on_event, IDAReInit and IDACalcIC start the next.
+// IDA steps in IDA_ONE_STEP mode toward the end of the current segment, and the output times
+// each step passes are interpolated (IDAGetDky), so that neither the steps nor their cost depend
+// on the output interval; max_steps bounds the steps between two outputs. Breakpoints are IDA
+// stop times; roots and breakpoints end a segment, after which on_event, IDAReInit and
+// IDACalcIC start the next.
 #include "solvers/backends/ida.hpp"
 
 #include <ida/ida.h>
@@ -39,7 +40,7 @@ std::vector<OptionDoc> ida_option_docs() {
       real_option("atol", "1e-8", positive(), "absolute tolerance, multiplied per component by the model's scale of w"),
       choice_option("linear_solver", "klu", {"klu", "dense"}, "klu (sparse, CSR pattern of the model) | dense"),
       integer_option("max_order", "5", between(1, 5), "maximum BDF order, 1..5"),
-      integer_option("max_steps", "100000", at_least(1), "maximum internal steps per output interval (IDASetMaxNumSteps)"),
+      integer_option("max_steps", "100000", at_least(1), "maximum internal steps between two outputs (or an output and a restart)"),
       real_option("initial_step", "0", nonnegative(), "first step size; 0 = IDA chooses"),
       real_option("max_step", "0", nonnegative(), "largest step size; 0 = unlimited"),
       real_option("min_step", "0", nonnegative(),
@@ -415,7 +416,7 @@ class Run {
   // What an IDA error flag means as a termination type.
   static Termination ida_termination(int flag) {
     switch (flag) {
-      case IDA_TOO_MUCH_WORK: return Termination::MaxIterations;  // max_steps before the next output
+      case IDA_TOO_MUCH_WORK: return Termination::MaxIterations;
       case IDA_ERR_FAIL:
       case IDA_CONV_FAIL:
       case IDA_TOO_MUCH_ACC: return Termination::Stagnation;      // the step size collapsed
@@ -466,10 +467,11 @@ class Run {
     if (!ctx_) return fail("SUNContext_Create failed");
     // IDA clones its work vectors from yy_, so they all use the compiled operations.
     yy_ = sundials::new_serial_vector(n_, ctx_);
+    out_ = sundials::new_serial_vector(n_, ctx_);
     yp_ = sundials::new_serial_vector(n_, ctx_);
     id_ = sundials::new_serial_vector(n_, ctx_);
     atol_ = sundials::new_serial_vector(n_, ctx_);
-    if (!yy_ || !yp_ || !id_ || !atol_) return fail("N_VNew_Serial failed");
+    if (!yy_ || !out_ || !yp_ || !id_ || !atol_) return fail("N_VNew_Serial failed");
     const std::vector<double>& scales = dae_.scales();
     for (int i = 0; i < n_; ++i) {
       N_VGetArrayPointer(yy_)[i] = w_[i];
@@ -508,7 +510,6 @@ class Run {
     if (!check("IDASetId", IDASetId(m, id_))) return false;
     if (!check("IDASetSuppressAlg", IDASetSuppressAlg(m, s_.suppress_alg ? SUNTRUE : SUNFALSE))) return false;
     if (!check("IDASetMaxOrd", IDASetMaxOrd(m, s_.max_order))) return false;
-    if (!check("IDASetMaxNumSteps", IDASetMaxNumSteps(m, s_.max_steps))) return false;
     if (!check("IDASetInitStep", IDASetInitStep(m, s_.initial_step))) return false;
     if (!check("IDASetMaxStep", IDASetMaxStep(m, s_.max_step))) return false;
     // Without a floor, a model that fails just past some t makes IDA take steps that round to
@@ -543,8 +544,11 @@ class Run {
   bool start_segment(double t) {
     tstop_ = next_stop(t);
     if (!check("IDASetStopTime", IDASetStopTime(ida_, tstop_))) return false;
-    // tout1 only gives IDACalcIC the direction and a time scale; it must differ from t.
-    double tout1 = std::min(output_time(k_), tstop_);
+    // tout1 only gives IDACalcIC the direction and a time scale (its Newton's pseudo-step is
+    // 0.001 |tout1 - t|, bounded by the size of y'). The segment's end, not the next output
+    // time: the work must not depend on how often the caller wants outputs. It differs from t
+    // (next_stop returns a time after t + teps_, or t_end).
+    double tout1 = tstop_;
     if (!(tout1 > t + teps_)) tout1 = t + 1e-3 * (t_end_ - t0_);
     ++work_.consistent_ic;
     int flag = IDACalcIC(ida_, IDA_YA_YDP_INIT, tout1);
@@ -562,6 +566,7 @@ class Run {
     std::fill(std::begin(seen_), std::end(seen_), 0L);
     seen_nge_ = 0;
     ++rep_.reinitialisations;
+    steps_since_output_ = 0;
     return start_segment(t);
   }
 
@@ -572,16 +577,44 @@ class Run {
     dae_.on_output(t, N_VGetArrayPointer(yy_));
 
     while (t < t_end_ - teps_) {
-      const double tout = std::min(output_time(k_), tstop_);
+      // One internal step per call (IDA_ONE_STEP), aimed at the segment's end; the outputs it
+      // passed are interpolated afterwards. Aimed at each output time in IDA_NORMAL mode, as
+      // before, the work depended on the output interval in three ways: every return at an
+      // output time cost a root check over the piece since the last (IDARcheck3: an
+      // interpolation of y and y', the root functions) and the interpolation of y and y'
+      // there; after every (re-)initialisation IDA's first step, 0.001 |tout - t| bounded by
+      // the size of y', was 100 times smaller at 1 ms outputs than at 0.1 s; and the root
+      // search's brackets ended at output times, so the roots found moved by rounding, and
+      // the steps after them with them. Now the steps, the roots and the solution do not
+      // depend on the output interval.
       double tret = t;
-      const int flag = IDASolve(ida_, tout, &tret, yy_, yp_, IDA_NORMAL);
+      const int flag = IDASolve(ida_, tstop_, &tret, yy_, yp_, IDA_ONE_STEP);
       if (flag < 0) return fail_ida("IDASolve", flag, tret);
       t = tret;
       rep_.t_reached = t;
       copy_out();
+      // The output times this step passed lie within it, where IDA's interpolating polynomial
+      // (of the order used) holds; only y is needed there.
+      bool output = false;
+      while (k_ <= n_out_ && output_time(k_) < t - teps_) {
+        if (!check("IDAGetDky", IDAGetDky(ida_, output_time(k_), 0, out_))) return false;
+        dae_.on_output(output_time(k_), N_VGetArrayPointer(out_));
+        ++k_;
+        output = true;
+      }
       while (k_ <= n_out_ && output_time(k_) <= t + teps_) {
         dae_.on_output(t, N_VGetArrayPointer(yy_));
         ++k_;
+        output = true;
+      }
+      // max_steps bounds the steps between two outputs (IDASetMaxNumSteps, which counts per
+      // call, cannot in this mode).
+      if (output) steps_since_output_ = 0;
+      else if (++steps_since_output_ > s_.max_steps) {
+        rep_.t_reached = t;
+        return fail("IDASolve took max_steps = " + std::to_string(s_.max_steps) + " steps without reaching the next output time " +
+                        time_text(output_time(k_)) + " (t = " + time_text(t) + ")",
+                    Termination::MaxIterations);
       }
       if (flag == IDA_ROOT_RETURN) {
         if (++rep_.events > s_.max_events)
@@ -629,6 +662,7 @@ class Run {
 
   int n_ = 0;
   double teps_ = 0, tstop_ = 0;
+  long steps_since_output_ = 0;
   long long n_out_ = 1, k_ = 1;
   std::vector<double> breakpoints_;
   static constexpr int kCounters = 6;
@@ -637,7 +671,7 @@ class Run {
 
   Callbacks cb_;
   sundials::Context ctx_;
-  sundials::Vector yy_, yp_, id_, atol_;
+  sundials::Vector yy_, out_, yp_, id_, atol_;  // out_: interpolated outputs
   sundials::Matrix A_;
   sundials::LinearSolver LS_;
   IdaMemory ida_;

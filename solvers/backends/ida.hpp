@@ -30,9 +30,10 @@ struct IdaWork {
 //
 // dae.on_output is called at t0, t0 + k * output_interval and t_end (output_interval <= 0: only
 // t0 and t_end), with IDA's interpolated solution there. At an output time that coincides with an
-// event or breakpoint the state passed is the one before on_event. Each IDASolve call aims at the
-// next output time or breakpoint, so max_steps bounds the steps per output interval (per part of
-// one, when events split it).
+// event or breakpoint the state passed is the one before on_event. IDA takes one step per call
+// and the output times a step passed are interpolated, so the steps and the solution do not
+// depend on output_interval; max_steps bounds the steps between two outputs (or an output and a
+// restart).
 //
 // Throws OptionError for unknown keys or bad values, before anything is integrated. Integration
 // failures (IDA errors, exceptions from the DaeSystem) never throw: converged = false with the

@@ -206,6 +206,49 @@ TEST_P(IdaLinearSolver, FillingEventReinitialisesAndClamps) {
 
 INSTANTIATE_TEST_SUITE_P(Ida, IdaLinearSolver, ::testing::Values("klu", "dense"));
 
+// The output interval only says where to interpolate: IDA takes the same steps, finds the same
+// roots and ends in the same state at every interval (it used to aim at each output time, and
+// its first step after every (re-)initialisation was 0.001 of the distance to the next one).
+TEST(Ida, StepsAndSolutionDoNotDependOnTheOutputInterval) {
+  struct Result {
+    SolveReport r;
+    std::vector<double> w;
+    double event_time;
+    std::vector<double> out_t;
+    std::vector<std::vector<double>> out_w;
+  };
+  auto run = [](double interval) {
+    FillingDae dae;
+    Result res;
+    res.w = {0.0, 0.0};
+    res.r = integrate_ida(dae, 0.0, 2.0, interval, res.w, OptionMap());
+    res.event_time = dae.event_time;
+    res.out_t = dae.out_t;
+    res.out_w = dae.out_w;
+    return res;
+  };
+  const Result coarse = run(0.5);
+  ASSERT_TRUE(coarse.r.converged) << coarse.r.reason;
+  ASSERT_EQ(coarse.out_t.size(), 5u);
+  for (double interval : {0.0, 0.25, 1e-2, 1e-3}) {
+    const Result fine = run(interval);
+    ASSERT_TRUE(fine.r.converged) << fine.r.reason;
+    EXPECT_EQ(fine.r.steps, coarse.r.steps) << "interval " << interval;
+    EXPECT_EQ(fine.r.residual_evaluations, coarse.r.residual_evaluations) << "interval " << interval;
+    EXPECT_EQ(fine.r.jacobian_evaluations, coarse.r.jacobian_evaluations) << "interval " << interval;
+    EXPECT_EQ(fine.event_time, coarse.event_time) << "interval " << interval;
+    EXPECT_EQ(fine.w, coarse.w) << "interval " << interval;
+    if (interval <= 0) continue;
+    // Outputs at the same times are the same interpolation.
+    const size_t stride = static_cast<size_t>(std::lround(0.5 / interval));
+    ASSERT_EQ(fine.out_t.size(), 4 * stride + 1) << "interval " << interval;
+    for (size_t i = 0; i < coarse.out_t.size(); ++i) {
+      EXPECT_NEAR(fine.out_t[i * stride], coarse.out_t[i], 1e-12);
+      EXPECT_NEAR(fine.out_w[i * stride][0], coarse.out_w[i][0], 1e-12) << "at t = " << coarse.out_t[i];
+    }
+  }
+}
+
 TEST(Ida, BreakpointStopsExactlyAndRestarts) {
   KinkDae dae;
   std::vector<double> w = {0.0, 0.0};
@@ -311,7 +354,8 @@ TEST(Ida, OptionValidation) {
   SolveReport starved = integrate_ida(dae2, 0, 1, 0.1, w2, OptionMap({{"max_step", "1e-3"}, {"max_steps", "10"}}));
   EXPECT_FALSE(starved.converged);
   EXPECT_EQ(starved.termination, Termination::MaxIterations) << starved.brief();
-  EXPECT_NE(starved.reason.find("IDA_TOO_MUCH_WORK"), std::string::npos) << starved.reason;
+  EXPECT_NE(starved.reason.find("max_steps = 10 steps"), std::string::npos) << starved.reason;
+  EXPECT_LT(starved.t_reached, 0.1) << "stopped before the first output";
 
   const BackendInfo* reg = find_backend("ida");
   ASSERT_NE(reg, nullptr);
