@@ -290,31 +290,31 @@ int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMat
                 N_Vector, N_Vector) {
   auto& c = *static_cast<Callbacks*>(user_data);
   const SparsityPattern& p = *c.pattern;
+  // Sparse: the values go straight into J, whose structure (the pattern, written once at setup)
+  // IDA's SUNMatZero leaves alone (keep_structure); dense: through jac_values.
+  double* values = c.dense ? c.jac_values.data() : SUNSparseMatrix_Data(J);
   try {
-    c.dae->jacobian(t, N_VGetArrayPointer(yy), cj, c.jac_values.data());
+    c.dae->jacobian(t, N_VGetArrayPointer(yy), cj, values);
   } catch (...) {
     remember_exception(c, "DaeSystem::jacobian");
     return -1;
   }
-  for (double v : c.jac_values)
-    if (!std::isfinite(v)) return 1;
+  const int nnz = p.nnz();
+  for (int k = 0; k < nnz; ++k)
+    if (!std::isfinite(values[k])) return 1;
   if (c.dense) {
     SUNMatZero(J);
     for (int i = 0; i < p.rows; ++i)
       for (int k = p.row_ptr[i]; k < p.row_ptr[i + 1]; ++k) SM_ELEMENT_D(J, i, p.col[k]) += c.jac_values[k];
-  } else {
-    // IDA zeroes the matrix (indices included) before each call, so the structure is written every time.
-    sunindextype* ptr = SUNSparseMatrix_IndexPointers(J);
-    sunindextype* idx = SUNSparseMatrix_IndexValues(J);
-    double* val = SUNSparseMatrix_Data(J);
-    for (int i = 0; i <= p.rows; ++i) ptr[i] = p.row_ptr[i];
-    for (int k = 0; k < p.nnz(); ++k) {
-      idx[k] = p.col[k];
-      val[k] = c.jac_values[k];
-    }
   }
   return 0;
 }
+
+// SUNMatZero of the sparse Jacobian: IDA calls it before every Jacobian evaluation, and the
+// library's (or even a memset of values, indices and pointers) then forces the pattern to be
+// written again each time. jacobian_fn writes every value of the fixed pattern, so there is
+// nothing to zero.
+int keep_structure(SUNMatrix) { return 0; }
 
 int root_fn(realtype t, N_Vector yy, N_Vector, realtype* g, void* user_data) {
   auto& c = *static_cast<Callbacks*>(user_data);
@@ -524,8 +524,15 @@ class Run {
       if (A_) LS_ = SUNLinSol_Dense(yy_, A_, ctx_);
     } else {
       A_ = SUNSparseMatrix(n_, n_, std::max(1, cb_.pattern->nnz()), CSR_MAT, ctx_);
-      // The library's SUNMatZero_Sparse is an unoptimised loop (see sundials_handles.hpp).
-      if (A_) A_.get()->ops->zero = sundials::serial_ops::zero_sparse;
+      if (A_) {
+        const SparsityPattern& p = *cb_.pattern;
+        sunindextype* ptr = SUNSparseMatrix_IndexPointers(A_.get());
+        sunindextype* idx = SUNSparseMatrix_IndexValues(A_.get());
+        for (int i = 0; i <= p.rows; ++i) ptr[i] = p.row_ptr[i];
+        for (int k = 0; k < p.nnz(); ++k) idx[k] = p.col[k];
+        std::fill(SUNSparseMatrix_Data(A_.get()), SUNSparseMatrix_Data(A_.get()) + std::max(1, p.nnz()), 0.0);
+        A_.get()->ops->zero = keep_structure;
+      }
       if (A_) LS_ = new_klu_solver(ctx_, &work_);
     }
     if (!A_ || !LS_) return fail("creating the matrix or linear solver failed");
