@@ -1,6 +1,7 @@
 #include "experiments/ida_run.hpp"
 
 #include <chrono>
+#include <cmath>
 
 #include "experiments/engine_dae.hpp"
 #include "solvers/backends/ida.hpp"
@@ -24,6 +25,14 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
       s.failure_reason = "ida: combustion delays (chamber '" + c.name + "' delay_s > 0) are not supported on the DAE path";
       return s;
     }
+  // The rows' storage at once, as the Euler loop does: grown by doubling, a 5 s start-up's 5001
+  // rows of 1 ms outputs (about 1.6 MB) cost some 900 page faults (fresh pages at every
+  // reallocation), about a tenth of the run's wall time.
+  const double span = cfg.t_end_s - cfg.t_start_s;
+  const double n_rows = cfg.output_interval_s > 0 && span > 0 ? std::ceil(span / cfg.output_interval_s) + 2 : 2;
+  // (Beyond 1e8 values, 0.8 GB, it grows as it goes: a run that fails early touches no more.)
+  if (n_rows * static_cast<double>(h.columns.size()) < 1e8)
+    h.data.reserve(static_cast<size_t>(n_rows) * h.columns.size());
   std::vector<double> w = dae.initial_w();
   solvers::IdaWork work;
   solvers::SolveReport r =
