@@ -145,8 +145,9 @@ BENCHMARK_CAPTURE(BM_StartupAdaptive, bs32_rtol3e-4, "bs32", 3e-4)->Unit(benchma
 
 // And by SUNDIALS IDA on the whole DAE at rtol 1e-4 (issue 12's target: at most half of
 // BM_StartupNested in the same run, with today's accuracy).
-// Its step sequence depends on the output interval (each output time is a stop), so both:
-// history.csv's default 1 ms and the 0.1 s of the callgrind command.
+// Both history.csv's default 1 ms and the 0.1 s of the callgrind command: IDA takes the same
+// steps at both (outputs are interpolated within its steps), so the difference is the work per
+// output (interpolation, the output's residual check, the row).
 void BM_StartupIda(benchmark::State& st, double output_interval_s) {
   experiments::RunConfig cfg;
   cfg.solver = "ida";

@@ -166,17 +166,51 @@ inline realtype l1_norm(N_Vector x) {
   for (sunindextype i = 0; i < n; ++i) s += std::abs(d(x)[i]);
   return s;
 }
-// z = sum_i c[i] X[i]; z may be X[0] (IDA's predictor and interpolation do that), not a later
-// X[i] (as in SUNDIALS' own). One pass per vector, its data pointer held in a local.
+// z = sum_i c[i] X[i]; z may be any of X[0..5] (IDA's predictor and interpolation pass z = X[0]).
+// One pass over the elements, two at a time (GCC's vector extension: SSE2 on x86-64), every
+// load of an element before its store, which is what makes aliasing harmless; not one pass per
+// vector, which for IDA's 2 to 6 vectors of the engine's DAE loaded and stored z each time
+// (this was IDA's largest vector operation, 8 % of a start-up's instructions). The sum is
+// taken in the order of those passes, c[0] X[0] + c[1] X[1] + ..., so the results are the same.
+using Pair = double __attribute__((vector_size(16)));
+template <int NV>
+inline void combine(const realtype* c, const realtype* const* x, realtype* z, sunindextype n) {
+  Pair cv[NV];
+  for (int i = 0; i < NV; ++i) cv[i] = Pair{c[i], c[i]};
+  sunindextype j = 0;
+  for (; j + 2 <= n; j += 2) {
+    Pair v, s;
+    std::memcpy(&v, x[0] + j, sizeof v);
+    s = cv[0] * v;
+    for (int i = 1; i < NV; ++i) {
+      std::memcpy(&v, x[i] + j, sizeof v);
+      s += cv[i] * v;
+    }
+    std::memcpy(z + j, &s, sizeof s);
+  }
+  for (; j < n; ++j) {
+    realtype t = c[0] * x[0][j];
+    for (int i = 1; i < NV; ++i) t += c[i] * x[i][j];
+    z[j] = t;
+  }
+}
 inline int linear_combination(int nv, realtype* c, N_Vector* X, N_Vector z) {
   if (nv < 1) return -1;
   const sunindextype n = len(z);
   realtype* zd = d(z);
-  const realtype* x0 = d(X[0]);
-  const realtype c0 = c[0];
-  if (x0 != zd || c0 != 1.0)
-    for (sunindextype j = 0; j < n; ++j) zd[j] = c0 * x0[j];
-  for (int i = 1; i < nv; ++i) {
+  constexpr int kFused = 6;  // IDA's maximum order 5, plus 1
+  const realtype* x[kFused];
+  for (int i = 0; i < std::min(nv, kFused); ++i) x[i] = d(X[i]);
+  switch (std::min(nv, kFused)) {
+    case 1: combine<1>(c, x, zd, n); break;
+    case 2: combine<2>(c, x, zd, n); break;
+    case 3: combine<3>(c, x, zd, n); break;
+    case 4: combine<4>(c, x, zd, n); break;
+    case 5: combine<5>(c, x, zd, n); break;
+    default: combine<6>(c, x, zd, n); break;
+  }
+  // More vectors than that (not from IDA): the rest one pass each, z no longer aliased by them.
+  for (int i = kFused; i < nv; ++i) {
     const realtype* xi = d(X[i]);
     const realtype ci = c[i];
     for (sunindextype j = 0; j < n; ++j) zd[j] += ci * xi[j];

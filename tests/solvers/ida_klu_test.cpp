@@ -260,3 +260,29 @@ TEST_F(SerialOps, FusedOperationsAgreeWithSundials) {
     for (int i = 0; i < 3; ++i) expect_same(za[i], zb[i]);
   }
 }
+
+// The linear combination in one pass over the elements gives, for every count of vectors IDA
+// passes (1..6, and beyond), the same bits as the sum taken one vector at a time, also when z
+// is one of the X (the pass loads an element of every X before storing it), and on a length
+// that is odd (the last element outside the pairs).
+TEST_F(SerialOps, LinearCombinationIsTheOrderedSumBitForBit) {
+  const double c[8] = {1.0, -0.5, 0.25, 2.0, -3.0, 0.125, 0.7, -1.1};
+  for (int nv = 1; nv <= 8; ++nv)
+    for (int alias = -1; alias < std::min(nv, 6); ++alias) {
+      std::vector<VectorPair> X;
+      for (int i = 0; i < nv; ++i) X.push_back(random_pair());
+      VectorPair z = random_pair();
+      N_Vector target = alias < 0 ? z.mine.get() : X[alias].mine.get();
+      std::vector<double> expected(n);
+      for (sunindextype j = 0; j < n; ++j) {
+        double s = c[0] * NV_Ith_S(X[0].mine.get(), j);
+        for (int i = 1; i < nv; ++i) s += c[i] * NV_Ith_S(X[i].mine.get(), j);
+        expected[j] = s;
+      }
+      std::vector<N_Vector> v;
+      for (auto& p : X) v.push_back(p.mine.get());
+      ASSERT_EQ(N_VLinearCombination(nv, const_cast<double*>(c), v.data(), target), 0);
+      for (sunindextype j = 0; j < n; ++j)
+        ASSERT_EQ(NV_Ith_S(target, j), expected[j]) << "nv " << nv << ", z = X[" << alias << "], entry " << j;
+    }
+}
