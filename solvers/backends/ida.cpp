@@ -270,6 +270,25 @@ void remember_exception(Callbacks& c, const char* where) {
   }
 }
 
+// No NaN or infinity in v[0..n): v * 0 is 0 for every finite v and NaN otherwise, so the sum
+// of those products is 0 exactly when all are finite. Two at a time (GCC's vector extension)
+// without an exit per element: the loop of isfinite tests with a return each cost 1.5 k
+// instructions a residual of the engine's 203 unknowns, a sixth of the residual itself.
+bool all_finite(const double* v, long n) {
+  using Pair = double __attribute__((vector_size(16)));
+  const Pair zero{0.0, 0.0};
+  Pair acc = zero;
+  long i = 0;
+  for (; i + 2 <= n; i += 2) {
+    Pair p;
+    std::memcpy(&p, v + i, sizeof p);
+    acc += p * zero;
+  }
+  double tail = acc[0] + acc[1];
+  for (; i < n; ++i) tail += v[i] * 0.0;
+  return tail == 0.0;
+}
+
 int residual_fn(realtype t, N_Vector yy, N_Vector yp, N_Vector rr, void* user_data) {
   auto& c = *static_cast<Callbacks*>(user_data);
   double* F = N_VGetArrayPointer(rr);
@@ -280,10 +299,7 @@ int residual_fn(realtype t, N_Vector yy, N_Vector yp, N_Vector rr, void* user_da
     return -1;
   }
   // Recoverable: IDA retries with a smaller step, which is what a model leaving its domain needs.
-  const sunindextype n = N_VGetLength(rr);
-  for (sunindextype i = 0; i < n; ++i)
-    if (!std::isfinite(F[i])) return 1;
-  return 0;
+  return all_finite(F, N_VGetLength(rr)) ? 0 : 1;
 }
 
 int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMatrix J, void* user_data, N_Vector,
@@ -299,9 +315,7 @@ int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMat
     remember_exception(c, "DaeSystem::jacobian");
     return -1;
   }
-  const int nnz = p.nnz();
-  for (int k = 0; k < nnz; ++k)
-    if (!std::isfinite(values[k])) return 1;
+  if (!all_finite(values, p.nnz())) return 1;
   if (c.dense) {
     SUNMatZero(J);
     for (int i = 0; i < p.rows; ++i)

@@ -121,14 +121,15 @@ class ImpossibleDae : public SmallDae {
   }
 };
 
-// y' = 1 whose model leaves its domain at t = 1 (NaN residuals), or throws there.
+// y' = 1 whose model leaves its domain at t = 1 (NaN residuals, or infinite ones), or throws there.
 class BreakingDae : public SmallDae {
  public:
-  explicit BreakingDae(bool throws) : SmallDae(1, 1, {{0, 1}, {1}}), throws_(throws) {}
+  explicit BreakingDae(bool throws, double broken = std::numeric_limits<double>::quiet_NaN())
+      : SmallDae(1, 1, {{0, 1}, {1}}), throws_(throws), broken_(broken) {}
   void residual(double t, const double* w, const double* wp, double* F) override {
     if (t > 1.0 && throws_) throw std::runtime_error("model broke");
     F[0] = wp[0] - w[1];
-    F[1] = t > 1.0 ? std::numeric_limits<double>::quiet_NaN() : w[1] - 1.0;
+    F[1] = t > 1.0 ? broken_ : w[1] - 1.0;
   }
   void jacobian(double, const double*, double cj, double* v) override {
     v[0] = cj;
@@ -138,6 +139,7 @@ class BreakingDae : public SmallDae {
 
  private:
   bool throws_;
+  double broken_;
 };
 
 OptionMap opt(const std::string& key, const std::string& value) {
@@ -297,6 +299,18 @@ TEST(Ida, NanResidualsStopTheRunWhereTheModelBreaks) {
   // The automatic minimum step ends the run promptly instead of creeping until max_steps.
   EXPECT_EQ(r.termination, Termination::InvalidValue) << r.brief();
   EXPECT_LT(r.steps, 1000);
+}
+
+TEST(Ida, InfiniteResidualsStopTheRunLikeNans) {
+  for (double broken : {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()}) {
+    BreakingDae dae(false, broken);
+    std::vector<double> w = {0.0, 1.0};
+    SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
+    EXPECT_FALSE(r.converged);
+    EXPECT_EQ(r.termination, Termination::InvalidValue) << r.brief();
+    EXPECT_GT(r.t_reached, 0.9);
+    EXPECT_LE(r.t_reached, 1.0 + 1e-9);
+  }
 }
 
 TEST(Ida, ModelExceptionIsReportedNotPropagated) {
