@@ -121,14 +121,15 @@ class ImpossibleDae : public SmallDae {
   }
 };
 
-// y' = 1 whose model leaves its domain at t = 1 (NaN residuals), or throws there.
+// y' = 1 whose model leaves its domain at t = 1 (NaN residuals, or infinite ones), or throws there.
 class BreakingDae : public SmallDae {
  public:
-  explicit BreakingDae(bool throws) : SmallDae(1, 1, {{0, 1}, {1}}), throws_(throws) {}
+  explicit BreakingDae(bool throws, double broken = std::numeric_limits<double>::quiet_NaN())
+      : SmallDae(1, 1, {{0, 1}, {1}}), throws_(throws), broken_(broken) {}
   void residual(double t, const double* w, const double* wp, double* F) override {
     if (t > 1.0 && throws_) throw std::runtime_error("model broke");
     F[0] = wp[0] - w[1];
-    F[1] = t > 1.0 ? std::numeric_limits<double>::quiet_NaN() : w[1] - 1.0;
+    F[1] = t > 1.0 ? broken_ : w[1] - 1.0;
   }
   void jacobian(double, const double*, double cj, double* v) override {
     v[0] = cj;
@@ -138,6 +139,7 @@ class BreakingDae : public SmallDae {
 
  private:
   bool throws_;
+  double broken_;
 };
 
 OptionMap opt(const std::string& key, const std::string& value) {
@@ -206,6 +208,49 @@ TEST_P(IdaLinearSolver, FillingEventReinitialisesAndClamps) {
 
 INSTANTIATE_TEST_SUITE_P(Ida, IdaLinearSolver, ::testing::Values("klu", "dense"));
 
+// The output interval only says where to interpolate: IDA takes the same steps, finds the same
+// roots and ends in the same state at every interval (it used to aim at each output time, and
+// its first step after every (re-)initialisation was 0.001 of the distance to the next one).
+TEST(Ida, StepsAndSolutionDoNotDependOnTheOutputInterval) {
+  struct Result {
+    SolveReport r;
+    std::vector<double> w;
+    double event_time;
+    std::vector<double> out_t;
+    std::vector<std::vector<double>> out_w;
+  };
+  auto run = [](double interval) {
+    FillingDae dae;
+    Result res;
+    res.w = {0.0, 0.0};
+    res.r = integrate_ida(dae, 0.0, 2.0, interval, res.w, OptionMap());
+    res.event_time = dae.event_time;
+    res.out_t = dae.out_t;
+    res.out_w = dae.out_w;
+    return res;
+  };
+  const Result coarse = run(0.5);
+  ASSERT_TRUE(coarse.r.converged) << coarse.r.reason;
+  ASSERT_EQ(coarse.out_t.size(), 5u);
+  for (double interval : {0.0, 0.25, 1e-2, 1e-3}) {
+    const Result fine = run(interval);
+    ASSERT_TRUE(fine.r.converged) << fine.r.reason;
+    EXPECT_EQ(fine.r.steps, coarse.r.steps) << "interval " << interval;
+    EXPECT_EQ(fine.r.residual_evaluations, coarse.r.residual_evaluations) << "interval " << interval;
+    EXPECT_EQ(fine.r.jacobian_evaluations, coarse.r.jacobian_evaluations) << "interval " << interval;
+    EXPECT_EQ(fine.event_time, coarse.event_time) << "interval " << interval;
+    EXPECT_EQ(fine.w, coarse.w) << "interval " << interval;
+    if (interval <= 0) continue;
+    // Outputs at the same times are the same interpolation.
+    const size_t stride = static_cast<size_t>(std::lround(0.5 / interval));
+    ASSERT_EQ(fine.out_t.size(), 4 * stride + 1) << "interval " << interval;
+    for (size_t i = 0; i < coarse.out_t.size(); ++i) {
+      EXPECT_NEAR(fine.out_t[i * stride], coarse.out_t[i], 1e-12);
+      EXPECT_NEAR(fine.out_w[i * stride][0], coarse.out_w[i][0], 1e-12) << "at t = " << coarse.out_t[i];
+    }
+  }
+}
+
 TEST(Ida, BreakpointStopsExactlyAndRestarts) {
   KinkDae dae;
   std::vector<double> w = {0.0, 0.0};
@@ -254,6 +299,18 @@ TEST(Ida, NanResidualsStopTheRunWhereTheModelBreaks) {
   // The automatic minimum step ends the run promptly instead of creeping until max_steps.
   EXPECT_EQ(r.termination, Termination::InvalidValue) << r.brief();
   EXPECT_LT(r.steps, 1000);
+}
+
+TEST(Ida, InfiniteResidualsStopTheRunLikeNans) {
+  for (double broken : {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()}) {
+    BreakingDae dae(false, broken);
+    std::vector<double> w = {0.0, 1.0};
+    SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.5, w, OptionMap());
+    EXPECT_FALSE(r.converged);
+    EXPECT_EQ(r.termination, Termination::InvalidValue) << r.brief();
+    EXPECT_GT(r.t_reached, 0.9);
+    EXPECT_LE(r.t_reached, 1.0 + 1e-9);
+  }
 }
 
 TEST(Ida, ModelExceptionIsReportedNotPropagated) {
@@ -311,7 +368,8 @@ TEST(Ida, OptionValidation) {
   SolveReport starved = integrate_ida(dae2, 0, 1, 0.1, w2, OptionMap({{"max_step", "1e-3"}, {"max_steps", "10"}}));
   EXPECT_FALSE(starved.converged);
   EXPECT_EQ(starved.termination, Termination::MaxIterations) << starved.brief();
-  EXPECT_NE(starved.reason.find("IDA_TOO_MUCH_WORK"), std::string::npos) << starved.reason;
+  EXPECT_NE(starved.reason.find("max_steps = 10 steps"), std::string::npos) << starved.reason;
+  EXPECT_LT(starved.t_reached, 0.1) << "stopped before the first output";
 
   const BackendInfo* reg = find_backend("ida");
   ASSERT_NE(reg, nullptr);
