@@ -13,6 +13,7 @@
 #include "experiments/engine_dae.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
+#include "experiments/scenario.hpp"
 #include "experiments/study_metrics.hpp"
 
 using namespace lpesim;
@@ -137,4 +138,26 @@ TEST(StartupIda, WorkDoesNotDependOnTheOutputInterval) {
       // The output times themselves differ by rounding (0.1 k against 0.001 (100 k)).
       EXPECT_NEAR(a, b, 1e-9 * std::max(1.0, std::abs(a))) << fine.history.columns[c] << " at row " << r;
     }
+}
+
+// The study's reference on the shutdown (experiments/scenarios/shutdown.toml) at rtol 1e-10:
+// after the steady tenth of a second IDA restarts at the valve's first corner. Its first step
+// there once came from the segment's length (5e-5 s), and ten error-test failures stopped the
+// run at 2.05 s (IDA_ERR_FAIL).
+TEST(ScenarioIda, TheShutdownReferenceRestartsAtTheValvesCorner) {
+  experiments::Scenario s = experiments::read_scenario(lpesim::testing::source_path("experiments/scenarios/shutdown.toml"));
+  experiments::ScenarioRun sr =
+      experiments::prepare_scenario_run(lpesim::testing::source_path("model/engines/re400.toml"), s, 0);
+  experiments::RunConfig cfg;
+  cfg.solver = "ida";
+  cfg.options.set("rtol", "1e-10");
+  cfg.options.set("atol", "1e-12");
+  cfg.t_start_s = sr.t_start_s;
+  cfg.t_end_s = sr.t_end_s;
+  cfg.y0 = sr.y0;
+  cfg.x0 = sr.x0;
+  experiments::History h;
+  const experiments::RunSummary sum = experiments::run_ida(*sr.model, cfg, h);
+  EXPECT_TRUE(sum.converged) << sum.failure_reason;
+  EXPECT_NEAR(sum.t_end_s, sr.t_end_s, 1e-9);
 }

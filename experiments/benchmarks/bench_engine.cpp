@@ -105,11 +105,14 @@ void BM_NestedStep(benchmark::State& st) {
 }
 BENCHMARK(BM_NestedStep);
 
-void BM_StartupNested(benchmark::State& st) {
+// The reference start-up by nested Euler at dt 1e-4 s, history at 1 ms, with nested option
+// (key, value) if key is given.
+void startup_nested(benchmark::State& st, const char* key = nullptr, const char* value = nullptr) {
   experiments::RunConfig cfg;
   cfg.dt_s = 1e-4;
   cfg.t_end_s = 5.0;
   cfg.output_interval_s = 1e-3;
+  if (key) cfg.options.set(key, value);
   for (auto _ : st) {
     experiments::History h;
     auto s = experiments::run_euler(engine(), cfg, h);
@@ -117,11 +120,17 @@ void BM_StartupNested(benchmark::State& st) {
     benchmark::DoNotOptimize(h.data.data());
   }
 }
+void BM_StartupNested(benchmark::State& st) { startup_nested(st); }
 // The machine is shared: besides the median, the fastest repetition (what the code takes when
 // nothing else runs on its core).
 BENCHMARK(BM_StartupNested)->Unit(benchmark::kMillisecond)->MinTime(2.0)->ComputeStatistics("min", [](const std::vector<double>& v) {
   return *std::min_element(v.begin(), v.end());
 });
+
+// The same with nested's final check on every row (skip_exact_rows=false): the check as it was
+// before the rows its plan proves exactly zero were skipped (the same history, bit for bit).
+void BM_StartupNestedEveryRow(benchmark::State& st) { startup_nested(st, "skip_exact_rows", "false"); }
+BENCHMARK(BM_StartupNestedEveryRow)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 // The same start-up by the adaptive integrator (issue 12's target: 1 % on p_cc and omega at
 // most 5 ms and at least 10x faster than BM_StartupNested in the same run): the linearly

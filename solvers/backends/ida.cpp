@@ -609,7 +609,13 @@ class Run {
       // the steps after them with them. Now the steps, the roots and the solution do not
       // depend on the output interval.
       double tret = t;
-      const int flag = IDASolve(ida_, tstop_, &tret, yy_, yp_, IDA_ONE_STEP);
+      // tout only sets IDA's first step after a (re-)initialisation, 0.001 |tout - t| (bounded by
+      // the size of y'): aimed at most 0.001 of the run ahead, not at the segment's end. Aimed
+      // there, a long segment made that step 0.001 of it (5e-5 s after the shutdown's steady
+      // tenth of a second), too large at the valve's corner for rtol 1e-10: ten error-test
+      // failures, and the run stopped (IDA_ERR_FAIL at 2.05 s).
+      const double aim = std::min(tstop_, t + 1e-3 * (t_end_ - t0_));
+      const int flag = IDASolve(ida_, aim, &tret, yy_, yp_, IDA_ONE_STEP);
       if (flag < 0) return fail_ida("IDASolve", flag, tret);
       t = tret;
       rep_.t_reached = t;
