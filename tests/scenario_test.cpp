@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <sstream>
 
@@ -54,6 +55,28 @@ History run(const Scenario& s, int engine, double t_end_after_start, double dt =
   return h;
 }
 
+// Calls f on every committed scenario (on the reference engine) and every engine file's
+// start-up: its name, its prepared run and a nested Euler configuration of that run.
+void for_every_scenario_and_startup(const std::function<void(const std::string&, ScenarioRun&, RunConfig&)>& f) {
+  std::vector<std::pair<std::string, std::filesystem::path>> runs;  // engine file, scenario ("": start-up)
+  for (auto& e : std::filesystem::directory_iterator(source_path("experiments/scenarios")))
+    if (e.path().extension() == ".toml") runs.emplace_back(kEngine, e.path());
+  for (auto& e : std::filesystem::directory_iterator(source_path("model/engines")))
+    if (e.path().extension() == ".toml") runs.emplace_back(e.path().string(), "");
+  ASSERT_GE(runs.size(), 15u);
+  for (const auto& [engine, scenario] : runs) {
+    const Scenario s = scenario.empty() ? Scenario{} : read_scenario(scenario.string());
+    ScenarioRun sr = prepare_scenario_run(engine, s, 0);
+    RunConfig cfg;
+    cfg.solver = "nested";
+    cfg.t_start_s = sr.t_start_s;
+    cfg.t_end_s = sr.t_end_s;
+    cfg.y0 = sr.y0;
+    cfg.x0 = sr.x0;
+    f((scenario.empty() ? std::filesystem::path(engine) : scenario).filename().string(), sr, cfg);
+  }
+}
+
 }  // namespace
 
 TEST(Scenario, EveryCommittedScenarioAppliesToTheReferenceEngine) {
@@ -75,23 +98,8 @@ TEST(Scenario, EveryCommittedScenarioAppliesToTheReferenceEngine) {
 // chamber's O/F before its fuel arrives, 1.3e6, and a closed valve's drop were outside an
 // earlier box: newton and broyden then failed the shutdown.)
 TEST(Scenario, EveryRootOfEveryScenarioLiesInsideTheModelBounds) {
-  std::vector<std::pair<std::string, std::filesystem::path>> runs;  // engine file, scenario ("": start-up)
-  for (auto& e : std::filesystem::directory_iterator(source_path("experiments/scenarios")))
-    if (e.path().extension() == ".toml") runs.emplace_back(kEngine, e.path());
-  for (auto& e : std::filesystem::directory_iterator(source_path("model/engines")))
-    if (e.path().extension() == ".toml") runs.emplace_back(e.path().string(), "");
-  ASSERT_GE(runs.size(), 15u);
-  for (const auto& [engine, scenario] : runs) {
-    const Scenario s = scenario.empty() ? Scenario{} : read_scenario(scenario.string());
-    ScenarioRun sr = prepare_scenario_run(engine, s, 0);
-    const std::filesystem::path e = scenario.empty() ? std::filesystem::path(engine) : scenario;
+  for_every_scenario_and_startup([](const std::string& name, ScenarioRun& sr, RunConfig& cfg) {
     const std::vector<model::Variable>& v = sr.model->unknowns();
-    RunConfig cfg;
-    cfg.solver = "nested";
-    cfg.t_start_s = sr.t_start_s;
-    cfg.t_end_s = sr.t_end_s;
-    cfg.y0 = sr.y0;
-    cfg.x0 = sr.x0;
     int outside = 0;
     std::string first;
     cfg.observer = [&](long, double t, const double*, const double* x, const model::Mode&) {
@@ -103,9 +111,9 @@ TEST(Scenario, EveryRootOfEveryScenarioLiesInsideTheModelBounds) {
     };
     History h;
     RunSummary sum = run_euler(*sr.model, cfg, h);
-    EXPECT_TRUE(sum.converged) << e << ": " << sum.failure_reason;
-    EXPECT_EQ(outside, 0) << e.filename() << ": " << outside << " values outside their bounds, first " << first;
-  }
+    EXPECT_TRUE(sum.converged) << name << ": " << sum.failure_reason;
+    EXPECT_EQ(outside, 0) << name << ": " << outside << " values outside their bounds, first " << first;
+  });
 }
 
 // Nested's final check skips the rows its plan proves exactly zero (a definition assigned by
@@ -113,26 +121,12 @@ TEST(Scenario, EveryRootOfEveryScenarioLiesInsideTheModelBounds) {
 // verify_exact_rows evaluates them too and fails the step if one is not exactly 0.0. Every
 // committed scenario and engine start-up, every step.
 TEST(Scenario, EveryRowNestedSkipsIsExactlyZeroInEveryScenario) {
-  std::vector<std::pair<std::string, std::filesystem::path>> runs;
-  for (auto& e : std::filesystem::directory_iterator(source_path("experiments/scenarios")))
-    if (e.path().extension() == ".toml") runs.emplace_back(kEngine, e.path());
-  for (auto& e : std::filesystem::directory_iterator(source_path("model/engines")))
-    if (e.path().extension() == ".toml") runs.emplace_back(e.path().string(), "");
-  ASSERT_GE(runs.size(), 15u);
-  for (const auto& [engine, scenario] : runs) {
-    const Scenario s = scenario.empty() ? Scenario{} : read_scenario(scenario.string());
-    ScenarioRun sr = prepare_scenario_run(engine, s, 0);
-    RunConfig cfg;
-    cfg.solver = "nested";
+  for_every_scenario_and_startup([](const std::string& name, ScenarioRun& sr, RunConfig& cfg) {
     cfg.options.set("verify_exact_rows", "true");
-    cfg.t_start_s = sr.t_start_s;
-    cfg.t_end_s = sr.t_end_s;
-    cfg.y0 = sr.y0;
-    cfg.x0 = sr.x0;
     History h;
     RunSummary sum = run_euler(*sr.model, cfg, h);
-    EXPECT_TRUE(sum.converged) << (scenario.empty() ? engine : scenario.string()) << ": " << sum.failure_reason;
-  }
+    EXPECT_TRUE(sum.converged) << name << ": " << sum.failure_reason;
+  });
 }
 
 TEST(Scenario, SteadyStartStaysAtTheDesignPoint) {
