@@ -17,6 +17,7 @@
 #include "experiments/study_mpi.hpp"
 #include "experiments/study_population.hpp"
 #include "experiments/study_process.hpp"
+#include "experiments/study_paths.hpp"
 #include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
@@ -121,11 +122,8 @@ std::string rel(const std::string& path, const std::string& base) {
   return r.string();
 }
 
-struct Paths {
-  std::string engine, scenarios, sweep, exe, source;
-};
 
-std::vector<std::string> run_args(const Case& c, const Paths& p, const std::string& out, double max_wall) {
+std::vector<std::string> run_args(const Case& c, const StudyPaths& p, const std::string& out, double max_wall) {
   std::vector<std::string> a{"run", p.engine, "--scenario", c.sc->path};
   if (c.engine_index >= 0) a.insert(a.end(), {"--engine-index", std::to_string(c.engine_index)});
   for (auto& x : c.cfg.args()) a.push_back(x);
@@ -133,9 +131,9 @@ std::vector<std::string> run_args(const Case& c, const Paths& p, const std::stri
   return a;
 }
 
-std::string command_text(const Case& c, const Paths& p) {
+std::string command_text(const Case& c, const StudyPaths& p) {
   std::string s = "build/lpesim";
-  Paths q = p;
+  StudyPaths q = p;
   q.engine = rel(p.engine, p.source);
   Case cc = c;
   Scenario copy = *c.sc;
@@ -151,7 +149,7 @@ std::string command_text(const Case& c, const Paths& p) {
 // ---- the study --------------------------------------------------------------------------------
 class Study {
  public:
-  Study(const StudyRequest& req, Paths p, SweepFile sweep, std::vector<Scenario> scs, std::ostream& out, std::ostream& err)
+  Study(const StudyRequest& req, StudyPaths p, SweepFile sweep, std::vector<Scenario> scs, std::ostream& out, std::ostream& err)
       : req_(req), p_(std::move(p)), sweep_(std::move(sweep)), scs_(std::move(scs)), out_(out), err_(err) {}
 
   int run();
@@ -182,7 +180,7 @@ class Study {
   }
 
   const StudyRequest& req_;
-  Paths p_;
+  StudyPaths p_;
   SweepFile sweep_;
   std::vector<Scenario> scs_;
   std::ostream& out_;
@@ -750,12 +748,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
     err << "lpesim study: --cases, --dt, --rtol and --output-interval belong to the Monte Carlo at scale (--engines N)\n";
     return 2;
   }
-  Paths p;
-  p.source = LPESIM_SOURCE_DIR;
-  p.engine = req.engine_file.empty() ? p.source + "/model/engines/re400.toml" : req.engine_file;
-  p.scenarios = req.scenario_dir.empty() ? p.source + "/experiments/scenarios" : req.scenario_dir;
-  p.sweep = req.sweep_file.empty() ? p.source + "/experiments/study/sweep.toml" : req.sweep_file;
-  p.exe = req.lpesim_exe;
+  const StudyPaths p = study_paths(req);
   if (req.out_dir.empty()) {
     err << "lpesim study: --out DIR is required\n";
     return 2;

@@ -25,6 +25,7 @@
 #include "experiments/study_metrics.hpp"  // read_history_csv
 #include "experiments/study_mpi.hpp"
 #include "experiments/study_process.hpp"
+#include "experiments/study_paths.hpp"
 #include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
@@ -74,9 +75,6 @@ struct Case {
   std::string id;
 };
 
-struct Paths {
-  std::string engine, scenarios, sweep, exe, source;
-};
 
 // `lpesim run` of a case (the child's arguments, and with relative paths the command column).
 std::vector<std::string> run_args(const Case& c, const std::string& engine, const std::string& scenario,
@@ -272,7 +270,7 @@ double percentile(const std::vector<double>& v, double p) {
 
 class Population {
  public:
-  Population(const StudyRequest& req, Paths p, SweepFile sweep, std::vector<Scenario> scs, std::vector<StudyConfig> cfgs,
+  Population(const StudyRequest& req, StudyPaths p, SweepFile sweep, std::vector<Scenario> scs, std::vector<StudyConfig> cfgs,
              mpi::World w, std::ostream& out, std::ostream& err)
       : req_(req), p_(std::move(p)), sweep_(std::move(sweep)), scs_(std::move(scs)), cfgs_(std::move(cfgs)), w_(w),
         out_(out), err_(err) {}
@@ -286,7 +284,7 @@ class Population {
   void write_outputs(const std::vector<Result>& results, double wall_s);
 
   const StudyRequest& req_;
-  Paths p_;
+  StudyPaths p_;
   SweepFile sweep_;
   std::vector<Scenario> scs_;
   std::vector<StudyConfig> cfgs_;
@@ -640,12 +638,7 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
     mpi::finalize();
     return rc;
   };
-  Paths p;
-  p.source = LPESIM_SOURCE_DIR;
-  p.engine = req.engine_file.empty() ? p.source + "/model/engines/re400.toml" : req.engine_file;
-  p.scenarios = req.scenario_dir.empty() ? p.source + "/experiments/scenarios" : req.scenario_dir;
-  p.sweep = req.sweep_file.empty() ? p.source + "/experiments/study/sweep.toml" : req.sweep_file;
-  p.exe = req.lpesim_exe;
+  const StudyPaths p = study_paths(req);
   SweepFile sweep;
   std::vector<Scenario> scs;
   std::vector<StudyConfig> cfgs;
