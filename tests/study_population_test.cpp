@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "experiments/study.hpp"
+#include "tests/csv_rows.hpp"
 
 namespace fs = std::filesystem;
 using namespace lpesim::experiments;
@@ -59,15 +60,7 @@ std::vector<std::string> without_wall(const fs::path& p) {
       out.push_back(line);
       continue;
     }
-    std::vector<std::string> f;
-    std::string cur;
-    bool q = false;
-    for (char c : line) {
-      if (c == '"') q = !q;
-      if (c == ',' && !q) f.push_back(cur), cur.clear();
-      else cur += c;
-    }
-    f.push_back(cur);
+    const std::vector<std::string> f = lpesim::testing::csv_fields(line, true);
     if (keep.empty())
       for (auto& c : f) keep.push_back(c.find("wall") == std::string::npos);
     if (line.find(",wall_time_s,") != std::string::npos) continue;  // aggregate.csv's row of it
@@ -77,32 +70,6 @@ std::vector<std::string> without_wall(const fs::path& p) {
     out.push_back(s);
   }
   return out;
-}
-
-std::vector<std::map<std::string, std::string>> rows_of(const fs::path& p) {
-  std::ifstream in(p);
-  std::vector<std::map<std::string, std::string>> rows;
-  std::vector<std::string> head;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> f;
-    std::string cur;
-    bool q = false;
-    for (char c : line) {
-      if (c == '"') q = !q;
-      else if (c == ',' && !q) f.push_back(cur), cur.clear();
-      else cur += c;
-    }
-    f.push_back(cur);
-    if (head.empty()) {
-      head = f;
-      continue;
-    }
-    std::map<std::string, std::string> r;
-    for (size_t i = 0; i < head.size() && i < f.size(); ++i) r[head[i]] = f[i];
-    rows.push_back(r);
-  }
-  return rows;
 }
 
 }  // namespace
@@ -117,7 +84,7 @@ TEST(Study, EnginesInProcessGiveTheNumbersOfTheProcessPath) {
     ASSERT_GT(a.size(), 3u) << f;
     EXPECT_EQ(a, b) << f;
   }
-  const auto rows = rows_of(mc.dir / "threads" / "runs.csv");
+  const auto rows = lpesim::testing::csv_rows(mc.dir / "threads" / "runs.csv");
   ASSERT_EQ(rows.size(), 6u);  // 2 methods x 3 engines
   for (const auto& r : rows) {
     EXPECT_EQ(r.at("converged"), "true") << r.at("solver") << " engine " << r.at("engine_index") << ": " << r.at("failure_reason");
@@ -138,7 +105,7 @@ TEST(Study, EnginesInProcessGiveTheNumbersOfTheProcessPath) {
   mc.req.engines = 2;
   mc.req.solvers = {"nested"};
   ASSERT_EQ(mc.run("two"), 0);
-  const auto two = rows_of(mc.dir / "two" / "runs.csv");
+  const auto two = lpesim::testing::csv_rows(mc.dir / "two" / "runs.csv");
   ASSERT_EQ(two.size(), 2u);
   for (size_t i = 0; i < 2; ++i)
     for (const char* k : {"end_p_cc_Pa", "end_omega_rad_s", "t_ignition_p_gg_Pa", "residual_evaluations"})

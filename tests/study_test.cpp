@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "experiments/study.hpp"
+#include "tests/csv_rows.hpp"
 
 namespace fs = std::filesystem;
 using namespace lpesim::experiments;
@@ -56,36 +57,10 @@ struct Tiny {
   }
 };
 
-std::vector<std::map<std::string, std::string>> read_csv(const fs::path& p) {
-  std::ifstream in(p);
-  std::vector<std::map<std::string, std::string>> rows;
-  std::vector<std::string> head;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> f;
-    std::string cur;
-    bool q = false;
-    for (char c : line) {
-      if (c == '"') q = !q;
-      else if (c == ',' && !q) f.push_back(cur), cur.clear();
-      else cur += c;
-    }
-    f.push_back(cur);
-    if (head.empty()) {
-      head = f;
-      continue;
-    }
-    std::map<std::string, std::string> r;
-    for (size_t i = 0; i < head.size() && i < f.size(); ++i) r[head[i]] = f[i];
-    rows.push_back(r);
-  }
-  return rows;
-}
-
 // What must not change between two runs of the same study: everything but the clock.
 std::string counts(const fs::path& runs_csv) {
   std::string s;
-  for (auto& r : read_csv(runs_csv)) {
+  for (auto& r : lpesim::testing::csv_rows(runs_csv)) {
     for (const char* k : {"solver", "config", "scenario", "converged", "t_reached_s", "steps", "nonlinear_iterations",
                           "residual_evaluations", "jacobian_evaluations", "failure_reason", "err_pcc_max"})
       s += r[k] + "|";
@@ -99,12 +74,12 @@ std::string counts(const fs::path& runs_csv) {
 TEST(Study, TinyStudyWritesItsTablesAndPicksTheConfigurationThatGetsThrough) {
   Tiny t("tables");
   ASSERT_EQ(t.run(), 0);
-  auto conv = read_csv(fs::path(t.req.out_dir) / "convergence.csv");
+  auto conv = lpesim::testing::csv_rows(fs::path(t.req.out_dir) / "convergence.csv");
   ASSERT_FALSE(conv.empty());
   for (const char* col : {"solver", "config", "scenario", "runs", "converged_runs", "t_reached_s", "steps", "failed_steps",
                           "nonlinear_iterations", "residual_evaluations", "jacobian_evaluations", "wall_time_s"})
     EXPECT_TRUE(conv[0].count(col)) << col;
-  auto wp = read_csv(fs::path(t.req.out_dir) / "work_precision.csv");
+  auto wp = lpesim::testing::csv_rows(fs::path(t.req.out_dir) / "work_precision.csv");
   ASSERT_FALSE(wp.empty());
   for (const char* col : {"solver", "config", "scenario", "setting", "err_pcc_max", "err_omega_max",
                           "err_pcc_max_outside_events", "err_omega_max_outside_events", "err_pcc_l2", "err_omega_l2",
@@ -113,7 +88,7 @@ TEST(Study, TinyStudyWritesItsTablesAndPicksTheConfigurationThatGetsThrough) {
   // Newton's default globalisation stops at the starter's turbine switch-on (1 ms); full steps
   // get through, so the sweep must name them best, and they run on the other scenario.
   std::map<std::string, std::string> best;
-  for (auto& r : read_csv(fs::path(t.req.out_dir) / "best.csv")) best[r["solver"]] = r["best"];
+  for (auto& r : lpesim::testing::csv_rows(fs::path(t.req.out_dir) / "best.csv")) best[r["solver"]] = r["best"];
   EXPECT_NE(best["newton"].find("line_search=none"), std::string::npos) << best["newton"];
   bool steady_best = false;
   for (auto& r : conv)
@@ -121,7 +96,7 @@ TEST(Study, TinyStudyWritesItsTablesAndPicksTheConfigurationThatGetsThrough) {
       steady_best = r["converged_runs"] == "1";
   EXPECT_TRUE(steady_best);
   // Each converged run was timed twice (repeats = 2).
-  for (auto& r : read_csv(fs::path(t.req.out_dir) / "runs.csv")) {
+  for (auto& r : lpesim::testing::csv_rows(fs::path(t.req.out_dir) / "runs.csv")) {
     if (r["converged"] == "true" && r["stage"] != "reference") {
       EXPECT_NE(r["wall_time_runs"].find(' '), std::string::npos) << r["solver"] << " " << r["config"];
     }
