@@ -25,6 +25,16 @@ experiments::Accuracy against(const experiments::History& run, const experiments
                                    {"p_cc_Pa", "p_gg_Pa"});
 }
 
+// Issue 12's accuracy: every fill and ignition within 1 ms of the reference's (1 ms is one
+// output row), p_cc and omega within 1 % outside the ignitions.
+void expect_one_percent(const experiments::History& run, const experiments::History& ref) {
+  const experiments::Accuracy a = against(run, ref);
+  EXPECT_EQ(a.events_missing, 0);
+  EXPECT_LE(a.event_dt_max_s, 1e-3 + 1e-9);
+  EXPECT_LE(a.pcc_max_outside, 0.01);
+  EXPECT_LE(a.omega_max_outside, 0.01);
+}
+
 }  // namespace
 
 TEST(StartupAdaptive, NestedReachesTheDesignPointWithTheEulerLoopsEvents) {
@@ -49,11 +59,7 @@ TEST(StartupAdaptive, NestedReachesTheDesignPointWithTheEulerLoopsEvents) {
   lpesim::testing::expect_table1(h, last, 0.005);
   // Every fill and ignition within 1 ms of the Euler loop's (which locates them too), as read
   // off the 1 ms output rows (so 1 ms is one row), and the accuracy the issue asks for.
-  const experiments::Accuracy a = against(h, euler);
-  EXPECT_EQ(a.events_missing, 0);
-  EXPECT_LE(a.event_dt_max_s, 1e-3 + 1e-9);
-  EXPECT_LE(a.pcc_max_outside, 0.01);
-  EXPECT_LE(a.omega_max_outside, 0.01);
+  expect_one_percent(h, euler);
   EXPECT_GT(s.events, 0);
   // Far fewer steps than the Euler loop's 50 000, and the counts add up: each accepted or
   // rejected BS32 step solves 3 stages, plus the start, the events and their resets.
@@ -80,11 +86,7 @@ TEST(StartupAdaptive, Ros23MeetsOnePercentInAFractionOfTheExplicitPairsSteps) {
   ASSERT_FALSE(se.failed) << se.failure_reason;
   ASSERT_EQ(h.rows(), euler.rows());
   lpesim::testing::expect_table1(h, h.rows() - 1, 0.005);
-  const experiments::Accuracy a = against(h, euler);
-  EXPECT_EQ(a.events_missing, 0);
-  EXPECT_LE(a.event_dt_max_s, 1e-3 + 1e-9);
-  EXPECT_LE(a.pcc_max_outside, 0.01);
-  EXPECT_LE(a.omega_max_outside, 0.01);
+  expect_one_percent(h, euler);
   // BS32 takes about 2100 steps at any tolerance (adaptive_run.hpp); ros23 about 135 here.
   EXPECT_LT(s.steps, 300);
   // One Jacobian estimate per step start: a solve for each state some equation reads (5 of
