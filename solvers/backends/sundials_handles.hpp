@@ -8,7 +8,6 @@
 #include <sundials/sundials_context.h>
 #include <sundials/sundials_linearsolver.h>
 #include <sundials/sundials_matrix.h>
-#include <sunmatrix/sunmatrix_sparse.h>
 
 #include <algorithm>
 #include <cmath>
@@ -289,14 +288,6 @@ inline void install(N_Vector v) {
   o->nvl1normlocal = l1_norm;
   o->nvwsqrsumlocal = wsqr_sum;
   o->nvwsqrsummasklocal = wsqr_sum_mask;
-}
-
-// SUNMatZero of a sparse matrix (IDA calls it before every Jacobian): values and structure.
-inline int zero_sparse(SUNMatrix A) {
-  std::memset(SM_DATA_S(A), 0, static_cast<size_t>(SM_NNZ_S(A)) * sizeof(realtype));
-  std::memset(SM_INDEXVALS_S(A), 0, static_cast<size_t>(SM_NNZ_S(A)) * sizeof(sunindextype));
-  std::memset(SM_INDEXPTRS_S(A), 0, static_cast<size_t>(SM_NP_S(A) + 1) * sizeof(sunindextype));
-  return 0;
 }
 
 }  // namespace serial_ops
