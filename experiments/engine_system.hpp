@@ -71,6 +71,19 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   // Direction of each unknown / state in the equation being differentiated (-1: none); all -1
   // between evaluations.
   std::vector<int> dir_x_, dir_y_;
+  // The rows whose partials hold while the mode does (EngineModel::constant_partials), with
+  // their entries from the mode's first evaluation; the other rows, by Jet width, are
+  // evaluated at every call. About 110 of RE-400's 180 rows (linear drops, balances,
+  // definitions by a constant factor) are kept.
+  struct KeptPartials {
+    model::Mode mode;
+    bool valid = false;
+    std::vector<double> values;   // the kept rows' entries; 0.0 in every other row
+    std::vector<int> by_width[4];  // the rows still evaluated, as by_width_ (or by_width_y_)
+  };
+  KeptPartials kept_x_, kept_y_;
+  // Refills kept (for the unknowns, or for the states) in the current mode, at x.
+  void keep_partials(const double* x, bool states);
   template <int N>
   void jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values);
   template <int N>

@@ -6,6 +6,7 @@ add_library(lpesim_model STATIC
   sizing.cpp
   engine_model.cpp
   prepared_ops.cpp
+  constant_partials.cpp
   hybrid.cpp
   controller.cpp
   engine_loader.cpp

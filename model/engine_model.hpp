@@ -173,6 +173,12 @@ class EngineModel {
   // that residual i subtracts, computed by the same op from the same operands, so residual i is
   // exactly zero there while the unknowns it reads keep their values.
   bool defines(int i, int var) const;
+  // Per equation: 1 if its partials with respect to the unknowns (states = false) or to the
+  // states (states = true) are the same at every point of c's mode, x, y and t alike, so a
+  // Jacobian may keep them from one evaluation to the next while the mode holds. Proved by an
+  // abstract interpretation of the residual at (x, y, c) (model/tracked_scalar.hpp), not by
+  // sampling: constant_partials.cpp says the rules. Any point of the mode gives the same answer.
+  std::vector<uint8_t> constant_partials(const double* x, const double* y, const Context& c, bool states) const;
   // Solves equation i for unknown var in closed form where the model has one; false otherwise.
   bool solve_for(int i, int var, double* x, const double* y, const Context& c) const;
   // solve_for on eq[k], var[k] in turn up to the first without a closed form; returns how many

@@ -7,6 +7,7 @@ add_executable(lpesim_tests
   backends_engine_test.cpp
   chamber_test.cpp
   components_test.cpp
+  constant_partials_test.cpp
   control_test.cpp
   design_point_test.cpp
   engines_test.cpp

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "engine_fixture.hpp"
+#include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/run.hpp"
 #include "experiments/scenario.hpp"
@@ -126,6 +127,42 @@ TEST(Scenario, EveryRowNestedSkipsIsExactlyZeroInEveryScenario) {
     History h;
     RunSummary sum = run_euler(*sr.model, cfg, h);
     EXPECT_TRUE(sum.converged) << name << ": " << sum.failure_reason;
+  });
+}
+
+// The Jacobians keep the rows whose partials hold while the mode does (EngineStepSystem,
+// EngineModel::constant_partials). Along every committed scenario and engine start-up, one
+// system follows the run (its mode changing in place, as the integrators' does) and its
+// Jacobians equal the reference evaluation every 50th step.
+TEST(Scenario, EveryKeptPartialHoldsAlongEveryScenario) {
+  for_every_scenario_and_startup([](const std::string& name, ScenarioRun& sr, RunConfig& cfg) {
+    const model::EngineModel& m = *sr.model;
+    experiments::EngineStepSystem sys(m);
+    std::vector<double> delayed(m.delay_sources().size(), 0.0);
+    const auto& sp = sys.sparsity();
+    const auto& spy = sys.state_sparsity();
+    std::vector<double> J(sp.nnz()), Jr(sp.nnz()), Jy(spy.nnz()), Jyr(spy.nnz());
+    int checked = 0, bad = 0;
+    std::string first;
+    cfg.observer = [&](long step, double t, const double* y, const double* x, const model::Mode& mode) {
+      if (step % 50 != 0) return true;
+      sys.set_step(y, t, &mode, delayed.data());
+      sys.jacobian(x, J.data());
+      sys.jacobian_reference(x, Jr.data());
+      sys.state_jacobian(x, Jy.data());
+      sys.state_jacobian_reference(x, Jyr.data());
+      for (int k = 0; k < sp.nnz(); ++k)
+        if (!(J[k] == Jr[k]) && bad++ == 0) first = "unknowns' entry " + std::to_string(k) + " at t = " + std::to_string(t);
+      for (int k = 0; k < spy.nnz(); ++k)
+        if (!(Jy[k] == Jyr[k]) && bad++ == 0) first = "states' entry " + std::to_string(k) + " at t = " + std::to_string(t);
+      ++checked;
+      return true;
+    };
+    History h;
+    RunSummary sum = run_euler(m, cfg, h);
+    EXPECT_TRUE(sum.converged) << name << ": " << sum.failure_reason;
+    EXPECT_GE(checked, 10) << name;
+    EXPECT_EQ(bad, 0) << name << ": first " << first;
   });
 }
 

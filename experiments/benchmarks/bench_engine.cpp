@@ -54,6 +54,24 @@ void BM_JacobianEvaluation(benchmark::State& st) {
 }
 BENCHMARK(BM_JacobianEvaluation);
 
+// The first Jacobian in a mode: the kept rows' partials are found (EngineModel::
+// constant_partials) and evaluated too. Alternates the design mode with one whose main
+// chamber is unlit, so every call is a first.
+void BM_JacobianFirstInMode(benchmark::State& st) {
+  DesignStep d;
+  model::Mode unlit = d.mode;
+  unlit.lit[0] = 0;
+  std::vector<double> v(d.sys.sparsity().nnz());
+  bool flip = false;
+  for (auto _ : st) {
+    d.sys.set_step(d.y.data(), d.m.design_time(), flip ? &unlit : &d.mode, d.delayed.data());
+    flip = !flip;
+    d.sys.jacobian(d.x.data(), v.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+}
+BENCHMARK(BM_JacobianFirstInMode);
+
 // The same by the original width-14 Jet per equation (jacobian_reference): the before of the
 // narrow-Jet evaluation, measured in the same binary.
 void BM_JacobianReferenceEvaluation(benchmark::State& st) {
