@@ -229,7 +229,24 @@ class PreparedSteps final : public solvers::ClosedFormSequence {
   std::vector<model::PreparedOp> ops_;
 };
 
+// A set of rows as the model's RowSet, evaluated at the system's current step.
+class PreparedRowSet final : public solvers::PreparedRows {
+ public:
+  PreparedRowSet(const EngineStepSystem& s, model::EngineModel::RowSet set) : s_(s), set_(std::move(set)) {}
+  void evaluate(const double* x, double* r) override {
+    s_.model().residual_set(set_, x, s_.states(), s_.context(), r);
+  }
+
+ private:
+  const EngineStepSystem& s_;
+  model::EngineModel::RowSet set_;
+};
+
 }  // namespace
+
+std::unique_ptr<solvers::PreparedRows> EngineStepSystem::prepare_rows(const int* rows, int n) const {
+  return std::make_unique<PreparedRowSet>(*this, m_.prepare_rows(rows, n));
+}
 
 std::unique_ptr<solvers::ClosedFormSequence> EngineStepSystem::prepare(const int* eq, const int* var, int n) {
   std::vector<model::PreparedOp> ops;

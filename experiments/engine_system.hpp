@@ -38,6 +38,8 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   void residual_rows(const int* rows, int n, const double* x, double* r) override {
     m_.residual_rows(rows, n, x, y_, ctx_, r);
   }
+  // The model's RowSet of the rows (EngineModel::prepare_rows), evaluated at the current step.
+  std::unique_ptr<solvers::PreparedRows> prepare_rows(const int* rows, int n) const override;
   double derivative_one(int eq, int var, const double* x) override;
   // Both capabilities, once a step is set; the structure changes with the mode's contents.
   solvers::Capabilities capabilities() override;

@@ -168,6 +168,19 @@ class EngineModel {
   // Residuals of rows[k] into r[k], k < n: residual(rows[k]) for each (a nested solve's final
   // check of the rows its plan did not leave exact, see defines).
   void residual_rows(const int* rows, int n, const double* x, const double* y, const Context& c, double* r) const;
+  // The same rows compiled once (prepare_rows): their residual ops grouped by kind, so that
+  // residual_set runs one dispatch per kind instead of one per row, bit for bit residual_rows.
+  struct RowSet {
+    std::vector<PreparedOp> ops;
+    std::vector<int> pos;  // ops[j] is the residual of rows[pos[j]]
+    struct Group {
+      OpKind kind;
+      int end;  // ops of this kind: from the previous group's end to this one
+    };
+    std::vector<Group> groups;
+  };
+  RowSet prepare_rows(const int* rows, int n) const;
+  void residual_set(const RowSet& s, const double* x, const double* y, const Context& c, double* r) const;
   // True iff solving equation i for var evaluates the equation's own definition U(v[0]) = f
   // (var is v[0], and i is no law): the value solve_for or a prepared step assigns is then the f
   // that residual i subtracts, computed by the same op from the same operands, so residual i is

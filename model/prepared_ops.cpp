@@ -388,6 +388,45 @@ template <OpKind K>
   }
 }
 
+EngineModel::RowSet EngineModel::prepare_rows(const int* rows, int n) const {
+  RowSet s;
+  std::vector<int> order(n);
+  for (int k = 0; k < n; ++k) order[k] = k;
+  // By kind, in the rows' order within a kind (a chamber's table lookups stay a run).
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return res_ops_[res_pos_[rows[a]]].kind < res_ops_[res_pos_[rows[b]]].kind;
+  });
+  for (int k : order) {
+    s.ops.push_back(res_ops_[res_pos_[rows[k]]]);
+    s.pos.push_back(k);
+    if (s.groups.empty() || s.groups.back().kind != s.ops.back().kind) s.groups.push_back({s.ops.back().kind, 0});
+    s.groups.back().end = static_cast<int>(s.ops.size());
+  }
+  link_lookups(s.ops.data(), n);  // which lookups share a cell search, among these rows
+  return s;
+}
+
+[[gnu::flatten]] void EngineModel::residual_set(const RowSet& set, const double* x, const double* y, const Context& c,
+                                                double* r) const {
+  OpScratch s(*c.mode);
+  const PreparedOp* ops = set.ops.data();
+  const int* pos = set.pos.data();
+  int j = 0;
+  for (const RowSet::Group& g : set.groups) {
+    switch (g.kind) {
+#define LPESIM_CASE(K) \
+  case OpKind::K:  \
+    for (; j < g.end; ++j) r[pos[j]] = residual_of<OpKind::K>(ops[j], x, y, c, s); \
+    break;
+      LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
+#undef LPESIM_CASE
+      case OpKind::KindCount:
+        for (; j < g.end; ++j) r[pos[j]] = reference_residual(ops[j].eq, x, y, c);
+        break;
+    }
+  }
+}
+
 void EngineModel::link_lookups(PreparedOp* ops, int n) {
   for (int k = 0; k < n; ++k) {
     PreparedOp& o = ops[k];

@@ -80,6 +80,14 @@ struct Capabilities {
 // A number never handed out before in this process (for Capabilities::structure).
 long new_structure_number();
 
+// A fixed set of rows compiled once (a nested plan's final check), evaluated at every solve:
+// r[k] is residual rows[k] at x, the system's current inputs.
+class PreparedRows {
+ public:
+  virtual ~PreparedRows() = default;
+  virtual void evaluate(const double* x, double* r) = 0;
+};
+
 // The core: what every back end uses.
 class AlgebraicSystem {
  public:
@@ -103,6 +111,9 @@ class AlgebraicSystem {
   virtual void residual_rows(const int* rows, int n, const double* x, double* r) {
     for (int k = 0; k < n; ++k) r[k] = residual_one(rows[k], x);
   }
+  // rows[k], k < n, compiled for repeated evaluation (the arrays are copied), valid for this
+  // system's lifetime; nullptr (the default) if the system has nothing better than residual_rows.
+  virtual std::unique_ptr<PreparedRows> prepare_rows(const int* /*rows*/, int /*n*/) const { return nullptr; }
   // The optional capabilities this system offers now (none by default).
   virtual Capabilities capabilities() { return {}; }
 };

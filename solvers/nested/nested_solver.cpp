@@ -216,6 +216,7 @@ void NestedSolver::prove_exact_rows(const AlgebraicSystem& sys, const Capabiliti
   const int n = sys.size();
   exact_row_.assign(n, 0);
   checked_rows_.clear();
+  checked_set_.reset();
   all_rows_ = !opt_.skip_exact_rows || !c.closed_forms;
   if (all_rows_) return;
   struct Assign { int eq, var, pos; };
@@ -250,6 +251,7 @@ void NestedSolver::prove_exact_rows(const AlgebraicSystem& sys, const Capabiliti
   for (int i = 0; i < n; ++i)
     if (!exact_row_[i]) checked_rows_.push_back(i);
   rr_.resize(checked_rows_.size());
+  checked_set_ = sys.prepare_rows(checked_rows_.data(), static_cast<int>(checked_rows_.size()));
 }
 
 NestedSolver::Blocks NestedSolver::compile(const std::vector<Step>& steps) {
@@ -437,7 +439,8 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
     rep.residual_norm = max_norm(r_.data(), n);
   } else {
     const int m = static_cast<int>(checked_rows_.size());
-    sys.residual_rows(checked_rows_.data(), m, x, rr_.data());
+    if (checked_set_) checked_set_->evaluate(x, rr_.data());
+    else sys.residual_rows(checked_rows_.data(), m, x, rr_.data());
     rep.residual_norm = max_norm(rr_.data(), m);
   }
   rep.iterations = iterations_;

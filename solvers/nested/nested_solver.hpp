@@ -118,6 +118,7 @@ class NestedSolver final : public AlgebraicSolver {
   bool all_rows_ = true;
   bool unproven_ = false;  // this solve assigned an exact row by Newton: check every row
   std::vector<double> rr_;  // the checked rows' residuals
+  std::unique_ptr<PreparedRows> checked_set_;  // checked_rows_ compiled by the system (or none)
   // The system's bounds and scales, looked up once per solve.
   const double *lo_ = nullptr, *hi_ = nullptr, *scale_ = nullptr;
   std::vector<double> r_;
