@@ -88,7 +88,9 @@ TEST(ConstantPartials, TheDropsAndBalancesAreKeptAndNoOrificeLawIs) {
     n += kept[i];
     if (eqs[i].kind == model::EqKind::DpDef) { ++drops; EXPECT_TRUE(kept[i]) << d.m.equation_names()[i]; }
     if (eqs[i].kind == model::EqKind::Orifice) { ++orifices; EXPECT_FALSE(kept[i]) << d.m.equation_names()[i]; }
-    if (eqs[i].kind == model::EqKind::NodeBalance) EXPECT_TRUE(kept[i]) << d.m.equation_names()[i];
+    if (eqs[i].kind == model::EqKind::NodeBalance) {
+      EXPECT_TRUE(kept[i]) << d.m.equation_names()[i];
+    }
   }
   EXPECT_GT(drops, 10);
   EXPECT_GT(orifices, 10);
