@@ -93,6 +93,37 @@ void EngineDae::jacobian(double t, const double* w, double cj, double* values) {
   for (size_t k = 0; k < jy_.size(); ++k) values[slot_y_[k]] = jy_[k];
 }
 
+bool EngineDae::algebraic_rates(double t, const double* w, double* wp) {
+  const double* x = w + ns_;
+  // g_t: the residual's change with time alone (the inputs' schedules), forward, over a step
+  // far below any input's time scale and far above the residual's rounding.
+  const double dt = 1e-7 * std::max(1.0, std::abs(t));
+  std::vector<double> r0(nx_), r1(nx_), rhs(nx_), jx(jx_.size()), jy(jy_.size());
+  step_context(t + dt, w);
+  sys_.residual(x, r1.data());
+  step_context(t, w);
+  sys_.residual(x, r0.data());
+  sys_.jacobian(x, jx.data());
+  sys_.state_jacobian(x, jy.data());
+  const auto& sy = sys_.state_sparsity();
+  for (int i = 0; i < nx_; ++i) {
+    double s = (r1[i] - r0[i]) / dt;
+    for (int k = sy.row_ptr[i]; k < sy.row_ptr[i + 1]; ++k) s += jy[k] * wp[sy.col[k]];
+    rhs[i] = -s;
+  }
+  if (!rates_lu_built_) {
+    rates_lu_.build(sys_.sparsity());
+    rates_lu_built_ = true;
+  }
+  std::string why;
+  if (!rates_lu_.factorize(jx.data(), why)) return false;
+  rates_lu_.solve(rhs.data(), rhs.data());
+  for (double v : rhs)
+    if (!std::isfinite(v)) return false;
+  std::copy(rhs.begin(), rhs.end(), wp + ns_);
+  return true;
+}
+
 void EngineDae::events(double t, const double* w, double* g) { hybrid_.guards(w, w + ns_, mode_, g); }
 
 void EngineDae::on_event(double t, double* w) {

@@ -8,6 +8,7 @@
 #include "experiments/engine_system.hpp"
 #include "experiments/history.hpp"
 #include "model/hybrid.hpp"
+#include "solvers/backends/sparse_lu.hpp"
 #include "solvers/nested/nested_solver.hpp"
 #include "solvers/dae_system.hpp"
 
@@ -37,6 +38,9 @@ class EngineDae final : public solvers::DaeSystem {
   void on_event(double t, double* w) override;
   std::vector<double> breakpoints() const override { return breakpoints_; }
   void on_output(double t, const double* w) override;
+  // By the implicit function theorem on g(t, y, x) = 0: x' = -g_x^-1 (g_t + g_y y'), g_t a
+  // forward difference in t (the inputs' slopes after t), g_x and g_y exact.
+  bool algebraic_rates(double t, const double* w, double* wp) override;
 
  private:
   void step_context(double t, const double* w);
@@ -54,6 +58,8 @@ class EngineDae final : public solvers::DaeSystem {
   std::vector<model::EngineModel::HistoryColumn> cols_;
   bool nested_reinit_;
   solvers::nested::NestedSolver nested_;
+  solvers::SparseJacobianLU rates_lu_;  // g_x, for algebraic_rates (built when first needed)
+  bool rates_lu_built_ = false;
   int reinit_failures_ = 0;
   double max_residual_ = 0;
   int mode_changes_ = 0;

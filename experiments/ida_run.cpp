@@ -50,6 +50,7 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
                {"reinit_guess", reinit},
                {"reinit_guess_failures", static_cast<long>(dae.reinit_failures())},
                {"consistent_ic", work.consistent_ic},
+               {"corner_rates", work.corner_rates},
                {"root_evaluations", work.root_evaluations},
                {"klu_symbolic_analyses", work.symbolic_analyses},
                {"klu_factorizations", work.factorizations},

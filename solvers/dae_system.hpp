@@ -34,6 +34,12 @@ class DaeSystem {
   virtual std::vector<double> breakpoints() const = 0;
   // Called by the integrator at accepted output times: the harness records a history row.
   virtual void on_output(double t, const double* w) = 0;
+  // At a consistent point (t, w) with the states' rates in wp[0, n_states): the algebraic
+  // components' rates, as seen from the right of t (after a restart at an input's corner or an
+  // event), into wp[n_states, size()). False (wp untouched) if the system cannot tell. A
+  // restart otherwise starts from the rates before it, which after a corner are wrong by the
+  // jump and can fail the first error test at tight tolerances.
+  virtual bool algebraic_rates(double /*t*/, const double* /*w*/, double* /*wp*/) { return false; }
 };
 
 }  // namespace lpesim::solvers

@@ -97,8 +97,13 @@ TEST(StartupIda, TrajectoryWithinToleranceOfTheTightReferenceAndOfNested) {
   EXPECT_LE(a.pcc_rms, 3e-4);
   EXPECT_EQ(a.events_missing, 0);
   EXPECT_LE(a.event_dt_max_s, 1e-3);  // the output grid
-  // The same hybrid events as the tight reference: no chattering root, none missed.
-  EXPECT_EQ(backend_count(run.summary, "events"), backend_count(ref.summary, "events"));
+  // The same hybrid events as the tight reference (mode changes), none missed, and no
+  // chattering root: at most a few root returns that changed nothing (a release guard located
+  // just before its crossing is found again at the same instant; the reference has 4 of them
+  // since restarts take the algebraic rates from the right, corner_rates, and 2 before).
+  EXPECT_EQ(run.summary.mode_changes, ref.summary.mode_changes);
+  EXPECT_LE(backend_count(run.summary, "events"), run.summary.mode_changes + 6);
+  EXPECT_LE(backend_count(ref.summary, "events"), ref.summary.mode_changes + 6);
 
   experiments::RunConfig cfg;
   cfg.solver = "nested";
@@ -144,20 +149,45 @@ TEST(StartupIda, WorkDoesNotDependOnTheOutputInterval) {
 // after the steady tenth of a second IDA restarts at the valve's first corner. Its first step
 // there once came from the segment's length (5e-5 s), and ten error-test failures stopped the
 // run at 2.05 s (IDA_ERR_FAIL).
-TEST(ScenarioIda, TheShutdownReferenceRestartsAtTheValvesCorner) {
-  experiments::Scenario s = experiments::read_scenario(lpesim::testing::source_path("experiments/scenarios/shutdown.toml"));
+namespace {
+// A committed scenario by IDA at the study's reference tolerances (rtol 1e-10, atol 1e-12).
+experiments::RunSummary reference_run(const std::string& scenario, const char* corner_rates = "true") {
+  experiments::Scenario s =
+      experiments::read_scenario(lpesim::testing::source_path("experiments/scenarios/" + scenario + ".toml"));
   experiments::ScenarioRun sr =
       experiments::prepare_scenario_run(lpesim::testing::source_path("model/engines/re400.toml"), s, 0);
   experiments::RunConfig cfg;
   cfg.solver = "ida";
   cfg.options.set("rtol", "1e-10");
   cfg.options.set("atol", "1e-12");
+  cfg.options.set("corner_rates", corner_rates);
   cfg.t_start_s = sr.t_start_s;
   cfg.t_end_s = sr.t_end_s;
   cfg.y0 = sr.y0;
   cfg.x0 = sr.x0;
   experiments::History h;
-  const experiments::RunSummary sum = experiments::run_ida(*sr.model, cfg, h);
+  experiments::RunSummary sum = experiments::run_ida(*sr.model, cfg, h);
+  if (sum.converged) {
+    EXPECT_NEAR(sum.t_end_s, sr.t_end_s, 1e-9) << scenario;
+  }
+  return sum;
+}
+}  // namespace
+
+TEST(ScenarioIda, TheShutdownReferenceRestartsAtTheValvesCorner) {
+  const experiments::RunSummary sum = reference_run("shutdown");
   EXPECT_TRUE(sum.converged) << sum.failure_reason;
-  EXPECT_NEAR(sum.t_end_s, sr.t_end_s, 1e-9);
+}
+
+// At the regulator's ramp corner (t = 2.05 s) the algebraic unknowns' rates jump. IDACalcIC
+// leaves their y' as before the restart, and at rtol 1e-10 the first error test then failed
+// until h reached hmin; with the rates from the right (corner_rates, EngineDae::algebraic_rates)
+// the reference completes.
+TEST(ScenarioIda, TheReferenceRestartsAtTheRegulatorsRampCornerWithTheRatesFromTheRight) {
+  const experiments::RunSummary with = reference_run("regulator_plus30");
+  EXPECT_TRUE(with.converged) << with.failure_reason;
+  EXPECT_GT(backend_count(with, "corner_rates"), 0);
+  const experiments::RunSummary without = reference_run("regulator_plus30", "false");
+  EXPECT_FALSE(without.converged);
+  EXPECT_NE(without.failure_reason.find("2.05"), std::string::npos) << without.failure_reason;
 }

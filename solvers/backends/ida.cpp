@@ -45,6 +45,9 @@ std::vector<OptionDoc> ida_option_docs() {
       real_option("max_step", "0", nonnegative(), "largest step size; 0 = unlimited"),
       real_option("min_step", "0", nonnegative(),
                   "smallest step size; 0 = 4 ulp of max(1, |t0|, |t_end|), below which t cannot advance"),
+      bool_option("corner_rates", "true",
+                  "after IDACalcIC at each (re)initialisation, the algebraic components' rates from the system "
+                  "(DaeSystem::algebraic_rates: after an input's corner or an event), not the rates before it"),
       bool_option("suppress_alg", "false", "exclude algebraic components from the local error test"),
       real_option("rate_floor", "0.01", nonnegative(),
                   "the algebraic unknowns that are the states' rates (y' = x[rate]) are tested relative to "
@@ -67,6 +70,7 @@ struct Settings {
   long max_steps;
   double initial_step, max_step, min_step;
   bool suppress_alg;
+  bool corner_rates;
   double rate_floor;
   int max_events;
 };
@@ -84,6 +88,7 @@ Settings read_settings(const OptionMap& m) {
   s.max_step = o.real("max_step");
   s.min_step = o.real("min_step");
   s.suppress_alg = o.flag("suppress_alg");
+  s.corner_rates = o.flag("corner_rates");
   s.rate_floor = o.real("rate_floor");
   s.max_events = o.integer("max_events");
   return s;
@@ -575,6 +580,16 @@ class Run {
     int flag = IDACalcIC(ida_, IDA_YA_YDP_INIT, tout1);
     if (flag < 0) return fail_ida("IDACalcIC", flag, t);
     if (!check("IDAGetConsistentIC", IDAGetConsistentIC(ida_, yy_, yp_))) return false;
+    // IDACalcIC (IDA_YA_YDP_INIT) leaves the algebraic components' y' as it found them, the
+    // rates before the restart; IDA's first predictor and error test use them. After an input's
+    // corner they are off by the jump, and at rtol 1e-10 the error test then drove h to hmin.
+    if (s_.corner_rates && dae_.algebraic_rates(t, N_VGetArrayPointer(yy_), N_VGetArrayPointer(yp_))) {
+      ++work_.corner_rates;
+      harvest();
+      if (!check("IDAReInit", IDAReInit(ida_, t, yy_, yp_))) return false;
+      std::fill(std::begin(seen_), std::end(seen_), 0L);
+      seen_nge_ = 0;
+    }
     copy_out();
     return true;
   }

@@ -21,6 +21,7 @@ struct IdaWork {
   long refactorizations = 0;   // numeric factorisations on the previous pivot order (klu_refactor)
   long pivot_refreshes = 0;    // of those, rejected (a zero pivot, or rcond too small) and factored afresh
   long consistent_ic = 0;      // IDACalcIC calls: at t0 and after every restart
+  long corner_rates = 0;       // of those, followed by the algebraic rates from the system (corner_rates)
   long root_evaluations = 0;   // evaluations of the root functions (IDAGetNumGEvals)
 };
 
