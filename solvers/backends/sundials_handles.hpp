@@ -73,25 +73,35 @@ inline Context make_context() {
 // allowed by SUNDIALS and harmless here: every element is read before it is written.
 namespace serial_ops {
 
+// The element-wise operations (no sum across elements, so the order of operations and every
+// result are the same) in two versions, the CPU's choice at load time: AVX2, four doubles at a
+// time, where the processor has it (not FMA: a * x + b * y stays two roundings), and the
+// baseline x86-64's SSE2 elsewhere. IDA calls them about 20 times a step.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define LPESIM_ELEMENTWISE [[gnu::target_clones("avx2", "default")]]
+#else
+#define LPESIM_ELEMENTWISE
+#endif
+
 inline realtype* d(N_Vector v) { return NV_DATA_S(v); }
 inline sunindextype len(N_Vector v) { return NV_LENGTH_S(v); }
 
-inline void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+LPESIM_ELEMENTWISE inline void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   const realtype *xd = d(x), *yd = d(y);
   realtype* zd = d(z);
   const sunindextype n = len(x);
   for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
 }
-inline void constant(realtype c, N_Vector z) { std::fill(d(z), d(z) + len(z), c); }
-inline void prod(N_Vector x, N_Vector y, N_Vector z) {
+LPESIM_ELEMENTWISE inline void constant(realtype c, N_Vector z) { std::fill(d(z), d(z) + len(z), c); }
+LPESIM_ELEMENTWISE inline void prod(N_Vector x, N_Vector y, N_Vector z) {
   const sunindextype n = len(x);
   for (sunindextype i = 0; i < n; ++i) d(z)[i] = d(x)[i] * d(y)[i];
 }
-inline void div(N_Vector x, N_Vector y, N_Vector z) {
+LPESIM_ELEMENTWISE inline void div(N_Vector x, N_Vector y, N_Vector z) {
   const sunindextype n = len(x);
   for (sunindextype i = 0; i < n; ++i) d(z)[i] = d(x)[i] / d(y)[i];
 }
-inline void scale(realtype c, N_Vector x, N_Vector z) {
+LPESIM_ELEMENTWISE inline void scale(realtype c, N_Vector x, N_Vector z) {
   const realtype* xd = d(x);
   realtype* zd = d(z);
   const sunindextype n = len(x);
@@ -101,15 +111,15 @@ inline void scale(realtype c, N_Vector x, N_Vector z) {
   }
   for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
 }
-inline void abs(N_Vector x, N_Vector z) {
+LPESIM_ELEMENTWISE inline void abs(N_Vector x, N_Vector z) {
   const sunindextype n = len(x);
   for (sunindextype i = 0; i < n; ++i) d(z)[i] = std::abs(d(x)[i]);
 }
-inline void inv(N_Vector x, N_Vector z) {
+LPESIM_ELEMENTWISE inline void inv(N_Vector x, N_Vector z) {
   const sunindextype n = len(x);
   for (sunindextype i = 0; i < n; ++i) d(z)[i] = 1.0 / d(x)[i];
 }
-inline void add_const(N_Vector x, realtype b, N_Vector z) {
+LPESIM_ELEMENTWISE inline void add_const(N_Vector x, realtype b, N_Vector z) {
   const sunindextype n = len(x);
   for (sunindextype i = 0; i < n; ++i) d(z)[i] = d(x)[i] + b;
 }
