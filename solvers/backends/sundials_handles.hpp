@@ -176,19 +176,19 @@ inline realtype l1_norm(N_Vector x) {
   return s;
 }
 // z = sum_i c[i] X[i]; z may be any of X[0..5] (IDA's predictor and interpolation pass z = X[0]).
-// One pass over the elements, two at a time (GCC's vector extension: SSE2 on x86-64), every
-// load of an element before its store, which is what makes aliasing harmless; not one pass per
+// One pass over the elements, four at a time (GCC's vector extension: one AVX2 operation in the
+// AVX2 version, two SSE2 ones in the baseline's), every load of an element before its store, which is what makes aliasing harmless; not one pass per
 // vector, which for IDA's 2 to 6 vectors of the engine's DAE loaded and stored z each time
 // (this was IDA's largest vector operation, 8 % of a start-up's instructions). The sum is
 // taken in the order of those passes, c[0] X[0] + c[1] X[1] + ..., so the results are the same.
-using Pair = double __attribute__((vector_size(16)));
+using Quad = double __attribute__((vector_size(32)));
 template <int NV>
-inline void combine(const realtype* c, const realtype* const* x, realtype* z, sunindextype n) {
-  Pair cv[NV];
-  for (int i = 0; i < NV; ++i) cv[i] = Pair{c[i], c[i]};
+[[gnu::always_inline]] inline void combine(const realtype* c, const realtype* const* x, realtype* z, sunindextype n) {
+  Quad cv[NV];
+  for (int i = 0; i < NV; ++i) cv[i] = Quad{c[i], c[i], c[i], c[i]};
   sunindextype j = 0;
-  for (; j + 2 <= n; j += 2) {
-    Pair v, s;
+  for (; j + 4 <= n; j += 4) {
+    Quad v, s;
     std::memcpy(&v, x[0] + j, sizeof v);
     s = cv[0] * v;
     for (int i = 1; i < NV; ++i) {
@@ -203,7 +203,7 @@ inline void combine(const realtype* c, const realtype* const* x, realtype* z, su
     z[j] = t;
   }
 }
-inline int linear_combination(int nv, realtype* c, N_Vector* X, N_Vector z) {
+LPESIM_ELEMENTWISE inline int linear_combination(int nv, realtype* c, N_Vector* X, N_Vector z) {
   if (nv < 1) return -1;
   const sunindextype n = len(z);
   realtype* zd = d(z);
