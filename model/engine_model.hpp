@@ -61,8 +61,12 @@ struct Mode {
   std::vector<int8_t> stop;
   // What update_mode computed the rest from: which elements with a fill fraction are full.
   std::vector<uint8_t> full;
+  // The turbopump held at rest by its stop (speed 0, its rate 0) while the net torque would turn
+  // it backwards: set and cleared by Hybrid::reset, like a diaphragm's stop.
+  uint8_t shaft_held = 0;
   bool operator==(const Mode& o) const {
-    return active == o.active && filled == o.filled && wet == o.wet && lit == o.lit && stop == o.stop;
+    return active == o.active && filled == o.filled && wet == o.wet && lit == o.lit && stop == o.stop &&
+           shaft_held == o.shaft_held;
   }
 };
 

@@ -21,6 +21,14 @@ Hybrid::Hybrid(const EngineModel& m) : m_(m) {
                         m.find_unknown(n + ".force_spring_N"), m.find_unknown(n + ".force_pressure_N"),
                         m.find_unknown(n + ".force_damping_N"), els[e].regulator.stroke_m});
   }
+  shaft_.w = m.find_state("turbopump.omega_rad_s");
+  shaft_.tq = m.find_unknown("shaft.torque_net_N_m");
+  if (shaft_.w >= 0 && shaft_.tq >= 0) {
+    shaft_.w_scale = m.states()[shaft_.w].scale;
+    shaft_.tq_scale = m.unknowns()[shaft_.tq].scale;
+  } else {
+    shaft_.w = shaft_.tq = -1;
+  }
   const ControllerSpec& c = m.spec().controller;
   if (c.enabled) {
     ctl_.p_meas = m.find_state(c.name + ".p_meas_Pa");
@@ -82,6 +90,10 @@ void Hybrid::guards(const double* y, const double* x, const Mode& m, double* g) 
     g[j++] = s ? 1.0 : (d.stroke - y[d.x_state]) / d.stroke;  // reaches the open stop
     g[j++] = s ? push(d, x, s) - kRelease : 1.0;              // held: the force stops pushing into it
   }
+  if (shaft_.w >= 0) {
+    g[j++] = m.shaft_held ? 1.0 : y[shaft_.w] / shaft_.w_scale;   // comes to rest
+    g[j++] = m.shaft_held ? -x[shaft_.tq] / shaft_.tq_scale : 1.0;  // held: the torque turns it forwards
+  }
 }
 
 bool Hybrid::reset(double* y, const double* x, Mode& m) const {
@@ -114,6 +126,24 @@ bool Hybrid::reset(double* y, const double* x, Mode& m) const {
     if (push(d, x, side, true) > kRelease) {
       s = static_cast<int8_t>(side);
       changed = true;
+    }
+  }
+  if (shaft_.w >= 0) {
+    double& w = y[shaft_.w];
+    if (m.shaft_held) {
+      if (x[shaft_.tq] > 0.0) {
+        m.shaft_held = 0;
+        changed = true;
+      }
+    } else if (w <= 1e-12 * shaft_.w_scale) {
+      // At rest (a located root lands within its tolerance of 0; a fixed step may overshoot):
+      // on the stop, and held there while the net torque pushes it backwards.
+      if (w != 0.0) changed = true;
+      w = 0.0;
+      if (x[shaft_.tq] < 0.0) {
+        m.shaft_held = 1;
+        changed = true;
+      }
     }
   }
   // The rest of the mode follows from the states (update_mode): only moved states can move it.

@@ -12,6 +12,11 @@
 //   stop impact guard x / s (closed), (s - x) / s (open)  reset: inelastic, v = 0 and x on the stop,
 //                                                        held if the net force pushes into it
 //   stop release guard  pushing force (held stop)      reset none; mode: free, so it moves off
+//   shaft at rest guard omega / scale (turning)         reset omega = 0, held (its rate 0) if the
+//                                                        net torque would turn it backwards
+//   shaft release guard -net torque / scale (held)      reset none; mode: free, so it spins up
+//                (the speed's lower limit 0 as a stop: the Euler loop once only clamped it, and
+//                IDA, which knows no state limits, turned the turbopump backwards)
 //
 //   sample      time event at t_k = t_0 + k Ts of [controller] (model/controller.hpp): reset
 //               integral, command and setpoint by the discrete PI law, t_sample_s = t_k. These
@@ -42,7 +47,7 @@ class Hybrid {
  public:
   explicit Hybrid(const EngineModel& m);
 
-  int n_guards() const { return static_cast<int>(fills_.size() + 3 * stops_.size()); }
+  int n_guards() const { return static_cast<int>(fills_.size() + 3 * stops_.size() + (shaft_.w >= 0 ? 2 : 0)); }
   // g[j] > 0 while the mode holds; a guard of an inactive change (an element already full, a
   // free diaphragm's release, a held one's impacts) is 1.
   void guards(const double* y, const double* x, const Mode& m, double* g) const;
@@ -74,6 +79,11 @@ class Hybrid {
   const EngineModel& m_;
   std::vector<FillGuard> fills_;
   std::vector<DiaphragmStop> stops_;
+  struct ShaftStop {
+    int w = -1, tq = -1;  // the speed (state) and the net torque (unknown); -1: no turbopump
+    double w_scale = 1, tq_scale = 1;
+  };
+  ShaftStop shaft_;
   struct Sampler {
     int p_meas = -1, integral = -1, command = -1, setpoint = -1, t_sample = -1;
     const ControllerSpec* spec = nullptr;

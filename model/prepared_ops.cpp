@@ -247,8 +247,8 @@ template <OpKind K>
     v = pump::hydraulic_power(x[o.a], x[o.b]);
   } else if constexpr (K == P::Torque) {
     v = shaft::torque(x[o.a], shaft::speed_in_torque(y[o.b], o.k[0], o.k[1]));
-  } else if constexpr (K == P::ShaftRate) {
-    v = shaft::acceleration(x[o.a], o.k[0]);
+  } else if constexpr (K == P::ShaftRate) {  // as shaft_value
+    v = c.mode->shaft_held ? 0.0 : shaft::acceleration(x[o.a], o.k[0]);
   } else if constexpr (K == P::DelayedPast) {
     v = c.delayed[o.a];
   } else if constexpr (K == P::Copy) {

@@ -12,6 +12,7 @@
 
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
+#include "experiments/scenario.hpp"
 #include "experiments/study_metrics.hpp"
 #include "model/hybrid.hpp"
 #include "tests/engine_fixture.hpp"
@@ -79,6 +80,58 @@ TEST(Hybrid, AnImpactAgainstAForceThatPullsItOffStopsItButDoesNotHoldIt) {
   p.y[d.v_state] = 0.01;
   EXPECT_FALSE(h.reset(p.y.data(), p.x.data(), p.mode));
   EXPECT_EQ(p.y[d.v_state], 0.01);
+}
+
+// The speed's lower limit 0 is a stop: a turbopump that comes to rest while the net torque
+// would turn it backwards is held there (its rate 0) until the torque turns it forwards.
+TEST(Hybrid, ATurbopumpThatComesToRestAgainstItsTorqueIsHeldUntilTheTorqueReverses) {
+  const auto& m = reference_model();
+  const model::Hybrid h(m);
+  const int w = m.find_state("turbopump.omega_rad_s"), tq = m.find_unknown("shaft.torque_net_N_m");
+  const int rate = m.state_rate_var()[w];
+  ASSERT_GE(w, 0);
+  ASSERT_GE(tq, 0);
+  Point p = design_point();
+  p.y[w] = -1e-3;  // a fixed step overshot the rest
+  p.x[tq] = -50.0;
+  EXPECT_TRUE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.y[w], 0.0);
+  EXPECT_EQ(p.mode.shaft_held, 1);
+  // Held: its rate is 0 whatever the torque (the law's residual and the prepared op alike).
+  std::vector<double> delayed(m.delay_sources().size(), 0.0);
+  const model::Context c{&p.mode, m.design_time(), delayed.data()};
+  const int rate_eq = [&] {
+    for (int i = 0; i < m.n_unknowns(); ++i)
+      if (m.equation_names()[i] == "shaft: Eq. 9") return i;
+    return -1;
+  }();
+  ASSERT_GE(rate_eq, 0);
+  p.x[rate] = 0.0;
+  EXPECT_EQ(m.residual(rate_eq, p.x.data(), p.y.data(), c), 0.0);
+  EXPECT_EQ(m.reference_residual(rate_eq, p.x.data(), p.y.data(), c), 0.0);
+  std::vector<double> g(h.n_guards());
+  h.guards(p.y.data(), p.x.data(), p.mode, g.data());
+  EXPECT_GT(*std::min_element(g.begin(), g.end()), 0.0);
+  // The torque turns positive: released.
+  p.x[tq] = 1.0;
+  h.guards(p.y.data(), p.x.data(), p.mode, g.data());
+  EXPECT_LT(*std::min_element(g.begin(), g.end()), 0.0);
+  EXPECT_TRUE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.mode.shaft_held, 0);
+  EXPECT_FALSE(h.reset(p.y.data(), p.x.data(), p.mode)) << "a released shaft at rest is not taken again";
+  EXPECT_NE(m.residual(rate_eq, p.x.data(), p.y.data(), c), 0.0);  // free: omega' = torque / I again
+}
+
+// At rest against a forward torque it stops on the limit but is not held.
+TEST(Hybrid, ATurbopumpAtRestWithAForwardTorqueIsNotHeld) {
+  const auto& m = reference_model();
+  const model::Hybrid h(m);
+  const int w = m.find_state("turbopump.omega_rad_s"), tq = m.find_unknown("shaft.torque_net_N_m");
+  Point p = design_point();
+  p.y[w] = 0.0;
+  p.x[tq] = 5.0;
+  EXPECT_FALSE(h.reset(p.y.data(), p.x.data(), p.mode));
+  EXPECT_EQ(p.mode.shaft_held, 0);
 }
 
 TEST(Hybrid, AFillThatReachesOneMakesTheElementFullAndChangesTheMode) {
@@ -165,4 +218,45 @@ TEST(StartupHybrid, EveryLimitingIsCountedPerState) {
       EXPECT_LE(fill_limits, 18);
     }
   }
+}
+
+// experiments/scenarios/nominal_smooth10.toml (every smooth join 10x wider): at rest the net
+// torque would turn the turbopump backwards. The Euler loop used to clamp the speed at its
+// limit 0 at every step (294 steps), and IDA, which knows no state limits, spun it backwards
+// (-79 rad/s at 0.05 s) and failed at 0.977 s. With the stop both hold it at 0 until the torque
+// reverses, and the study's reference (IDA at rtol 1e-10) completes the scenario, on nested's
+// trajectory. Named Startup* so that the sanitizer build skips it.
+TEST(StartupHybrid, TheTurbopumpHeldAtRestByItsStopInEveryIntegrator) {
+  const experiments::Scenario sc =
+      experiments::read_scenario(lpesim::testing::source_path("experiments/scenarios/nominal_smooth10.toml"));
+  const experiments::ScenarioRun sr =
+      experiments::prepare_scenario_run(lpesim::testing::source_path("model/engines/re400.toml"), sc, 0);
+  auto config = [&](const std::string& solver) {
+    experiments::RunConfig cfg;
+    cfg.solver = solver;
+    cfg.t_start_s = sr.t_start_s;
+    cfg.t_end_s = 1.0;
+    cfg.y0 = sr.y0;
+    cfg.x0 = sr.x0;
+    if (solver == "ida") {
+      cfg.options.set("rtol", "1e-10");
+      cfg.options.set("atol", "1e-12");
+    }
+    return cfg;
+  };
+  experiments::History hn, hi;
+  const experiments::RunSummary sn = experiments::run_euler(*sr.model, config("nested"), hn);
+  ASSERT_TRUE(sn.converged) << sn.failure_reason;
+  for (auto& [name, n] : sn.limited_states) EXPECT_NE(name, "turbopump.omega_rad_s") << n << " times";
+  int held_rows = 0;
+  for (int i = 0; i < hn.rows(); ++i) held_rows += hn.at(i, "omega_rad_s") == 0.0;
+  EXPECT_GE(held_rows, 20) << "held at exactly 0 for tens of ms";
+  const experiments::RunSummary si = experiments::run_ida(*sr.model, config("ida"), hi);
+  ASSERT_TRUE(si.converged) << si.failure_reason;
+  double w_min = 1.0;
+  for (int i = 0; i < hi.rows(); ++i) w_min = std::min(w_min, hi.at(i, "omega_rad_s"));
+  EXPECT_GE(w_min, 0.0);
+  const experiments::Accuracy a = experiments::compare_runs(hn, hi, 7.0e6, 1500.0, 101325.0, 0.01, "p_cc_Pa",
+                                                            "omega_rad_s", {"p_cc_Pa", "p_gg_Pa"});
+  EXPECT_LE(a.omega_max_outside, 1e-3);
 }

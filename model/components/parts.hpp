@@ -67,7 +67,7 @@ enum class OpKind : uint8_t {
   PumpPhyd,     // pump::hydraulic_power(x[a], x[b])
   // Shaft (shaft_residual.hpp):
   Torque,       // shaft::torque(x[a], shaft::speed_in_torque(y[b], k[0], k[1]))  (pumps, stages)
-  ShaftRate,    // shaft::acceleration(x[a], k[0])
+  ShaftRate,    // shaft::acceleration(x[a], k[0]); 0 while the mode holds the shaft at rest
   // Chamber (chamber_residual.hpp):
   DelayedPast,  // x[out] = c.delayed[a]
   Copy,         // x[out] = x[a]  (undelayed injector flow)

@@ -23,7 +23,7 @@ T EngineModel::w_eff(const X& x) const {
 }
 
 template <class T, class X>
-T EngineModel::shaft_value(const Eq& q, const X& x, const Context&) const {
+T EngineModel::shaft_value(const Eq& q, const X& x, const Context& c) const {
   auto U = [&](int i) -> T { return x.u(i); };
   switch (q.kind) {
     case EqKind::ShaftNet: {  // the stages drive, the pumps load
@@ -34,7 +34,8 @@ T EngineModel::shaft_value(const Eq& q, const X& x, const Context&) const {
       for (int k = n_st + 1; k < q.nv; ++k) tq = tq - U(q.v[k]);
       return tq;
     }
-    case EqKind::ShaftRate: return shaft::acceleration(U(TQ_net_), spec_.shaft.inertia_kg_m2);
+    case EqKind::ShaftRate:  // held at rest by its stop (model/hybrid.hpp): no acceleration
+      return c.mode->shaft_held ? T(0.0) : shaft::acceleration(U(TQ_net_), spec_.shaft.inertia_kg_m2);
     default:
       return T(0.0);
   }
