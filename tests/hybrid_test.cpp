@@ -225,7 +225,7 @@ TEST(StartupHybrid, EveryLimitingIsCountedPerState) {
 // limit 0 at every step (294 steps), and IDA, which knows no state limits, spun it backwards
 // (-79 rad/s at 0.05 s) and failed at 0.977 s. With the stop both hold it at 0 until the torque
 // reverses, and the study's reference (IDA at rtol 1e-10) completes the scenario, on nested's
-// trajectory. Named Startup* so that the sanitizer build skips it.
+// trajectory (1 s of it: 0.2 s in Release, 1.3 s under the sanitizers).
 TEST(StartupHybrid, TheTurbopumpHeldAtRestByItsStopInEveryIntegrator) {
   const experiments::Scenario sc =
       experiments::read_scenario(lpesim::testing::source_path("experiments/scenarios/nominal_smooth10.toml"));
