@@ -174,6 +174,7 @@ class EngineModel {
   void residual_rows(const int* rows, int n, const double* x, const double* y, const Context& c, double* r) const;
   // The same rows compiled once (prepare_rows): their residual ops grouped by kind, so that
   // residual_set runs one dispatch per kind instead of one per row, bit for bit residual_rows.
+  // residuals() is residual_set on the set of every row.
   struct RowSet {
     std::vector<PreparedOp> ops;
     std::vector<int> pos;  // ops[j] is the residual of rows[pos[j]]
@@ -182,6 +183,13 @@ class EngineModel {
       int end;  // ops of this kind: from the previous group's end to this one
     };
     std::vector<Group> groups;
+    // Appends op as the residual of rows[p]; ops of one kind must be pushed one after another.
+    void push(const PreparedOp& op, int p) {
+      ops.push_back(op);
+      pos.push_back(p);
+      if (groups.empty() || groups.back().kind != op.kind) groups.push_back({op.kind, 0});
+      groups.back().end = static_cast<int>(ops.size());
+    }
   };
   RowSet prepare_rows(const int* rows, int n) const;
   void residual_set(const RowSet& s, const double* x, const double* y, const Context& c, double* r) const;
@@ -322,7 +330,9 @@ class EngineModel {
   bool op_value(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s, double& v) const;
   template <OpKind K>
   double residual_of(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s) const;
-  void prepare_residuals();  // res_ops_, res_groups_
+  void prepare_residuals();  // res_, res_pos_
+  template <bool by_eq>  // residuals and residual_set (prepared_ops.cpp)
+  void residual_groups(const RowSet& set, const double* x, const double* y, const Context& c, double* r) const;
   [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;
   [[gnu::noinline]] bool solve_node_balance(int i, int var, double* x, const double* y, const Context& c) const;  // node.cpp
 
@@ -330,15 +340,11 @@ class EngineModel {
   CombustionTable table_;
   std::vector<Variable> vars_, states_;
   std::vector<Eq> eqs_;
-  // Equation i's residual as a prepared op (residuals() runs these after every step); the
-  // templated residual<double> is the reference they reproduce bit for bit.
-  std::vector<PreparedOp> res_ops_;
-  struct OpGroup {
-    OpKind kind;
-    int begin, end;  // res_ops_[begin, end) are of this kind
-  };
-  std::vector<OpGroup> res_groups_;
-  std::vector<int> res_pos_;  // equation i's op is res_ops_[res_pos_[i]]
+  // Every equation's residual as a prepared op, grouped by kind (residuals() runs these after
+  // every step; res_.pos[j] is op j's equation); the templated residual<double> is the
+  // reference they reproduce bit for bit.
+  RowSet res_;
+  std::vector<int> res_pos_;  // equation i's op is res_.ops[res_pos_[i]]
   std::vector<std::string> eq_names_;
   std::vector<int> rate_var_;
   std::vector<uint8_t> network_eq_;

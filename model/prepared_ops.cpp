@@ -341,27 +341,16 @@ template <OpKind K>
 
 #define LPESIM_RESIDUAL_KINDS(X) LPESIM_ASSIGN_KINDS(X) X(General) X(ROrifice) X(RNodeWet) X(RSpout) X(RRatio)
 
-// Group by group (prepare_residuals sorts the ops by kind): one dispatch per kind.
+// The set of every row (prepare_residuals sorts the ops by kind). Flattened, and writing through
+// each op's own eq: BM_ResidualEvaluation 384 ns against 398 ns before the two loops were one;
+// through pos[j], or as a call, 410 ns.
 [[gnu::flatten]] void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
-  OpScratch s(*c.mode);
-  const PreparedOp* ops = res_ops_.data();
-  for (const OpGroup& g : res_groups_) {
-    const PreparedOp *o = ops + g.begin, *end = ops + g.end;
-    switch (g.kind) {
-#define LPESIM_CASE(K) \
-  case OpKind::K:  \
-    for (; o != end; ++o) r[o->eq] = residual_of<OpKind::K>(*o, x, y, c, s); \
-    break;
-      LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
-#undef LPESIM_CASE
-      case OpKind::KindCount: break;
-    }
-  }
+  residual_groups<true>(res_, x, y, c, r);
 }
 
 [[gnu::flatten]] double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
   OpScratch s(*c.mode);
-  const PreparedOp& o = res_ops_[res_pos_[i]];
+  const PreparedOp& o = res_.ops[res_pos_[i]];
   switch (o.kind) {
 #define LPESIM_CASE(K) case OpKind::K: return residual_of<OpKind::K>(o, x, y, c, s);
     LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
@@ -377,7 +366,7 @@ template <OpKind K>
                                                  const Context& c, double* r) const {
   OpScratch s(*c.mode);
   for (int k = 0; k < n; ++k) {
-    const PreparedOp& o = res_ops_[res_pos_[rows[k]]];
+    const PreparedOp& o = res_.ops[res_pos_[rows[k]]];
     s.have_props = false;
     switch (o.kind) {
 #define LPESIM_CASE(K) case OpKind::K: r[k] = residual_of<OpKind::K>(o, x, y, c, s); break;
@@ -389,42 +378,45 @@ template <OpKind K>
 }
 
 EngineModel::RowSet EngineModel::prepare_rows(const int* rows, int n) const {
-  RowSet s;
+  auto op = [&](int k) -> const PreparedOp& { return res_.ops[res_pos_[rows[k]]]; };
   std::vector<int> order(n);
   for (int k = 0; k < n; ++k) order[k] = k;
   // By kind, in the rows' order within a kind (a chamber's table lookups stay a run).
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return res_ops_[res_pos_[rows[a]]].kind < res_ops_[res_pos_[rows[b]]].kind;
-  });
-  for (int k : order) {
-    s.ops.push_back(res_ops_[res_pos_[rows[k]]]);
-    s.pos.push_back(k);
-    if (s.groups.empty() || s.groups.back().kind != s.ops.back().kind) s.groups.push_back({s.ops.back().kind, 0});
-    s.groups.back().end = static_cast<int>(s.ops.size());
-  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return op(a).kind < op(b).kind; });
+  RowSet s;
+  for (int k : order) s.push(op(k), k);
   link_lookups(s.ops.data(), n);  // which lookups share a cell search, among these rows
   return s;
 }
 
-[[gnu::flatten]] void EngineModel::residual_set(const RowSet& set, const double* x, const double* y, const Context& c,
-                                                double* r) const {
+// Group by group: one dispatch per kind. Row j's residual goes to r[ops[j].eq] (the set of every
+// row, by_eq: the op's own line holds it) or to r[pos[j]] (a set of some rows).
+template <bool by_eq>
+[[gnu::flatten]] void EngineModel::residual_groups(const RowSet& set, const double* x, const double* y,
+                                                   const Context& c, double* r) const {
   OpScratch s(*c.mode);
   const PreparedOp* ops = set.ops.data();
   const int* pos = set.pos.data();
+  auto at = [&](int j) -> double& { return r[by_eq ? ops[j].eq : pos[j]]; };
   int j = 0;
   for (const RowSet::Group& g : set.groups) {
     switch (g.kind) {
 #define LPESIM_CASE(K) \
   case OpKind::K:  \
-    for (; j < g.end; ++j) r[pos[j]] = residual_of<OpKind::K>(ops[j], x, y, c, s); \
+    for (; j < g.end; ++j) at(j) = residual_of<OpKind::K>(ops[j], x, y, c, s); \
     break;
       LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
       case OpKind::KindCount:
-        for (; j < g.end; ++j) r[pos[j]] = reference_residual(ops[j].eq, x, y, c);
+        for (; j < g.end; ++j) at(j) = reference_residual(ops[j].eq, x, y, c);
         break;
     }
   }
+}
+
+void EngineModel::residual_set(const RowSet& set, const double* x, const double* y, const Context& c,
+                               double* r) const {
+  residual_groups<false>(set, x, y, c, r);
 }
 
 void EngineModel::link_lookups(PreparedOp* ops, int n) {
@@ -439,7 +431,7 @@ void EngineModel::link_lookups(PreparedOp* ops, int n) {
 }
 
 void EngineModel::prepare_residuals() {
-  res_ops_.clear();
+  std::vector<PreparedOp> ops;
   for (int i = 0; i < static_cast<int>(eqs_.size()); ++i) {
     const Eq& q = eqs_[i];
     PreparedOp op;
@@ -497,21 +489,20 @@ void EngineModel::prepare_residuals() {
         break;
     }
     op.eq = i;
-    res_ops_.push_back(op);
+    ops.push_back(op);
   }
   // Grouped by kind (each writes its own r[eq], so the order is free): the dispatch then jumps
   // to the same place many times running, which the branch predictor follows.
   // Within Defined, by the equation's kind, for the same reason (defined_value switches on it).
-  std::stable_sort(res_ops_.begin(), res_ops_.end(), [&](const PreparedOp& a, const PreparedOp& b) {
+  std::stable_sort(ops.begin(), ops.end(), [&](const PreparedOp& a, const PreparedOp& b) {
     return a.kind != b.kind ? a.kind < b.kind : eqs_[a.eq].kind < eqs_[b.eq].kind;
   });
-  link_lookups(res_ops_.data(), static_cast<int>(res_ops_.size()));
-  res_pos_.assign(res_ops_.size(), 0);
-  for (int j = 0; j < static_cast<int>(res_ops_.size()); ++j) res_pos_[res_ops_[j].eq] = j;
-  res_groups_.clear();
-  for (int j = 0; j < static_cast<int>(res_ops_.size()); ++j) {
-    if (res_groups_.empty() || res_groups_.back().kind != res_ops_[j].kind) res_groups_.push_back({res_ops_[j].kind, j, j});
-    ++res_groups_.back().end;
+  link_lookups(ops.data(), static_cast<int>(ops.size()));
+  res_ = RowSet{};
+  res_pos_.assign(ops.size(), 0);
+  for (int j = 0; j < static_cast<int>(ops.size()); ++j) {
+    res_.push(ops[j], ops[j].eq);
+    res_pos_[ops[j].eq] = j;
   }
 }
 
