@@ -142,25 +142,30 @@ void EngineStepSystem::state_jacobian_group(const std::vector<int>& eqs_w, const
   }
 }
 
+void EngineStepSystem::jacobian_groups(const std::vector<int>* by_width, bool states, const double* x, double* values) {
+  if (states) {
+    state_jacobian_group<2>(by_width[0], x, values);
+    state_jacobian_group<model::kMaxEqStates>(by_width[1], x, values);
+  } else {
+    jacobian_group<2>(by_width[0], x, values);
+    jacobian_group<4>(by_width[1], x, values);
+    jacobian_group<8>(by_width[2], x, values);
+    jacobian_group<model::kMaxEqVars>(by_width[3], x, values);
+  }
+}
+
 void EngineStepSystem::keep_partials(const double* x, bool states) {
   KeptPartials& k = states ? kept_y_ : kept_x_;
   const solvers::SparsityPattern& sp = states ? sp_y_ : sp_;
+  const std::vector<int>* all = states ? by_width_y_ : by_width_;
   k.mode = *ctx_.mode;
   k.values.assign(sp.nnz(), 0.0);
   double* v = k.values.data();
-  if (states) {
-    state_jacobian_group<2>(by_width_y_[0], x, v);
-    state_jacobian_group<model::kMaxEqStates>(by_width_y_[1], x, v);
-  } else {
-    jacobian_group<2>(by_width_[0], x, v);
-    jacobian_group<4>(by_width_[1], x, v);
-    jacobian_group<8>(by_width_[2], x, v);
-    jacobian_group<model::kMaxEqVars>(by_width_[3], x, v);
-  }
+  jacobian_groups(all, states, x, v);
   const std::vector<uint8_t> constant = m_.constant_partials(x, y_, ctx_, states);
   for (int w = 0; w < (states ? 2 : 4); ++w) {
     k.by_width[w].clear();
-    for (int i : states ? by_width_y_[w] : by_width_[w]) {
+    for (int i : all[w]) {
       // A row kept with a non-finite entry would carry it through the whole mode.
       bool keep = constant[i] != 0;
       for (int s = sp.row_ptr[i]; s < sp.row_ptr[i + 1]; ++s) keep = keep && std::isfinite(v[s]);
@@ -172,21 +177,16 @@ void EngineStepSystem::keep_partials(const double* x, bool states) {
   k.valid = true;
 }
 
-void EngineStepSystem::jacobian(const double* x, double* values) {
-  if (!kept_x_.valid || !(kept_x_.mode == *ctx_.mode)) keep_partials(x, false);
-  std::copy(kept_x_.values.begin(), kept_x_.values.end(), values);
-  jacobian_group<2>(kept_x_.by_width[0], x, values);
-  jacobian_group<4>(kept_x_.by_width[1], x, values);
-  jacobian_group<8>(kept_x_.by_width[2], x, values);
-  jacobian_group<model::kMaxEqVars>(kept_x_.by_width[3], x, values);
+void EngineStepSystem::kept_jacobian(bool states, const double* x, double* values) {
+  KeptPartials& k = states ? kept_y_ : kept_x_;
+  if (!k.valid || !(k.mode == *ctx_.mode)) keep_partials(x, states);
+  std::copy(k.values.begin(), k.values.end(), values);
+  jacobian_groups(k.by_width, states, x, values);
 }
 
-void EngineStepSystem::state_jacobian(const double* x, double* values) {
-  if (!kept_y_.valid || !(kept_y_.mode == *ctx_.mode)) keep_partials(x, true);
-  std::copy(kept_y_.values.begin(), kept_y_.values.end(), values);
-  state_jacobian_group<2>(kept_y_.by_width[0], x, values);
-  state_jacobian_group<model::kMaxEqStates>(kept_y_.by_width[1], x, values);
-}
+void EngineStepSystem::jacobian(const double* x, double* values) { kept_jacobian(false, x, values); }
+
+void EngineStepSystem::state_jacobian(const double* x, double* values) { kept_jacobian(true, x, values); }
 
 void EngineStepSystem::jacobian_reference(const double* x, double* values) {
   std::fill(values, values + sp_.nnz(), 0.0);

@@ -86,6 +86,10 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   KeptPartials kept_x_, kept_y_;
   // Refills kept (for the unknowns, or for the states) in the current mode, at x.
   void keep_partials(const double* x, bool states);
+  // jacobian (states = false) or state_jacobian: the kept rows, then the others by Jets.
+  void kept_jacobian(bool states, const double* x, double* values);
+  // Adds the Jet partials of the rows by_width[w] (by_width_ or by_width_y_ shaped) to values.
+  void jacobian_groups(const std::vector<int>* by_width, bool states, const double* x, double* values);
   template <int N>
   void jacobian_group(const std::vector<int>& eqs_w, const double* x, double* values);
   template <int N>
