@@ -98,25 +98,22 @@ bool EngineDae::algebraic_rates(double t, const double* w, double* wp) {
   // g_t: the residual's change with time alone (the inputs' schedules), forward, over a step
   // far below any input's time scale and far above the residual's rounding.
   const double dt = 1e-7 * std::max(1.0, std::abs(t));
-  std::vector<double> r0(nx_), r1(nx_), rhs(nx_), jx(jx_.size()), jy(jy_.size());
+  std::vector<double> rhs(nx_);
   step_context(t + dt, w);
-  sys_.residual(x, r1.data());
+  sys_.residual(x, r_.data());
   step_context(t, w);
-  sys_.residual(x, r0.data());
-  sys_.jacobian(x, jx.data());
-  sys_.state_jacobian(x, jy.data());
+  sys_.residual(x, rhs.data());
+  sys_.jacobian(x, jx_.data());
+  sys_.state_jacobian(x, jy_.data());
   const auto& sy = sys_.state_sparsity();
   for (int i = 0; i < nx_; ++i) {
-    double s = (r1[i] - r0[i]) / dt;
-    for (int k = sy.row_ptr[i]; k < sy.row_ptr[i + 1]; ++k) s += jy[k] * wp[sy.col[k]];
+    double s = (r_[i] - rhs[i]) / dt;
+    for (int k = sy.row_ptr[i]; k < sy.row_ptr[i + 1]; ++k) s += jy_[k] * wp[sy.col[k]];
     rhs[i] = -s;
   }
-  if (!rates_lu_built_) {
-    rates_lu_.build(sys_.sparsity());
-    rates_lu_built_ = true;
-  }
+  if (rates_lu_.size() != nx_) rates_lu_.build(sys_.sparsity());
   std::string why;
-  if (!rates_lu_.factorize(jx.data(), why)) return false;
+  if (!rates_lu_.factorize(jx_.data(), why)) return false;
   rates_lu_.solve(rhs.data(), rhs.data());
   for (double v : rhs)
     if (!std::isfinite(v)) return false;

@@ -59,7 +59,6 @@ class EngineDae final : public solvers::DaeSystem {
   bool nested_reinit_;
   solvers::nested::NestedSolver nested_;
   solvers::SparseJacobianLU rates_lu_;  // g_x, for algebraic_rates (built when first needed)
-  bool rates_lu_built_ = false;
   int reinit_failures_ = 0;
   double max_residual_ = 0;
   int mode_changes_ = 0;
