@@ -585,22 +585,25 @@ class Run {
     // corner they are off by the jump, and at rtol 1e-10 the error test then drove h to hmin.
     if (s_.corner_rates && dae_.algebraic_rates(t, N_VGetArrayPointer(yy_), N_VGetArrayPointer(yp_))) {
       ++work_.corner_rates;
-      harvest();
-      if (!check("IDAReInit", IDAReInit(ida_, t, yy_, yp_))) return false;
-      std::fill(std::begin(seen_), std::end(seen_), 0L);
-      seen_nge_ = 0;
+      if (!reinit(t)) return false;
     }
     copy_out();
     return true;
   }
 
-  bool restart(double t) {
-    dae_.on_event(t, N_VGetArrayPointer(yy_));
+  // IDAReInit at t from yy_, yp_, IDA's counters taken first (it zeroes them).
+  bool reinit(double t) {
     harvest();
     if (!check("IDAReInit", IDAReInit(ida_, t, yy_, yp_))) return false;
-    // IDAReInit zeroes IDA's counters, and the IDACalcIC that follows zeroes the linear solver's.
     std::fill(std::begin(seen_), std::end(seen_), 0L);
     seen_nge_ = 0;
+    return true;
+  }
+
+  bool restart(double t) {
+    dae_.on_event(t, N_VGetArrayPointer(yy_));
+    // IDAReInit zeroes IDA's counters, and the IDACalcIC that follows zeroes the linear solver's.
+    if (!reinit(t)) return false;
     ++rep_.reinitialisations;
     steps_since_output_ = 0;
     return start_segment(t);
