@@ -76,7 +76,7 @@ namespace serial_ops {
 // The element-wise operations (no sum across elements, so the order of operations and every
 // result are the same) in two versions, the CPU's choice at load time: AVX2, four doubles at a
 // time, where the processor has it (not FMA: a * x + b * y stays two roundings), and the
-// baseline x86-64's SSE2 elsewhere. IDA calls them about 20 times a step.
+// baseline x86-64's SSE2 elsewhere. IDA calls them several times in every step.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define LPESIM_ELEMENTWISE [[gnu::target_clones("avx2", "default")]]
 #else
@@ -177,8 +177,9 @@ inline realtype l1_norm(N_Vector x) {
 }
 // z = sum_i c[i] X[i]; z may be any of X[0..5] (IDA's predictor and interpolation pass z = X[0]).
 // One pass over the elements, four at a time (GCC's vector extension: one AVX2 operation in the
-// AVX2 version, two SSE2 ones in the baseline's), every load of an element before its store, which is what makes aliasing harmless; not one pass per
-// vector, which for IDA's 2 to 6 vectors of the engine's DAE loaded and stored z each time
+// AVX2 version, two SSE2 ones in the baseline's), every load of an element before its store,
+// which is what makes aliasing harmless; not one pass per vector, which for IDA's 2 to 6
+// vectors of the engine's DAE loaded and stored z each time
 // (this was IDA's largest vector operation, 8 % of a start-up's instructions). The sum is
 // taken in the order of those passes, c[0] X[0] + c[1] X[1] + ..., so the results are the same.
 using Quad = double __attribute__((vector_size(32)));
