@@ -65,13 +65,19 @@ def success(d):
     scenarios = list(dict.fromkeys(r["scenario"] for r in conv))
     fig, axes = plt.subplots(1, 2, figsize=(13, 0.45 * len(solvers) + 2))
     for ax, role in zip(axes, ["shipped", "best"]):
+        # A scenario of several settings (dt_sweep: one row per dt) is the sum of its rows,
+        # as tables.md counts it.
+        count = {}
+        for r in conv:
+            if role not in r["role"].split("+"):
+                continue
+            c = count.setdefault((r["solver"], r["scenario"]), [0, 0])
+            c[0] += int(r["converged_runs"])
+            c[1] += int(r["runs"])
         grid = [[math.nan] * len(scenarios) for _ in solvers]
         text = [[""] * len(scenarios) for _ in solvers]
-        for r in conv:
-            if role not in r["role"]:
-                continue
-            i, j = solvers.index(r["solver"]), scenarios.index(r["scenario"])
-            n, c = int(r["runs"]), int(r["converged_runs"])
+        for (solver, scenario), (c, n) in count.items():
+            i, j = solvers.index(solver), scenarios.index(scenario)
             grid[i][j] = c / n if n else math.nan
             text[i][j] = f"{c}/{n}"
         ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
