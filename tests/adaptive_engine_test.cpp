@@ -1,8 +1,8 @@
 // The adaptive integrator (experiments/adaptive_run.hpp) on the reference engine: the nominal
 // start-up with nested at every stage ends at the design point, its mode changes (fills,
 // ignitions) come within 1 ms of the fixed-step Euler loop's, history.csv keeps the Euler
-// loop's rows and columns, and its bad inputs are refused with a clear message. The engine
-// runs are named Startup* so that the sanitizer build skips them (tests/CMakeLists.txt).
+// loop's rows and columns, and its bad inputs are refused with a clear message. The sanitizer
+// build runs these too: scripts/ci_extra.sh leaves out the group Startup only, not StartupAdaptive.
 #include <gtest/gtest.h>
 
 #include <algorithm>

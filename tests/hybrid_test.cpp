@@ -176,7 +176,8 @@ experiments::Accuracy against(const experiments::History& run, const experiments
 
 // Before the stops were one definition, IDA let the diaphragm pass through its closed stop
 // (to about -2.25e-4 m at t = 0.47 s) where the Euler loop stopped it, and the two disagreed by
-// about 1.2e-4 in omega whatever dt and rtol. Named Startup* so that the sanitizer build skips it.
+// about 1.2e-4 in omega whatever dt and rtol. (StartupHybrid runs under the sanitizer build too:
+// scripts/ci_extra.sh leaves out the group Startup only.)
 TEST(StartupHybrid, NestedAndIdaConvergeToTheSameTrajectory) {
   const experiments::History ida = run("ida", 1e-4, "1e-10");
   double x_min = 1.0;

@@ -1,7 +1,7 @@
 // IDA on the RE-400 start-up at the tolerance of the speed target (rtol 1e-4): the work it does
 // (one KLU analysis, one restart per event and breakpoint, no error test failing at every step)
 // and the trajectory it gives, against IDA at rtol 1e-10 and against nested Euler.
-// Named Startup* so that the sanitizer build skips it (seconds of integration).
+// It runs under the sanitizer build too (scripts/ci_extra.sh leaves out the group Startup only).
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -51,7 +51,7 @@ TEST(LinearizeEngine, ABadInputOrOutputIsNamed) {
 // A step up, not down: the design O/F of both chambers lies on a node of the CEA table, whose
 // bilinear interpolation has a kink there, and the exact Jacobian takes the slope of the cell
 // above the node (a 1 % step down gives 2.34e6 Pa per unit opening, 12 % more than the 2.10e6
-// up; a step up gives 2.09e6). Named Startup* so that the sanitizer build skips its runs.
+// up; a step up gives 2.09e6).
 TEST(StartupLinearizeEngine, TheDcGainMatchesTheNonlinearSteadyChangeAfterAOnePercentStep) {
   auto e = steady({"rv.opening"}, {"p_cc_Pa"});
   const double gain = e.lm.dc_gain(0, 0);  // Pa per unit opening

@@ -1,7 +1,7 @@
 // The hydromechanical regulator (model/components/regulator.cpp): its force balance and flow
 // split at hand-computed states, its design point, the nested plan's third loop level that its
-// internal division makes, and the regulator engine's start-up (Startup*: the sanitizer CI
-// skips it).
+// internal division makes, and the regulator engine's start-up (run under the sanitizer build
+// too: scripts/ci_extra.sh leaves out the group Startup only).
 #include <gtest/gtest.h>
 
 #include <algorithm>
