@@ -290,27 +290,39 @@ template <OpKind K>
   return true;
 }
 
+// Direct-threaded (GCC's labels as values): each op ends in the jump to the next op's kind. The
+// switch in a loop spent a range check, a table lookup and the loop's test per op, about a
+// sixth of a nested start-up's instructions.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpedantic"
 [[gnu::flatten]] int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
+#define LPESIM_LABEL(K) &&op_##K,
+  static const void* const at_kind[] = {LPESIM_ASSIGN_KINDS(LPESIM_LABEL) &&general, &&general, &&general, &&general,
+                                        &&general};
+#undef LPESIM_LABEL
+  static_assert(sizeof at_kind / sizeof at_kind[0] == static_cast<size_t>(OpKind::KindCount),
+                "one label per OpKind: the assigning kinds in their order, then General and the R kinds");
+  if (n <= 0) return 0;
   OpScratch s(*c.mode);
-  int k = 0;
-  for (; k < n; ++k) {
-    const PreparedOp& o = ops[k];
-    double v;
-    // Each case stores its own value (one jump back to the loop per op, not two).
-    switch (o.kind) {
-#define LPESIM_CASE(K)                                                        \
-  case OpKind::K:                                                             \
-    if (op_value<OpKind::K>(o, x, y, c, s, v)) { x[o.out] = v; continue; }   \
-    break;
-      LPESIM_ASSIGN_KINDS(LPESIM_CASE)
+  const PreparedOp* o = ops;
+  const PreparedOp* const end = ops + n;
+  double v;
+  goto *at_kind[static_cast<int>(o->kind)];
+#define LPESIM_CASE(K)                                   \
+  op_##K:                                                \
+  if (!op_value<OpKind::K>(*o, x, y, c, s, v)) goto general; \
+  x[o->out] = v;                                         \
+  if (++o == end) return n;                              \
+  goto *at_kind[static_cast<int>(o->kind)];
+  LPESIM_ASSIGN_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
-      default: break;
-    }
-    // The mode asks for a form the op does not hold (or it holds none): the unprepared path.
-    if (!solve_for(o.eq, o.out, x, y, c)) return k;
-  }
-  return k;
+general:
+  // The mode asks for a form the op does not hold (or it holds none): the unprepared path.
+  if (!solve_for(o->eq, o->out, x, y, c)) return static_cast<int>(o - ops);
+  if (++o == end) return n;
+  goto *at_kind[static_cast<int>(o->kind)];
 }
+#pragma GCC diagnostic pop
 
 // The residual of an op of kind K, (x[out] - value) / scale as its rs says; an op without a
 // form for the mode falls back to the templated residual.

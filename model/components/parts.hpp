@@ -91,8 +91,8 @@ enum class OpKind : uint8_t {
   RRatio,       // turbine::ratio_residual(x[a], x[b], x[c])
   KindCount
 };
-// After every assigning kind, so that the dispatch of solve_prepared sends it to its default
-// by the range check, without an entry in its jump table.
+// After every assigning kind, so that the dispatch table of solve_prepared sends it and the
+// R kinds, which follow it, to its general path.
 static_assert(OpKind::General == kOpGeneral, "engine_model.hpp's kOpGeneral must be OpKind::General");
 
 // A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
