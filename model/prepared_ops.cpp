@@ -19,7 +19,7 @@ namespace lpesim::model {
   X(ShaftRate) X(DelayedPast) X(Copy) X(ChIn) X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate)        \
   X(TurbU) X(StPower) X(Spout) X(Ratio) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
-static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 5 == static_cast<int>(OpKind::KindCount),
+static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 6 == static_cast<int>(OpKind::KindCount),
               "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General and the R kinds)");
 #undef LPESIM_COUNT_KIND
 
@@ -298,7 +298,7 @@ template <OpKind K>
 [[gnu::flatten]] int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
 #define LPESIM_LABEL(K) &&op_##K,
   static const void* const at_kind[] = {LPESIM_ASSIGN_KINDS(LPESIM_LABEL) &&general, &&general, &&general, &&general,
-                                        &&general};
+                                        &&general, &&general};
 #undef LPESIM_LABEL
   static_assert(sizeof at_kind / sizeof at_kind[0] == static_cast<size_t>(OpKind::KindCount),
                 "one label per OpKind: the assigning kinds in their order, then General and the R kinds");
@@ -337,6 +337,8 @@ template <OpKind K>
     return turbine::spout_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
   } else if constexpr (K == P::RRatio) {
     return turbine::ratio_residual(x[o.a], x[o.b], x[o.c]) * o.rs;
+  } else if constexpr (K == P::RMach) {  // as chamber_law
+    return chamber::mach_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
   } else if constexpr (K == P::RNodeWet) {  // as node_law
     if (s.wet[o.comp]) {  // node::net_inflow on at most two outflows
       double v = x[o.a];
@@ -351,7 +353,7 @@ template <OpKind K>
   return reference_residual(o.eq, x, y, c);
 }
 
-#define LPESIM_RESIDUAL_KINDS(X) LPESIM_ASSIGN_KINDS(X) X(General) X(ROrifice) X(RNodeWet) X(RSpout) X(RRatio)
+#define LPESIM_RESIDUAL_KINDS(X) LPESIM_ASSIGN_KINDS(X) X(General) X(ROrifice) X(RNodeWet) X(RSpout) X(RRatio) X(RMach)
 
 // The set of every row (prepare_residuals sorts the ops by kind). Flattened, and writing through
 // each op's own eq: BM_ResidualEvaluation 384 ns against 398 ns before the two loops were one;
@@ -493,8 +495,15 @@ void EngineModel::prepare_residuals() {
         op.c = u_;
         op.rs = q.inv_scale;
         break;
-      case EqKind::ChMach:
-        break;  // written out in residual: the general form
+      case EqKind::ChMach: {
+        const Chamber& ch = ch_[q.comp];
+        op.kind = OpKind::RMach;
+        op.a = ch.Me;
+        op.b = ch.k;
+        op.k[0] = ch.spec->area_ratio;
+        op.rs = q.inv_scale;
+        break;
+      }
       default:  // a definition: (U(v0) - f) / s
         op = prepare(i, q.v[0]);
         op.rs = q.inv_scale;

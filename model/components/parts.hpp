@@ -89,6 +89,7 @@ enum class OpKind : uint8_t {
   RNodeWet,     // wet: node::net_inflow of x[a] less x[b], x[c] (node::drain), c < 0 for one outflow; dry: the general form
   RSpout,       // turbine::spout_residual(x[a], x[b], k[0])
   RRatio,       // turbine::ratio_residual(x[a], x[b], x[c])
+  RMach,        // chamber::mach_residual(x[a] = M, x[b] = k, k[0] = area ratio)
   KindCount
 };
 // After every assigning kind, so that the dispatch table of solve_prepared sends it and the
