@@ -6,6 +6,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
 
 namespace lpesim::solvers {
 
@@ -13,7 +16,44 @@ namespace lpesim::solvers {
 // SSE2 is there: MAXPD(a, m) is exactly "a > m ? a : m" per lane, so a NaN never wins a lane;
 // the sum of the |r_i| is NaN exactly when one is (they are not negative, so no inf - inf), and
 // a NaN residual is never "small": the norm is then NaN.
+#if defined(__x86_64__) && defined(__GNUC__)
+// Eight values at a time where the CPU has AVX2 (picked once, at the first call): VMAXPD is
+// MAXPD per lane, and an unordered compare of each value with itself marks a NaN. Max is exact
+// in any order, so the result is the SSE2 path's, bit for bit. A nested step's final check is
+// one call on its 67 rows: 336 instructions a call in SSE2, a sixtieth of the step.
+[[gnu::target("avx2")]] static double max_norm_avx2(const double* r, int n) {
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  __m256d m0 = _mm256_setzero_pd(), m1 = m0, nan = m0;
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256d a = _mm256_loadu_pd(r + i), b = _mm256_loadu_pd(r + i + 4);
+    m0 = _mm256_max_pd(_mm256_andnot_pd(sign, a), m0);
+    m1 = _mm256_max_pd(_mm256_andnot_pd(sign, b), m1);
+    nan = _mm256_or_pd(nan, _mm256_or_pd(_mm256_cmp_pd(a, a, _CMP_UNORD_Q), _mm256_cmp_pd(b, b, _CMP_UNORD_Q)));
+  }
+  double lanes[4];
+  _mm256_storeu_pd(lanes, _mm256_max_pd(m0, m1));
+  double m = 0.0;
+  for (double l : lanes) if (l > m) m = l;
+  bool any_nan = _mm256_movemask_pd(nan) != 0;
+  for (; i < n; ++i) {
+    const double a = std::abs(r[i]);
+    any_nan |= a != a;
+    if (a > m) m = a;
+  }
+  return any_nan ? std::numeric_limits<double>::quiet_NaN() : m;
+}
+#endif
+
 double max_norm(const double* r, int n) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) return max_norm_avx2(r, n);
+#endif
+  return detail::max_norm_sse2(r, n);
+}
+
+double detail::max_norm_sse2(const double* r, int n) {
   double m = 0.0, sum = 0.0;
   int i = 0;
 #if defined(__SSE2__)

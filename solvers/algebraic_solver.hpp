@@ -30,5 +30,9 @@ class AlgebraicSolver {
 
 // Convergence test shared by all back ends: max-norm of the scaled residual.
 double max_norm(const double* r, int n);
+namespace detail {
+// max_norm without its AVX2 path (what it computes on a CPU without AVX2), for the tests.
+double max_norm_sse2(const double* r, int n);
+}  // namespace detail
 
 }  // namespace lpesim::solvers
