@@ -218,10 +218,10 @@ namespace {
 // A run of steps as the model's PreparedOps, solved at the system's current step.
 class PreparedSteps final : public solvers::ClosedFormSequence {
  public:
+  // ops ends in the model's end_op (the model's solve runs to it).
   PreparedSteps(const EngineStepSystem& s, std::vector<model::PreparedOp> ops) : s_(s), ops_(std::move(ops)) {}
   int solve(int first, double* x) override {
-    return s_.model().solve_prepared(ops_.data() + first, static_cast<int>(ops_.size()) - first, x, s_.states(),
-                                     s_.context());
+    return s_.model().solve_prepared_to_end(ops_.data() + first, x, s_.states(), s_.context());
   }
 
  private:
@@ -250,9 +250,10 @@ std::unique_ptr<solvers::PreparedRows> EngineStepSystem::prepare_rows(const int*
 
 std::unique_ptr<solvers::ClosedFormSequence> EngineStepSystem::prepare(const int* eq, const int* var, int n) {
   std::vector<model::PreparedOp> ops;
-  ops.reserve(n);
+  ops.reserve(n + 1);
   for (int k = 0; k < n; ++k) ops.push_back(m_.prepare(eq[k], var[k]));
   model::EngineModel::link_lookups(ops.data(), n);
+  ops.push_back(model::EngineModel::end_op());
   return std::make_unique<PreparedSteps>(*this, std::move(ops));
 }
 

@@ -32,6 +32,7 @@ enum class EqKind : uint8_t;
 enum class OpKind : uint8_t;
 // OpKind::General (parts.hpp checks it): no closed form prepared; a default PreparedOp's kind.
 inline constexpr OpKind kOpGeneral = static_cast<OpKind>(31);
+inline constexpr int kOpEnd = 37;  // OpKind::End (parts.hpp checks it)
 // A pressure that is an unknown, a state or a constant (model/components/parts.hpp).
 struct PRef;
 
@@ -213,6 +214,14 @@ class EngineModel {
   // what solve_sequence does on them, in the same floating-point operations.
   PreparedOp prepare(int eq, int var) const;
   int solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const;
+  // The same on ops up to the first of kind OpKind::End (end_op()), which the caller keeps after
+  // its sequence: no count to test at every op. Returns how many it solved, as solve_prepared.
+  int solve_prepared_to_end(const PreparedOp* ops, double* x, const double* y, const Context& c) const;
+  static PreparedOp end_op() {
+    PreparedOp o;
+    o.kind = static_cast<OpKind>(kOpEnd);
+    return o;
+  }
   // Marks runs of one chamber's table lookups so that each run locates its cell once (what a
   // prepared sequence computes is unchanged, bit for bit).
   static void link_lookups(PreparedOp* ops, int n);
@@ -331,6 +340,8 @@ class EngineModel {
   template <OpKind K>
   double residual_of(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s) const;
   void prepare_residuals();  // res_, res_pos_
+  template <bool to_end>  // solve_prepared (to_end false: n ops) and solve_prepared_to_end
+  int run_prepared(const PreparedOp* ops, const PreparedOp* end, double* x, const double* y, const Context& c) const;
   template <bool by_eq>  // residuals and residual_set (prepared_ops.cpp)
   void residual_groups(const RowSet& set, const double* x, const double* y, const Context& c, double* r) const;
   [[gnu::always_inline]] inline bool solve_closed_form(int i, int var, double* x, const double* y, const Context& c) const;

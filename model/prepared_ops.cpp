@@ -19,8 +19,8 @@ namespace lpesim::model {
   X(ShaftRate) X(DelayedPast) X(Copy) X(ChIn) X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate)        \
   X(TurbU) X(StPower) X(Spout) X(Ratio) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
-static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 6 == static_cast<int>(OpKind::KindCount),
-              "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General and the R kinds)");
+static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 7 == static_cast<int>(OpKind::KindCount),
+              "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General, the R kinds and End)");
 #undef LPESIM_COUNT_KIND
 
 PreparedOp EngineModel::prepare(int i, int var) const {
@@ -292,37 +292,52 @@ template <OpKind K>
 
 // Direct-threaded (GCC's labels as values): each op ends in the jump to the next op's kind. The
 // switch in a loop spent a range check, a table lookup and the loop's test per op, about a
-// sixth of a nested start-up's instructions.
+// sixth of a nested start-up's instructions. to_end: the sequence ends in an End op, so there is
+// no count to test either (three instructions of the seven that took one op to the next).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpedantic"
-[[gnu::flatten]] int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
+template <bool to_end>
+[[gnu::flatten]] int EngineModel::run_prepared(const PreparedOp* ops, const PreparedOp* end, double* x, const double* y,
+                                               const Context& c) const {
 #define LPESIM_LABEL(K) &&op_##K,
   static const void* const at_kind[] = {LPESIM_ASSIGN_KINDS(LPESIM_LABEL) &&general, &&general, &&general, &&general,
-                                        &&general, &&general};
+                                        &&general, &&general, &&done};
 #undef LPESIM_LABEL
   static_assert(sizeof at_kind / sizeof at_kind[0] == static_cast<size_t>(OpKind::KindCount),
-                "one label per OpKind: the assigning kinds in their order, then General and the R kinds");
-  if (n <= 0) return 0;
+                "one label per OpKind: the assigning kinds in their order, then General, the R kinds and End");
+  if (!to_end && ops == end) return 0;
   OpScratch s(*c.mode);
   const PreparedOp* o = ops;
-  const PreparedOp* const end = ops + n;
   double v;
   goto *at_kind[static_cast<int>(o->kind)];
-#define LPESIM_CASE(K)                                   \
-  op_##K:                                                \
-  if (!op_value<OpKind::K>(*o, x, y, c, s, v)) goto general; \
-  x[o->out] = v;                                         \
-  if (++o == end) return n;                              \
+#define LPESIM_NEXT                                                     \
+  if constexpr (to_end) ++o;                                            \
+  else if (++o == end) return static_cast<int>(end - ops);              \
   goto *at_kind[static_cast<int>(o->kind)];
+#define LPESIM_CASE(K)                                       \
+  op_##K:                                                    \
+  if (!op_value<OpKind::K>(*o, x, y, c, s, v)) goto general; \
+  x[o->out] = v;                                             \
+  LPESIM_NEXT
   LPESIM_ASSIGN_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
 general:
   // The mode asks for a form the op does not hold (or it holds none): the unprepared path.
   if (!solve_for(o->eq, o->out, x, y, c)) return static_cast<int>(o - ops);
-  if (++o == end) return n;
-  goto *at_kind[static_cast<int>(o->kind)];
+  LPESIM_NEXT
+#undef LPESIM_NEXT
+done:
+  return static_cast<int>(o - ops);
 }
 #pragma GCC diagnostic pop
+
+int EngineModel::solve_prepared(const PreparedOp* ops, int n, double* x, const double* y, const Context& c) const {
+  return run_prepared<false>(ops, ops + std::max(n, 0), x, y, c);
+}
+
+int EngineModel::solve_prepared_to_end(const PreparedOp* ops, double* x, const double* y, const Context& c) const {
+  return run_prepared<true>(ops, nullptr, x, y, c);
+}
 
 // The residual of an op of kind K, (x[out] - value) / scale as its rs says; an op without a
 // form for the mode falls back to the templated residual.
@@ -369,7 +384,7 @@ template <OpKind K>
 #define LPESIM_CASE(K) case OpKind::K: return residual_of<OpKind::K>(o, x, y, c, s);
     LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
-    case OpKind::KindCount: break;
+    case OpKind::End: case OpKind::KindCount: break;
   }
   return reference_residual(i, x, y, c);
 }
@@ -386,7 +401,7 @@ template <OpKind K>
 #define LPESIM_CASE(K) case OpKind::K: r[k] = residual_of<OpKind::K>(o, x, y, c, s); break;
       LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
-      case OpKind::KindCount: r[k] = reference_residual(rows[k], x, y, c); break;
+      case OpKind::End: case OpKind::KindCount: r[k] = reference_residual(rows[k], x, y, c); break;
     }
   }
 }
@@ -421,7 +436,7 @@ template <bool by_eq>
     break;
       LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
 #undef LPESIM_CASE
-      case OpKind::KindCount:
+      case OpKind::End: case OpKind::KindCount:
         for (; j < g.end; ++j) at(j) = reference_residual(ops[j].eq, x, y, c);
         break;
     }

@@ -90,6 +90,20 @@ int prepared_mismatches(const model::EngineModel& m, const std::vector<double>& 
     if (!bad && first) *first = "the definitions in sequence: " + std::to_string(np) + " vs " + std::to_string(ns) + " solved";
     ++bad;
   }
+  // The steps it solved, ended by end_op (how a nested plan's sequences run), from their start
+  // (which reaches the end) and from midway.
+  std::vector<model::PreparedOp> ended(ops.begin(), ops.begin() + np);
+  ended.push_back(model::EngineModel::end_op());
+  for (int from : {0, np / 2}) {
+    std::vector<double> xe = x, xb = x;
+    const int ne = m.solve_prepared_to_end(ended.data() + from, xe.data(), y.data(), c);
+    const int nb = m.solve_prepared(ended.data() + from, np - from, xb.data(), y.data(), c);
+    if (ne != nb || (from == 0 && ne != np) || differ(xe, xb)) {
+      if (!bad && first) *first = "the definitions to end_op from " + std::to_string(from) + ": " + std::to_string(ne) +
+                                  " vs " + std::to_string(nb) + " solved";
+      ++bad;
+    }
+  }
   return bad;
 }
 }  // namespace

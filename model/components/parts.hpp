@@ -90,11 +90,13 @@ enum class OpKind : uint8_t {
   RSpout,       // turbine::spout_residual(x[a], x[b], k[0])
   RRatio,       // turbine::ratio_residual(x[a], x[b], x[c])
   RMach,        // chamber::mach_residual(x[a] = M, x[b] = k, k[0] = area ratio)
+  End,          // the end of a prepared sequence (EngineModel::solve_prepared_to_end)
   KindCount
 };
 // After every assigning kind, so that the dispatch table of solve_prepared sends it and the
 // R kinds, which follow it, to its general path.
 static_assert(OpKind::General == kOpGeneral, "engine_model.hpp's kOpGeneral must be OpKind::General");
+static_assert(static_cast<int>(OpKind::End) == kOpEnd, "engine_model.hpp's kOpEnd must be OpKind::End");
 
 // A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
 struct PRef {
