@@ -24,10 +24,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
       sc = read_scenario(req.scenario_file);
       ScenarioRun sr = prepare_scenario_run(req.engine_file, sc, req.engine_index);
       m = std::move(sr.model);
-      cfg.t_start_s = sr.t_start_s;
-      cfg.y0 = std::move(sr.y0);
-      cfg.x0 = std::move(sr.x0);
-      cfg.t_end_s = sr.t_end_s;
+      std::move(sr).start(cfg);
     } else {
       m = model::load_engine(req.engine_file);
     }

@@ -6,6 +6,7 @@
 #include <random>
 #include <sstream>
 
+#include "experiments/euler_run.hpp"
 #include "model/engine_input.hpp"
 #include "model/engine_loader.hpp"
 #include "model/sizing.hpp"
@@ -264,6 +265,20 @@ ScenarioRun prepare_run(const Scenario& s, int engine_index, const Build& build,
   return run;
 }
 }  // namespace
+
+void ScenarioRun::start(RunConfig& cfg) const& {
+  cfg.t_start_s = t_start_s;
+  cfg.t_end_s = t_end_s;
+  cfg.y0 = y0;
+  cfg.x0 = x0;
+}
+
+void ScenarioRun::start(RunConfig& cfg) && {
+  cfg.t_start_s = t_start_s;
+  cfg.t_end_s = t_end_s;
+  cfg.y0 = std::move(y0);
+  cfg.x0 = std::move(x0);
+}
 
 ScenarioRun prepare_scenario_run(const std::string& engine_file, const Scenario& s, int engine_index) {
   return prepare_run(

@@ -69,10 +69,16 @@ Scenario read_scenario(const std::string& path);
 std::vector<std::string> scenario_files(const std::string& dir);
 
 // One run of a scenario: the (patched, perhaps scattered) model and where it starts.
+struct RunConfig;  // euler_run.hpp
+
 struct ScenarioRun {
   std::unique_ptr<model::EngineModel> model;
   double t_start_s = 0, t_end_s = 0;
   std::vector<double> y0, x0;  // empty: the model's rest state and guess
+  // Where the run starts and ends, into cfg (t_start_s, t_end_s, y0, x0; the rest of cfg as it
+  // was): copying y0 and x0, or, from an rvalue, moving them.
+  void start(RunConfig& cfg) const&;
+  void start(RunConfig& cfg) &&;
 };
 
 // engine_index: which engine of a Monte Carlo scenario (0 .. mc_engines-1); ignored otherwise.

@@ -95,10 +95,7 @@ RunConfig run_config(ScenarioRun& sr, const Scenario& sc, const StudyConfig& c, 
   RunConfig cfg;
   const model::EngineModel& m = *sr.model;
   const auto& sim = m.spec().simulation;
-  cfg.t_start_s = sr.t_start_s;
-  cfg.y0 = std::move(sr.y0);
-  cfg.x0 = std::move(sr.x0);
-  cfg.t_end_s = sr.t_end_s;
+  std::move(sr).start(cfg);
   cfg.solver = c.backend();
   const double dt = c.dt_s > 0 ? std::strtod(short_number(c.dt_s).c_str(), nullptr) : 0.0;
   cfg.dt_s = dt > 0 ? dt : sc.dt_s > 0 ? sc.dt_s : sim.dt_s;

@@ -235,10 +235,8 @@ TEST(StartupHybrid, TheTurbopumpHeldAtRestByItsStopInEveryIntegrator) {
   auto config = [&](const std::string& solver) {
     experiments::RunConfig cfg;
     cfg.solver = solver;
-    cfg.t_start_s = sr.t_start_s;
+    sr.start(cfg);
     cfg.t_end_s = 1.0;
-    cfg.y0 = sr.y0;
-    cfg.x0 = sr.x0;
     if (solver == "ida") {
       cfg.options.set("rtol", "1e-10");
       cfg.options.set("atol", "1e-12");

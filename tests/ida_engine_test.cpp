@@ -161,10 +161,7 @@ experiments::RunSummary reference_run(const std::string& scenario, const char* c
   cfg.options.set("rtol", "1e-10");
   cfg.options.set("atol", "1e-12");
   cfg.options.set("corner_rates", corner_rates);
-  cfg.t_start_s = sr.t_start_s;
-  cfg.t_end_s = sr.t_end_s;
-  cfg.y0 = sr.y0;
-  cfg.x0 = sr.x0;
+  sr.start(cfg);
   experiments::History h;
   experiments::RunSummary sum = experiments::run_ida(*sr.model, cfg, h);
   if (sum.converged) {

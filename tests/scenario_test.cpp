@@ -46,10 +46,8 @@ History run(const Scenario& s, int engine, double t_end_after_start, double dt =
   RunConfig cfg;
   cfg.solver = "nested";
   cfg.dt_s = dt;
-  cfg.t_start_s = sr.t_start_s;
+  sr.start(cfg);
   cfg.t_end_s = sr.t_start_s + t_end_after_start;
-  cfg.y0 = sr.y0;
-  cfg.x0 = sr.x0;
   History h;
   RunSummary sum = run_euler(*sr.model, cfg, h);
   EXPECT_TRUE(sum.converged) << sum.failure_reason;
@@ -70,10 +68,7 @@ void for_every_scenario_and_startup(const std::function<void(const std::string&,
     ScenarioRun sr = prepare_scenario_run(engine, s, 0);
     RunConfig cfg;
     cfg.solver = "nested";
-    cfg.t_start_s = sr.t_start_s;
-    cfg.t_end_s = sr.t_end_s;
-    cfg.y0 = sr.y0;
-    cfg.x0 = sr.x0;
+    sr.start(cfg);
     f((scenario.empty() ? std::filesystem::path(engine) : scenario).filename().string(), sr, cfg);
   }
 }
