@@ -5,6 +5,9 @@
 #include <functional>
 #include <map>
 #include <stdexcept>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "model/engine_input.hpp"
 #include "model/plain_x.hpp"
@@ -343,7 +346,27 @@ bool EngineModel::update_mode(const double* y, Mode& m) const {
 int EngineModel::apply_limits(double* y, long* counts) const {
   // The diaphragms' stops are not limits but events of the hybrid model (hybrid.hpp).
   int moved = 0;
-  for (size_t k = 0; k < state_lo_.size(); ++k) {
+  const size_t n = state_lo_.size();
+  size_t k = 0;
+#if defined(__SSE2__)
+  // Two states at a time (every Euler step runs this on every state): MINPD(hi, y) is
+  // "hi < y ? hi : y" and MAXPD(lo, that) "lo > . ? lo : .", which is std::clamp(y, lo, hi) bit
+  // for bit, NaN included (it stays); a lane moved where the clamp differs from y, unordered
+  // (a NaN state counts as moved, as c != y says of it below).
+  for (; k + 2 <= n; k += 2) {
+    const __m128d v = _mm_loadu_pd(y + k);
+    const __m128d c = _mm_max_pd(_mm_loadu_pd(&state_lo_[k]), _mm_min_pd(_mm_loadu_pd(&state_hi_[k]), v));
+    const int changed = _mm_movemask_pd(_mm_cmpneq_pd(c, v));
+    if (!changed) continue;
+    _mm_storeu_pd(y + k, c);
+    for (int lane = 0; lane < 2; ++lane)
+      if (changed & (1 << lane)) {
+        ++moved;
+        if (counts) ++counts[k + static_cast<size_t>(lane)];
+      }
+  }
+#endif
+  for (; k < n; ++k) {
     const double c = std::clamp(y[k], state_lo_[k], state_hi_[k]);
     if (c != y[k]) {
       y[k] = c;

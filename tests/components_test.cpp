@@ -1,7 +1,10 @@
-// Component laws against their analytic values.
+// Component laws against their analytic values, and the paper's variable limits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "model/components/gas.hpp"
 #include "model/components/orifice.hpp"
@@ -61,4 +64,42 @@ TEST(Gas, GammaAndNozzleRelations) {
   // Reference engine: u/C2 = 0.251 gives eta2 = 0.491 (Eq. 12).
   const double c[3] = {0.004, 2.676, -2.928};
   EXPECT_NEAR(gas::turbine_efficiency(0.251, c), 0.491, 0.001);
+}
+
+// The paper's variable limits (EngineModel::apply_limits, two states at a time): each state
+// exactly std::clamp(y, lower, upper), NaN left as it is and counted, -0 kept, and the count of
+// moved states per state and in all, at every position of the state vector.
+TEST(ApplyLimits, ClampsEveryStateAsStdClampAndCountsWhatMoved) {
+  const auto& m = lpesim::testing::reference_model();
+  const int n = m.n_states();
+  ASSERT_GE(n, 5);
+  const double nan = std::nan("");
+  for (int at = 0; at < n; ++at) {
+    std::vector<double> y(n), ref;
+    for (int k = 0; k < n; ++k) {
+      const auto& v = m.states()[k];
+      // below, inside, above, at the bound, -0 in turn; NaN at `at`
+      const double span = std::min(v.upper - v.lower, 1e6);
+      switch ((k + at) % 5) {
+        case 0: y[k] = v.lower - 0.5 * span - 1.0; break;
+        case 1: y[k] = v.lower + 0.25 * span; break;
+        case 2: y[k] = v.upper + 1.0 + 0.5 * span; break;
+        case 3: y[k] = v.upper; break;
+        default: y[k] = -0.0; break;
+      }
+    }
+    y[at] = nan;
+    ref = y;
+    std::vector<long> counts(n, 0), ref_counts(n, 0);
+    int ref_moved = 0;
+    for (int k = 0; k < n; ++k) {
+      const double c = std::clamp(ref[k], m.states()[k].lower, m.states()[k].upper);
+      if (c != ref[k]) { ref[k] = c; ++ref_moved; ++ref_counts[k]; }
+    }
+    const int moved = m.apply_limits(y.data(), counts.data());
+    EXPECT_EQ(moved, ref_moved) << "NaN at " << at;
+    EXPECT_EQ(counts, ref_counts) << "NaN at " << at;
+    EXPECT_EQ(std::memcmp(y.data(), ref.data(), n * sizeof(double)), 0) << "NaN at " << at;
+    EXPECT_TRUE(std::isnan(y[at]));
+  }
 }
