@@ -77,13 +77,15 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   // reached or released, an element full: the change takes effect where its guard crossed),
   // solves again in the new mode, at most 4 times (nested re-plans by itself when the system's
   // structure changes). The report sums the work; convergence, termination, residual and reason
-  // are the last solve's. resets: how many resets it made.
-  auto solve_settled = [&](double ts, int& resets) {
-    solvers::SolveReport r = solver->solve(sys, x.data());
+  // are the last solve's. resets: how many resets it made. Into r; the reports live across the
+  // steps, so that their reasons keep their storage (solve_into).
+  solvers::SolveReport step_report, event_report, again;
+  auto solve_settled = [&](double ts, int& resets, solvers::SolveReport& r) -> const solvers::SolveReport& {
+    solver->solve_into(sys, x.data(), r);
     for (resets = 0; resets < 4 && r.converged && hybrid.reset(y.data(), x.data(), mode); ++resets) {
       ++s.mode_changes;
       sys.set_step(y.data(), ts, &mode, delays.values_at(ts));
-      const solvers::SolveReport again = solver->solve(sys, x.data());
+      solver->solve_into(sys, x.data(), again);
       r.accumulate(again);
       r.converged = again.converged;
       r.termination = again.termination;
@@ -139,7 +141,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     }
     if (cold_guess) x = cold;
     int resets = 0;
-    const solvers::SolveReport r = solve_settled(t, resets);
+    const solvers::SolveReport& r = solve_settled(t, resets, step_report);
     if (resets > 0) last_mode_change = k;
     if (r.iterations > s.max_step_iterations) {
       s.max_step_iterations = r.iterations;
@@ -192,7 +194,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
         if (hybrid.reset(y.data(), x.data(), mode) || full) ++s.mode_changes;
         sys.set_step(y.data(), te, &mode, delays.values_at(te));
         int event_resets = 0;
-        const solvers::SolveReport e = solve_settled(te, event_resets);
+        const solvers::SolveReport& e = solve_settled(te, event_resets, event_report);
         add_work(e);
         if (!e.converged) {
           fail(te, k, " (at an event inside the step): " + e.reason, e.termination, e.residual_norm, true);

@@ -18,6 +18,11 @@ class AlgebraicSolver {
   // x: in, the initial guess (the previous step's solution); out, the returned point.
   // Must not throw on non-convergence: report it.
   virtual SolveReport solve(AlgebraicSystem& system, double* x) = 0;
+  // The same solve, its report written into rep: a back end that overrides it writes rep's
+  // reason into the storage rep already has, so that a time loop solving every step into one
+  // report allocates nothing for it (nested: a start-up's 50 000 reasons). By default
+  // rep = solve(system, x).
+  virtual void solve_into(AlgebraicSystem& system, double* x, SolveReport& rep) { rep = solve(system, x); }
   // Figures of all solves since it was made, beyond what each report counts (none by default).
   virtual Details run_details() const { return {}; }
   // Whether a solve reads the clock for its report's wall_time_s (a solve of a few microseconds

@@ -52,6 +52,13 @@ std::string SolveReport::full() const {
   return s;
 }
 
+void SolveReport::reset() {
+  std::string words = std::move(reason);
+  *this = SolveReport{};
+  words.clear();
+  reason = std::move(words);
+}
+
 void SolveReport::accumulate(const SolveReport& o) {
   iterations += o.iterations;
   residual_evaluations += o.residual_evaluations;

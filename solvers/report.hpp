@@ -58,6 +58,9 @@ struct SolveReport {
   std::string full() const;
   // Accumulates the counters of another solve (used by the time loop for run totals).
   void accumulate(const SolveReport& o);
+  // Every field back to its default, reason emptied with its storage kept (for a report that
+  // is written again at every time step: AlgebraicSolver::solve_into).
+  void reset();
 };
 
 }  // namespace lpesim::solvers

@@ -404,8 +404,14 @@ bool NestedSolver::run_loop(int loop, AlgebraicSystem& sys, double* x) {
 }
 
 SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
-  const auto t0 = timing_ ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
   SolveReport rep;
+  solve_into(sys, x, rep);
+  return rep;
+}
+
+void NestedSolver::solve_into(AlgebraicSystem& sys, double* x, SolveReport& rep) {
+  const auto t0 = timing_ ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+  rep.reset();
   const int n = sys.size();
   {
     try {
@@ -419,7 +425,7 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
       rep.residual_evaluations = 1;
       rep.conclude(Termination::InvalidInput, std::string("nested: ") + e.what());
       if (timing_) rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      return rep;
+      return;
     }
   }
   equation_evals_ = 0;
@@ -481,7 +487,6 @@ SolveReport NestedSolver::solve(AlgebraicSystem& sys, double* x) {
                      sys.equation_name(worst) + "'");
   }
   if (timing_) rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return rep;
 }
 
 }  // namespace lpesim::solvers::nested

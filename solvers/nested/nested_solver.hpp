@@ -65,6 +65,7 @@ class NestedSolver final : public AlgebraicSolver {
   // The last incidence plan's make-up (blocks, tears).
   const IncidenceSummary& incidence_summary() const { return summary_; }
   SolveReport solve(AlgebraicSystem& system, double* x) override;
+  void solve_into(AlgebraicSystem& system, double* x, SolveReport& rep) override;
   // "plans": how many plans it went through; "loops": per distinct loop (a loop's description
   // names its elements and its end, so the same loop in another fill state is another entry),
   // its solves, iterations and body evaluations summed over those plans.

@@ -133,3 +133,29 @@ TEST(NestedExactRows, OptionsParse) {
   EXPECT_TRUE(o.verify_exact_rows);
   EXPECT_TRUE(NestedOptions::from(OptionMap{}).skip_exact_rows);
 }
+
+// solve_into writes the report solve returns, field for field, into the caller's report, whose
+// reason keeps its storage from one solve to the next (a time loop's 50 000 reasons allocate
+// once); a report used before is reset first.
+TEST(NestedExactRows, SolveIntoWritesSolvesReportIntoTheSameStorage) {
+  Chain sys(0.0);
+  NestedSolver a{NestedOptions{}}, b{NestedOptions{}};
+  a.set_timing(false);
+  b.set_timing(false);
+  std::vector<double> xa = sys.start, xb = sys.start;
+  const SolveReport ra = a.solve(sys, xa.data());
+  SolveReport rb;
+  rb.iterations = 99;
+  rb.steps = 7;
+  rb.reason = "a long reason from before, so that the string is on the heap";
+  b.solve_into(sys, xb.data(), rb);
+  EXPECT_EQ(xa, xb);
+  EXPECT_EQ(rb.full(), ra.full());
+  EXPECT_TRUE(rb.converged);
+  EXPECT_EQ(rb.residual_norm, ra.residual_norm);
+  const char* storage = rb.reason.data();
+  std::vector<double> xc = sys.start;
+  b.solve_into(sys, xc.data(), rb);
+  EXPECT_EQ(rb.reason.data(), storage);
+  EXPECT_EQ(rb.full(), ra.full());
+}

@@ -73,3 +73,18 @@ TEST(Registry, EveryDocumentedDefaultIsAcceptedByItsBackEnd) {
     }
   }
 }
+
+TEST(SolveReport, ResetGivesTheDefaultsAndKeepsTheReasonsStorage) {
+  SolveReport r;
+  r.conclude(Termination::MaxIterations, "max_iterations (3) reached, with words enough for the heap");
+  r.iterations = 3;
+  r.residual_norm = 2.5;
+  r.steps = 4;
+  r.t_reached = 1.0;
+  const char* storage = r.reason.data();
+  r.reset();
+  EXPECT_EQ(r.full(), SolveReport{}.full());
+  EXPECT_FALSE(r.converged);
+  EXPECT_TRUE(r.reason.empty());
+  EXPECT_EQ(r.reason.data(), storage);
+}
