@@ -12,15 +12,12 @@
 
 namespace lpesim::solvers {
 
-// Every back end calls this after every evaluation, so it runs four values at a time where
-// SSE2 is there: MAXPD(a, m) is exactly "a > m ? a : m" per lane, so a NaN never wins a lane;
-// the sum of the |r_i| is NaN exactly when one is (they are not negative, so no inf - inf), and
-// a NaN residual is never "small": the norm is then NaN.
+// Every back end calls max_norm after every evaluation, so it runs several values at a time.
 #if defined(__x86_64__) && defined(__GNUC__)
 // Eight values at a time where the CPU has AVX2 (picked once, at the first call): VMAXPD is
 // MAXPD per lane, and an unordered compare of each value with itself marks a NaN. Max is exact
 // in any order, so the result is the SSE2 path's, bit for bit. A nested step's final check is
-// one call on its 67 rows: 336 instructions a call in SSE2, a sixtieth of the step.
+// one call on its 67 rows: 336 instructions a call in SSE2, about 2 % of the step.
 [[gnu::target("avx2")]] static double max_norm_avx2(const double* r, int n) {
   const __m256d sign = _mm256_set1_pd(-0.0);
   __m256d m0 = _mm256_setzero_pd(), m1 = m0, nan = m0;
@@ -53,6 +50,9 @@ double max_norm(const double* r, int n) {
   return detail::max_norm_sse2(r, n);
 }
 
+// Four values at a time where SSE2 is there: MAXPD(a, m) is exactly "a > m ? a : m" per lane,
+// so a NaN never wins a lane; the sum of the |r_i| is NaN exactly when one is (they are not
+// negative, so no inf - inf), and a NaN residual is never "small": the norm is then NaN.
 double detail::max_norm_sse2(const double* r, int n) {
   double m = 0.0, sum = 0.0;
   int i = 0;
