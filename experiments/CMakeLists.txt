@@ -2,6 +2,7 @@
 add_library(lpesim_experiments STATIC
   engine_system.cpp
   history.cpp
+  number_text.cpp
   euler_run.cpp
   adaptive_run.cpp
   ida_run.cpp

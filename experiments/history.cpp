@@ -1,6 +1,5 @@
 #include "experiments/history.hpp"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +11,8 @@
 #include <variant>
 
 #include <nlohmann/json.hpp>
+
+#include "experiments/number_text.hpp"
 
 namespace lpesim::experiments {
 
@@ -39,14 +40,13 @@ void History::write_csv(const std::string& path) const {
   std::string text;
   for (size_t c = 0; c < columns.size(); ++c) (text += c ? "," : "") += columns[c];
   text += "\n";
-  // std::to_chars writes what "%.9g" writes (in the C locale, whatever the process's), several
-  // times faster than snprintf: the main job's history has some 200 000 numbers.
+  // "%.9g" in the C locale, whatever the process's (write_g9: std::to_chars's characters, faster):
+  // the main job's history has some 200 000 numbers.
   const size_t nc = columns.size();
   text.reserve(text.size() + data.size() * 16);
   char buf[40];
   for (size_t i = 0; i < data.size(); ++i) {
-    const auto res = std::to_chars(buf, buf + sizeof buf, data[i], std::chars_format::general, 9);
-    text.append(buf, res.ptr);
+    text.append(buf, write_g9(buf, buf + sizeof buf, data[i]));
     text.push_back((i + 1) % nc ? ',' : '\n');
   }
   write_file_atomically(path, text);

@@ -22,6 +22,7 @@ add_executable(lpesim_tests
   mgh_problems_test.cpp
   nested_engine_test.cpp
   nested_general_engine_test.cpp
+  number_text_test.cpp
   regulator_test.cpp
   residual_ops_test.cpp
   robustness_test.cpp

@@ -1,0 +1,97 @@
+#include "experiments/number_text.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+namespace lpesim::experiments {
+
+namespace {
+
+// 10^k, exact in a double for k <= 22.
+constexpr double kPow10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                               1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+char* exact(char* first, char* last, double v) {
+  return std::to_chars(first, last, v, std::chars_format::general, 9).ptr;
+}
+
+}  // namespace
+
+char* write_g9(char* first, char* last, double v) {
+  if (v == 0.0) {  // "0" and "-0", as "%.9g" writes them (a history has many)
+    char* p = first;
+    if (std::signbit(v)) *p++ = '-';
+    *p++ = '0';
+    return p;
+  }
+  uint64_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  const int biased = static_cast<int>(bits >> 52 & 0x7ff);
+  if (biased == 0 || biased == 0x7ff) return exact(first, last, v);  // subnormal, inf, NaN
+  const double a = std::fabs(v);
+  // X: the decimal exponent (10^X <= a < 10^(X+1)); from the binary one e2 (2^e2 <= a < 2^(e2+1))
+  // it is floor(e2 log10 2) or one more, and (e2 78913) >> 18 is that floor or one off. The
+  // range of y = a 10^(8 - X), the nine digits and what follows them, settles it.
+  const int e2 = biased - 1023;
+  int X = (e2 * 78913) >> 18;
+  double y = 0;
+  for (int tries = 0;; ++tries) {
+    const int k = 8 - X;
+    if (k > 22 || k < -22 || tries == 3) return exact(first, last, v);
+    y = k >= 0 ? a * kPow10[k] : a / kPow10[-k];  // one rounding: the power is exact
+    if (y < 1e8) --X;
+    else if (y >= 1e9) ++X;
+    else break;
+  }
+  // y is within 1.2e-7 of the exact product: near a tie, or near 1e9, let the exact conversion
+  // decide. (Near 1e8 either side gives 100000000 at X: an exact product just below 1e8 has
+  // the exponent X - 1 and rounds up to 1e9 there. Exact powers of ten, 1 or 0.01, land there.)
+  if (1e9 - y < 1e-6) return exact(first, last, v);
+  const uint64_t whole = static_cast<uint64_t>(y);  // y > 0: the floor
+  const double frac = y - static_cast<double>(whole);
+  if (std::fabs(frac - 0.5) < 1e-6) return exact(first, last, v);
+  uint32_t digits = static_cast<uint32_t>(whole) + (frac > 0.5 ? 1 : 0);
+  if (digits == 1000000000u) {  // rounded up to the next power of ten
+    digits = 100000000u;
+    ++X;
+  }
+  char d[9];
+  for (int i = 8; i >= 0; --i) {
+    d[i] = static_cast<char>('0' + digits % 10);
+    digits /= 10;
+  }
+  int nd = 9;  // "%g" drops trailing zeros, and the point with them
+  while (nd > 1 && d[nd - 1] == '0') --nd;
+  char* p = first;
+  if (v < 0) *p++ = '-';
+  if (X < -4 || X >= 9) {  // d.ddde+XX
+    *p++ = d[0];
+    if (nd > 1) {
+      *p++ = '.';
+      for (int i = 1; i < nd; ++i) *p++ = d[i];
+    }
+    *p++ = 'e';
+    *p++ = X < 0 ? '-' : '+';
+    const int e = X < 0 ? -X : X;
+    if (e >= 100) *p++ = static_cast<char>('0' + e / 100);
+    *p++ = static_cast<char>('0' + e / 10 % 10);
+    *p++ = static_cast<char>('0' + e % 10);
+  } else if (X >= 0) {  // ddd.ddd
+    for (int i = 0; i <= X; ++i) *p++ = d[i];
+    if (nd > X + 1) {
+      *p++ = '.';
+      for (int i = X + 1; i < nd; ++i) *p++ = d[i];
+    }
+  } else {  // 0.000ddd
+    *p++ = '0';
+    *p++ = '.';
+    for (int i = 0; i < -X - 1; ++i) *p++ = '0';
+    for (int i = 0; i < nd; ++i) *p++ = d[i];
+  }
+  (void)last;
+  return p;
+}
+
+}  // namespace lpesim::experiments
