@@ -74,9 +74,8 @@ char* write_g9(char* first, char* last, double v) {
     }
     *p++ = 'e';
     *p++ = X < 0 ? '-' : '+';
-    const int e = X < 0 ? -X : X;
-    if (e >= 100) *p++ = static_cast<char>('0' + e / 100);
-    *p++ = static_cast<char>('0' + e / 10 % 10);
+    const int e = X < 0 ? -X : X;  // at most 30 here (|8 - X| <= 22): two digits, as "%e" writes
+    *p++ = static_cast<char>('0' + e / 10);
     *p++ = static_cast<char>('0' + e % 10);
   } else if (X >= 0) {  // ddd.ddd
     for (int i = 0; i <= X; ++i) *p++ = d[i];
