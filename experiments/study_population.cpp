@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -21,6 +20,7 @@
 #include "experiments/euler_run.hpp"
 #include "experiments/history.hpp"
 #include "experiments/ida_run.hpp"
+#include "experiments/number_text.hpp"
 #include "experiments/scenario.hpp"
 #include "experiments/study_metrics.hpp"  // read_history_csv
 #include "experiments/study_mpi.hpp"
@@ -112,12 +112,11 @@ RunConfig run_config(ScenarioRun& sr, const Scenario& sc, const StudyConfig& c, 
   return cfg;
 }
 
-// A number as history.csv holds it ("%.9g", History::write_csv) read back: what the process
-// path measures. Idempotent, so the process path's numbers pass through unchanged.
+// A number as history.csv holds it (write_g9, as History::write_csv writes it) read back: what
+// the process path measures. Idempotent, so the process path's numbers pass through unchanged.
 double as_written(double v) {
   char buf[40];
-  const auto res = std::to_chars(buf, buf + sizeof buf - 1, v, std::chars_format::general, 9);
-  *res.ptr = '\0';
+  *write_g9(buf, buf + sizeof buf - 1, v) = '\0';
   return std::strtod(buf, nullptr);
 }
 
