@@ -32,7 +32,7 @@ enum class EqKind : uint8_t;
 enum class OpKind : uint8_t;
 // OpKind::General (parts.hpp checks it): no closed form prepared; a default PreparedOp's kind.
 inline constexpr OpKind kOpGeneral = static_cast<OpKind>(31);
-inline constexpr int kOpEnd = 37;  // OpKind::End (parts.hpp checks it)
+inline constexpr OpKind kOpEnd = static_cast<OpKind>(37);  // OpKind::End (parts.hpp checks it)
 // A pressure that is an unknown, a state or a constant (model/components/parts.hpp).
 struct PRef;
 
@@ -219,7 +219,7 @@ class EngineModel {
   int solve_prepared_to_end(const PreparedOp* ops, double* x, const double* y, const Context& c) const;
   static PreparedOp end_op() {
     PreparedOp o;
-    o.kind = static_cast<OpKind>(kOpEnd);
+    o.kind = kOpEnd;
     return o;
   }
   // Marks runs of one chamber's table lookups so that each run locates its cell once (what a

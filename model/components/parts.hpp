@@ -96,7 +96,7 @@ enum class OpKind : uint8_t {
 // After every assigning kind, so that the dispatch table of solve_prepared sends it and the
 // R kinds, which follow it, to its general path.
 static_assert(OpKind::General == kOpGeneral, "engine_model.hpp's kOpGeneral must be OpKind::General");
-static_assert(static_cast<int>(OpKind::End) == kOpEnd, "engine_model.hpp's kOpEnd must be OpKind::End");
+static_assert(OpKind::End == kOpEnd, "engine_model.hpp's kOpEnd must be OpKind::End");
 
 // A pressure that is an unknown (a liquid node), a state (a chamber) or a constant (a tank).
 struct PRef {
