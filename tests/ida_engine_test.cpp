@@ -98,9 +98,10 @@ TEST(StartupIda, TrajectoryWithinToleranceOfTheTightReferenceAndOfNested) {
   EXPECT_EQ(a.events_missing, 0);
   EXPECT_LE(a.event_dt_max_s, 1e-3);  // the output grid
   // The same hybrid events as the tight reference (mode changes), none missed, and no
-  // chattering root: at most a few root returns that changed nothing (a release guard located
-  // just before its crossing is found again at the same instant; the reference has 4 of them
-  // since restarts take the algebraic rates from the right, corner_rates, and 2 before).
+  // chattering root: at most a few root returns that changed nothing. The reference has 4 since
+  // restarts take the algebraic rates from the right (corner_rates), 2 before: SV8's closed-stop
+  // impact twice at 0.4695 s (put on the stop, not held), and its release guard twice at
+  // 1.2510 s, located 1.2e-12 and then 6.5e-17 before its crossing.
   EXPECT_EQ(run.summary.mode_changes, ref.summary.mode_changes);
   EXPECT_LE(backend_count(run.summary, "events"), run.summary.mode_changes + 6);
   EXPECT_LE(backend_count(ref.summary, "events"), ref.summary.mode_changes + 6);
