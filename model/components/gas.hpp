@@ -1,16 +1,42 @@
 #pragma once
 // Gas relations of the chambers, turbine and nozzle.
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <type_traits>
 
 #include "model/scalar.hpp"
 
 namespace lpesim::model::gas {
 
+// pow for the laws below, on values with a one-entry memory per law and thread (on Jets plain
+// pow). A nested start-up evaluates these laws some 400 000 times, and a fifth of the calls
+// repeat the previous call's arguments bit for bit: the final check evaluates the nozzle's
+// area-Mach row at the iterate its Newton solve evaluated last, and a chamber's Gamma(k) is
+// asked again while its k has not moved. The same arguments give the same result, so nothing
+// changes but the work. Keys are bit patterns (pow tells +0 from -0); the initial entry is
+// pow(1, 1) = 1.
+template <int Law, class T>
+[[gnu::always_inline]] inline T law_pow(const T& a, const T& b) {
+  using std::pow;
+  if constexpr (std::is_same_v<T, double>) {
+    thread_local std::uint64_t key_a = 0x3ff0000000000000u, key_b = 0x3ff0000000000000u;
+    thread_local double value = 1.0;
+    const auto ba = std::bit_cast<std::uint64_t>(a), bb = std::bit_cast<std::uint64_t>(b);
+    if (ba == key_a && bb == key_b) return value;
+    key_a = ba;
+    key_b = bb;
+    return value = pow(a, b);
+  } else {
+    return pow(a, b);
+  }
+}
+
 // Eq. 21: Gamma(k) = sqrt(k) (2/(k+1))^((k+1)/(2(k-1))).
 template <class T>
 T Gamma(const T& k) {
-  using std::pow; using std::sqrt;
-  return sqrt(k) * pow(2.0 / (k + 1.0), (k + 1.0) / (2.0 * (k - 1.0)));
+  using std::sqrt;
+  return sqrt(k) * law_pow<0>(T(2.0 / (k + 1.0)), T((k + 1.0) / (2.0 * (k - 1.0))));
 }
 
 // Eq. 11: adiabatic work of the expansion p -> p_exit; no work without a pressure ratio
@@ -44,14 +70,12 @@ T turbine_efficiency(const T& ratio, const double c[3], double width = 1e-3) {
 // Isentropic area ratio A/A* at Mach M.
 template <class T>
 T area_ratio(const T& M, const T& k) {
-  using std::pow;
-  return pow(2.0 / (k + 1.0) * (1.0 + 0.5 * (k - 1.0) * M * M), (k + 1.0) / (2.0 * (k - 1.0))) / M;
+  return law_pow<1>(T(2.0 / (k + 1.0) * (1.0 + 0.5 * (k - 1.0) * M * M)), T((k + 1.0) / (2.0 * (k - 1.0)))) / M;
 }
 
 template <class T>
 T exit_pressure_ratio(const T& M, const T& k) {
-  using std::pow;
-  return pow(1.0 + 0.5 * (k - 1.0) * M * M, -k / (k - 1.0));
+  return law_pow<2>(T(1.0 + 0.5 * (k - 1.0) * M * M), T(-k / (k - 1.0)));
 }
 
 // Thrust coefficient with the pressure term, Cf = Gamma sqrt(2k/(k-1) (1 - (pe/pc)^((k-1)/k)))
