@@ -49,6 +49,11 @@ std::vector<OptionDoc> ida_option_docs() {
                   "after IDACalcIC at each (re)initialisation, the algebraic components' rates from the system "
                   "(DaeSystem::algebraic_rates: after an input's corner or an event), not the rates before it"),
       bool_option("suppress_alg", "false", "exclude algebraic components from the local error test"),
+      // IDA's nonlinear-solver knobs (IDA guide, "Optional inputs for IDA"); defaults are IDA's.
+      real_option("delta_cj", "0.25", OptionRange{0.0, 1.0, false, true},
+                  "IDASetDeltaCjLSetup: how far cj = alpha/h may drift from the Jacobian's before a new one"),
+      integer_option("max_nonlin_iters", "4", at_least(1), "IDASetMaxNonlinIters: Newton iterations per step"),
+      real_option("nonlin_conv_coef", "0.33", positive(), "IDASetNonlinConvCoef: Newton's safety factor on the error test"),
       real_option("rate_floor", "0.01", nonnegative(),
                   "the algebraic unknowns that are the states' rates (y' = x[rate]) are tested relative to "
                   "max(|x|, rate_floor * scale), not to |x| alone; 0: like every other component"),
@@ -70,6 +75,9 @@ struct Settings {
   long max_steps;
   double initial_step, max_step, min_step;
   bool suppress_alg;
+  double delta_cj;
+  int max_nonlin_iters;
+  double nonlin_conv_coef;
   bool corner_rates;
   double rate_floor;
   int max_events;
@@ -88,6 +96,9 @@ Settings read_settings(const OptionMap& m) {
   s.max_step = o.real("max_step");
   s.min_step = o.real("min_step");
   s.suppress_alg = o.flag("suppress_alg");
+  s.delta_cj = o.real("delta_cj");
+  s.max_nonlin_iters = o.integer("max_nonlin_iters");
+  s.nonlin_conv_coef = o.real("nonlin_conv_coef");
   s.corner_rates = o.flag("corner_rates");
   s.rate_floor = o.real("rate_floor");
   s.max_events = o.integer("max_events");
@@ -529,6 +540,9 @@ class Run {
     if (!check("IDASetId", IDASetId(m, id_))) return false;
     if (!check("IDASetSuppressAlg", IDASetSuppressAlg(m, s_.suppress_alg ? SUNTRUE : SUNFALSE))) return false;
     if (!check("IDASetMaxOrd", IDASetMaxOrd(m, s_.max_order))) return false;
+    if (!check("IDASetDeltaCjLSetup", IDASetDeltaCjLSetup(m, s_.delta_cj))) return false;
+    if (!check("IDASetMaxNonlinIters", IDASetMaxNonlinIters(m, s_.max_nonlin_iters))) return false;
+    if (!check("IDASetNonlinConvCoef", IDASetNonlinConvCoef(m, s_.nonlin_conv_coef))) return false;
     if (!check("IDASetInitStep", IDASetInitStep(m, s_.initial_step))) return false;
     if (!check("IDASetMaxStep", IDASetMaxStep(m, s_.max_step))) return false;
     // Without a floor, a model that fails just past some t makes IDA take steps that round to

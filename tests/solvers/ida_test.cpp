@@ -340,6 +340,9 @@ TEST(Ida, OptionValidation) {
   EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("rtol", "-1")), OptionError);
   EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("suppress_alg", "maybe")), OptionError);
   EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("atol", "abc")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("delta_cj", "1")), OptionError);  // IDA: [0, 1)
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("max_nonlin_iters", "0")), OptionError);
+  EXPECT_THROW(integrate_ida(dae, 0, 1, 0.1, w, opt("nonlin_conv_coef", "0")), OptionError);
 
   // Every documented default, given explicitly, is accepted and works.
   BackendInfo info = ida_backend_info();
@@ -353,7 +356,7 @@ TEST(Ida, OptionValidation) {
     defaults.set(d.key, d.default_value);
   }
   for (const char* key : {"rtol", "atol", "linear_solver", "max_order", "max_steps", "initial_step", "max_step",
-                          "min_step", "suppress_alg", "max_events"})
+                          "min_step", "suppress_alg", "max_events", "delta_cj", "max_nonlin_iters", "nonlin_conv_coef"})
     EXPECT_TRUE(defaults.values().count(key)) << key;
   SolveReport r = integrate_ida(dae, 0, 1, 0.1, w, defaults);
   EXPECT_TRUE(r.converged) << r.reason;
@@ -370,6 +373,19 @@ TEST(Ida, OptionValidation) {
   EXPECT_EQ(starved.termination, Termination::MaxIterations) << starved.brief();
   EXPECT_NE(starved.reason.find("max_steps = 10 steps"), std::string::npos) << starved.reason;
   EXPECT_LT(starved.t_reached, 0.1) << "stopped before the first output";
+
+  // IDA's nonlinear-solver knobs reach it: with delta_cj = 0 every change of cj = alpha/h (every
+  // change of step size or order) calls for a new Jacobian, with the default only a change of
+  // more than a quarter does.
+  auto jacobians = [](const char* dcj) {
+    LinearDae d;
+    std::vector<double> wd = {1.0, 0.0, 0.0, 0.0};
+    SolveReport rd = integrate_ida(d, 0, 1, 0.1, wd, OptionMap({{"delta_cj", dcj}, {"rtol", "1e-8"}}));
+    EXPECT_TRUE(rd.converged) << dcj << ": " << rd.reason;
+    return rd.jacobian_evaluations;
+  };
+  EXPECT_GT(jacobians("0"), jacobians("0.25"));
+  EXPECT_GE(jacobians("0.25"), jacobians("0.9"));
 
   const BackendInfo* reg = find_backend("ida");
   ASSERT_NE(reg, nullptr);
