@@ -1,5 +1,6 @@
 #include "experiments/ida_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -7,6 +8,25 @@
 #include "solvers/backends/ida.hpp"
 
 namespace lpesim::experiments {
+
+namespace {
+
+// ida's step_limits: the ten components of w = [y; x] that limited the most steps, most first.
+std::vector<solvers::Details> step_limit_records(const model::EngineModel& m, const std::vector<long>& counts) {
+  std::vector<int> order(counts.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return counts[a] > counts[b]; });
+  const int ns = m.n_states();
+  std::vector<solvers::Details> out;
+  for (int i : order) {
+    if (out.size() == 10 || counts[i] == 0) break;
+    const std::string& name = i < ns ? m.states()[i].name : m.unknowns()[i - ns].name;
+    out.push_back({{"component", name}, {"steps", counts[i]}});
+  }
+  return out;
+}
+
+}  // namespace
 
 RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h) {
   auto wall0 = std::chrono::steady_clock::now();
@@ -56,6 +76,7 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
                {"klu_factorizations", work.factorizations},
                {"klu_refactorizations", work.refactorizations},
                {"klu_pivot_refreshes", work.pivot_refreshes}};
+  if (!work.step_limits.empty()) s.backend.push_back({"step_limits", step_limit_records(m, work.step_limits)});
   if (!r.converged) {
     s.failed = true;
     s.failed_steps = 1;

@@ -189,3 +189,32 @@ TEST(ScenarioIda, TheReferenceRestartsAtTheRegulatorsRampCornerWithTheRatesFromT
   EXPECT_FALSE(without.converged);
   EXPECT_NE(without.failure_reason.find("2.05"), std::string::npos) << without.failure_reason;
 }
+
+// What limits IDA's steps at rtol 1e-4 (option step_limits; results/ida_options/README.md): the
+// valve of the stabilizer SV8, its velocity and that velocity's rate, while it moves, from its
+// line's fill (0.47 s) until it rests on its open stop (0.73 s). The option only observes: the
+// run is the same.
+TEST(StartupIda, StepLimitsNameTheValveOfSv8AndChangeNothing) {
+  experiments::RunConfig cfg;
+  cfg.solver = "ida";
+  cfg.output_interval_s = 1e-3;
+  cfg.options.set("rtol", "1e-4");
+  cfg.options.set("step_limits", "true");
+  experiments::History h;
+  const experiments::RunSummary s = experiments::run_ida(reference_model(), cfg, h);
+  ASSERT_TRUE(s.converged) << s.failure_reason;
+  EXPECT_EQ(s.steps, at_1e4().summary.steps);
+  EXPECT_EQ(h.data, at_1e4().history.data);
+  const std::vector<solvers::Details>* limits = nullptr;
+  for (const auto& d : s.backend)
+    if (d.key == "step_limits") limits = &std::get<std::vector<solvers::Details>>(d.value);
+  ASSERT_NE(limits, nullptr);
+  ASSERT_GE(limits->size(), 2u);
+  auto component = [&](size_t i) { return std::get<std::string>((*limits)[i][0].value); };
+  auto steps = [&](size_t i) { return std::get<long>((*limits)[i][1].value); };
+  for (size_t i = 0; i < 2; ++i)
+    EXPECT_TRUE(component(i) == "sv8.v_m_s" || component(i) == "sv8.v_m_s_rate") << i << ": " << component(i);
+  EXPECT_GT(steps(0) + steps(1), s.steps / 3) << "of " << s.steps << " steps";
+  for (size_t i = 1; i < limits->size(); ++i) EXPECT_LE(steps(i), steps(i - 1));
+  for (const auto& d : at_1e4().summary.backend) EXPECT_NE(d.key, "step_limits") << "listed without the option";
+}

@@ -54,6 +54,10 @@ std::vector<OptionDoc> ida_option_docs() {
                   "IDASetDeltaCjLSetup: how far cj = alpha/h may drift from the Jacobian's before a new one"),
       integer_option("max_nonlin_iters", "4", at_least(1), "IDASetMaxNonlinIters: Newton iterations per step"),
       real_option("nonlin_conv_coef", "0.33", positive(), "IDASetNonlinConvCoef: Newton's safety factor on the error test"),
+      bool_option("step_limits", "false",
+                  "after every step, the component of w whose weighted local error estimate "
+                  "(IDAGetEstLocalErrors times IDAGetErrWeights) is the largest: what limits the step size; "
+                  "counted per component (a run's summary lists the most frequent)"),
       real_option("rate_floor", "0.01", nonnegative(),
                   "the algebraic unknowns that are the states' rates (y' = x[rate]) are tested relative to "
                   "max(|x|, rate_floor * scale), not to |x| alone; 0: like every other component"),
@@ -78,6 +82,7 @@ struct Settings {
   double delta_cj;
   int max_nonlin_iters;
   double nonlin_conv_coef;
+  bool step_limits;
   bool corner_rates;
   double rate_floor;
   int max_events;
@@ -99,6 +104,7 @@ Settings read_settings(const OptionMap& m) {
   s.delta_cj = o.real("delta_cj");
   s.max_nonlin_iters = o.integer("max_nonlin_iters");
   s.nonlin_conv_coef = o.real("nonlin_conv_coef");
+  s.step_limits = o.flag("step_limits");
   s.corner_rates = o.flag("corner_rates");
   s.rate_floor = o.real("rate_floor");
   s.max_events = o.integer("max_events");
@@ -502,6 +508,12 @@ class Run {
     id_ = sundials::new_serial_vector(n_, ctx_);
     atol_ = sundials::new_serial_vector(n_, ctx_);
     if (!yy_ || !out_ || !yp_ || !id_ || !atol_) return fail("N_VNew_Serial failed");
+    if (s_.step_limits) {
+      ele_ = sundials::new_serial_vector(n_, ctx_);
+      ewt_ = sundials::new_serial_vector(n_, ctx_);
+      if (!ele_ || !ewt_) return fail("N_VNew_Serial failed");
+      work_.step_limits.assign(n_, 0);
+    }
     const std::vector<double>& scales = dae_.scales();
     for (int i = 0; i < n_; ++i) {
       N_VGetArrayPointer(yy_)[i] = w_[i];
@@ -651,6 +663,7 @@ class Run {
       if (flag < 0) return fail_ida("IDASolve", flag, tret);
       t = tret;
       rep_.t_reached = t;
+      if (s_.step_limits && !count_step_limit()) return false;
       copy_out();
       // The output times this step passed lie within it, where IDA's interpolating polynomial
       // (of the order used) holds; only y is needed there.
@@ -687,6 +700,24 @@ class Run {
     rep_.t_reached = t;
     rep_.converged = true;
     rep_.conclude(Termination::Converged, "reached t_end = " + time_text(t_end_));
+    return true;
+  }
+
+  // The component whose share of the step's error test is the largest: |local error estimate|
+  // times its error weight (the test passes while the weighted RMS of these is at most 1).
+  bool count_step_limit() {
+    if (!check("IDAGetEstLocalErrors", IDAGetEstLocalErrors(ida_, ele_))) return false;
+    if (!check("IDAGetErrWeights", IDAGetErrWeights(ida_, ewt_))) return false;
+    const double* e = N_VGetArrayPointer(ele_);
+    const double* wt = N_VGetArrayPointer(ewt_);
+    int worst = 0;
+    double largest = -1;
+    for (int i = 0; i < n_; ++i)
+      if (const double v = std::abs(e[i] * wt[i]); v > largest) {
+        largest = v;
+        worst = i;
+      }
+    ++work_.step_limits[worst];
     return true;
   }
 
@@ -731,6 +762,7 @@ class Run {
   Callbacks cb_;
   sundials::Context ctx_;
   sundials::Vector yy_, out_, yp_, id_, atol_;  // out_: interpolated outputs
+  sundials::Vector ele_, ewt_;                  // step_limits only
   sundials::Matrix A_;
   sundials::LinearSolver LS_;
   IdaMemory ida_;

@@ -23,6 +23,9 @@ struct IdaWork {
   long consistent_ic = 0;      // IDACalcIC calls: at t0 and after every restart
   long corner_rates = 0;       // of those, followed by the algebraic rates from the system (corner_rates)
   long root_evaluations = 0;   // evaluations of the root functions (IDAGetNumGEvals)
+  // Option step_limits: per component of w, the steps whose largest weighted local error
+  // estimate was its own (empty without the option).
+  std::vector<long> step_limits;
 };
 
 // Integrates dae from t0 to t_end. On entry w holds the states y (first n_states entries, taken

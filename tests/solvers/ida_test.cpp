@@ -387,6 +387,27 @@ TEST(Ida, OptionValidation) {
   EXPECT_GT(jacobians("0"), jacobians("0.25"));
   EXPECT_GE(jacobians("0.25"), jacobians("0.9"));
 
+  // step_limits: every step counted once, on the component whose weighted local error was largest.
+  {
+    LinearDae d;
+    std::vector<double> wd = {1.0, 0.0, 0.0, 0.0};
+    IdaWork none;
+    ASSERT_TRUE(integrate_ida(d, 0, 1, 0.1, wd, OptionMap(), &none).converged);
+    EXPECT_TRUE(none.step_limits.empty()) << "counted without the option";
+    LinearDae d2;
+    std::vector<double> wd2 = {1.0, 0.0, 0.0, 0.0};
+    IdaWork counted;
+    SolveReport rc = integrate_ida(d2, 0, 1, 0.1, wd2, opt("step_limits", "true"), &counted);
+    ASSERT_TRUE(rc.converged) << rc.reason;
+    ASSERT_EQ(counted.step_limits.size(), 4u);
+    long total = 0;
+    for (long c : counted.step_limits) total += c;
+    EXPECT_EQ(total, rc.steps);
+    // The states carry the integration's error, and they limit most steps (43 of 51 when this
+    // was written; x = -y and x = cos t the other 8).
+    EXPECT_GT(counted.step_limits[0] + counted.step_limits[1], counted.step_limits[2] + counted.step_limits[3]);
+  }
+
   const BackendInfo* reg = find_backend("ida");
   ASSERT_NE(reg, nullptr);
   EXPECT_EQ(reg->kind, BackendKind::Dae);
