@@ -39,6 +39,9 @@ struct RunSummary {
   std::string failure_termination;  // solvers::termination_name of why it failed
   double failure_residual = 0;
   solvers::Details backend;         // the back end's own counters: summary.json's "backend" object
+  // Further files of the run's output folder, name and contents (lpesim run writes them before
+  // summary.json): ida_steps.csv with the ida option step_limits.
+  std::vector<std::pair<std::string, std::string>> files;
   // summary.json (README's format), written by nlohmann_json: numbers that read back to the
   // same doubles, non-finite ones as null, "failure": null when the run did not fail.
   // The time integrator: "euler", or "adaptive-bs32" / "adaptive-dp54" (adaptive_run.hpp), which

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "experiments/engine_dae.hpp"
 #include "solvers/backends/ida.hpp"
@@ -22,6 +23,23 @@ std::vector<solvers::Details> step_limit_records(const model::EngineModel& m, co
     if (out.size() == 10 || counts[i] == 0) break;
     const std::string& name = i < ns ? m.states()[i].name : m.unknowns()[i - ns].name;
     out.push_back({{"component", name}, {"steps", counts[i]}});
+  }
+  return out;
+}
+
+// ida's step_limits, step by step: t, h, order, and what limited the step.
+std::string step_log_csv(const model::EngineModel& m, const std::vector<solvers::IdaWork::Step>& log) {
+  const int ns = m.n_states();
+  std::string out = "t_s,h_s,order,limiting_component,weighted_error\n";
+  out.reserve(out.size() + log.size() * 64);
+  char buf[96];
+  for (const auto& st : log) {
+    const std::string& name = st.limiting < ns ? m.states()[st.limiting].name : m.unknowns()[st.limiting - ns].name;
+    std::snprintf(buf, sizeof buf, "%.9g,%.6g,%d,", st.t, st.h, st.order);
+    out += buf;
+    out += name;
+    std::snprintf(buf, sizeof buf, ",%.6g\n", st.weighted);
+    out += buf;
   }
   return out;
 }
@@ -76,7 +94,10 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
                {"klu_factorizations", work.factorizations},
                {"klu_refactorizations", work.refactorizations},
                {"klu_pivot_refreshes", work.pivot_refreshes}};
-  if (!work.step_limits.empty()) s.backend.push_back({"step_limits", step_limit_records(m, work.step_limits)});
+  if (!work.step_limits.empty()) {
+    s.backend.push_back({"step_limits", step_limit_records(m, work.step_limits)});
+    s.files.emplace_back("ida_steps.csv", step_log_csv(m, work.step_log));
+  }
   if (!r.converged) {
     s.failed = true;
     s.failed_steps = 1;

@@ -67,7 +67,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     solvers::check_options(*info, cfg.options);  // before anything is written
     std::filesystem::create_directories(req.out_dir);
     // A result of an earlier run in this folder must not pass for this one's if this one dies.
-    for (const char* f : {"/history.csv", "/summary.json"}) std::filesystem::remove(req.out_dir + f);
+    for (const char* f : {"/history.csv", "/summary.json", "/ida_steps.csv"}) std::filesystem::remove(req.out_dir + f);
     try {
       write_file_atomically(req.out_dir + "/input_echo.toml", model::echo_engine(m->spec()));
     } catch (const std::runtime_error& e) {
@@ -109,6 +109,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
   try {
     // The summary last: its presence says the run's results are complete.
     h.write_csv(req.out_dir + "/history.csv");
+    for (const auto& [name, text] : s.files) write_file_atomically(req.out_dir + "/" + name, text);
     write_file_atomically(req.out_dir + "/summary.json", s.to_json());
   } catch (const std::runtime_error& e) {
     err << "lpesim: cannot write the results: " << e.what() << "\n";

@@ -73,6 +73,52 @@ TEST(SummaryJson, AShortRunWritesTheDocumentedKeysAndANullFailure) {
   EXPECT_EQ(f.at("failure"), "");
 }
 
+// ida's step_limits: the ten components that limited the most steps under "backend", and every
+// step in ida_steps.csv beside summary.json, as many rows as the summary counts steps; a rerun
+// without the option leaves no ida_steps.csv of the earlier run behind.
+TEST(SummaryJson, IdaStepLimitsAreListedAndLoggedStepByStep) {
+  std::ostringstream out, err;
+  experiments::RunRequest r;
+  r.engine_file = testing::source_path("model/engines/re400.toml");
+  r.out_dir = testing::scratch_path("summary-json/ida-steps");
+  r.t_end_s = 0.05;
+  r.progress = false;
+  r.solver = "ida";
+  r.cli_options = {{"rtol", "1e-4"}, {"step_limits", "true"}};
+  ASSERT_EQ(experiments::run_command(r, out, err), 0) << err.str();
+  const ordered_json j = ordered_json::parse(read_text(r.out_dir + "/summary.json"));
+  const auto& limits = j.at("backend").at("step_limits");
+  ASSERT_FALSE(limits.empty());
+  EXPECT_LE(limits.size(), 10u);
+  long listed = 0;
+  for (size_t i = 0; i < limits.size(); ++i) {
+    EXPECT_FALSE(limits[i].at("component").get<std::string>().empty());
+    listed += limits[i].at("steps").get<long>();
+    if (i > 0) EXPECT_LE(limits[i].at("steps").get<long>(), limits[i - 1].at("steps").get<long>());
+  }
+  const long steps = j.at("steps").get<long>();
+  EXPECT_LE(listed, steps);
+  std::istringstream csv(read_text(r.out_dir + "/ida_steps.csv"));
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  EXPECT_EQ(line, "t_s,h_s,order,limiting_component,weighted_error");
+  long rows = 0;
+  double t_last = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    const double t = std::stod(line.substr(0, line.find(',')));
+    EXPECT_GT(t, t_last) << line;
+    t_last = t;
+  }
+  EXPECT_EQ(rows, steps);
+  EXPECT_NEAR(t_last, 0.05, 1e-12);
+
+  r.cli_options = {{"rtol", "1e-4"}};
+  ASSERT_EQ(experiments::run_command(r, out, err), 0) << err.str();
+  EXPECT_FALSE(std::ifstream(r.out_dir + "/ida_steps.csv").good()) << "an earlier run's step log left behind";
+  EXPECT_FALSE(ordered_json::parse(read_text(r.out_dir + "/summary.json")).at("backend").contains("step_limits"));
+}
+
 TEST(SummaryJson, AFailureNumbersAndTextRoundTrip) {
   experiments::RunSummary s;
   s.solver = "newton";

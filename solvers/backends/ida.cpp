@@ -57,7 +57,8 @@ std::vector<OptionDoc> ida_option_docs() {
       bool_option("step_limits", "false",
                   "after every step, the component of w whose weighted local error estimate "
                   "(IDAGetEstLocalErrors times IDAGetErrWeights) is the largest: what limits the step size; "
-                  "counted per component (a run's summary lists the most frequent)"),
+                  "counted per component (a run's summary lists the most frequent) and logged step by step "
+                  "(lpesim run writes ida_steps.csv)"),
       real_option("rate_floor", "0.01", nonnegative(),
                   "the algebraic unknowns that are the states' rates (y' = x[rate]) are tested relative to "
                   "max(|x|, rate_floor * scale), not to |x| alone; 0: like every other component"),
@@ -718,6 +719,12 @@ class Run {
         worst = i;
       }
     ++work_.step_limits[worst];
+    double t = 0, h = 0;
+    int order = 0;
+    if (!check("IDAGetCurrentTime", IDAGetCurrentTime(ida_, &t)) || !check("IDAGetLastStep", IDAGetLastStep(ida_, &h)) ||
+        !check("IDAGetLastOrder", IDAGetLastOrder(ida_, &order)))
+      return false;
+    work_.step_log.push_back({t, h, order, worst, largest});
     return true;
   }
 

@@ -24,8 +24,15 @@ struct IdaWork {
   long corner_rates = 0;       // of those, followed by the algebraic rates from the system (corner_rates)
   long root_evaluations = 0;   // evaluations of the root functions (IDAGetNumGEvals)
   // Option step_limits: per component of w, the steps whose largest weighted local error
-  // estimate was its own (empty without the option).
+  // estimate was its own; and every step in order (both empty without the option).
   std::vector<long> step_limits;
+  struct Step {
+    double t, h;         // where the step ended, and its size
+    int order;           // of the BDF formula it used
+    int limiting;        // the component of w with the largest weighted local error estimate
+    double weighted;     // that estimate times its error weight (the test: their WRMS norm <= 1)
+  };
+  std::vector<Step> step_log;
 };
 
 // Integrates dae from t0 to t_end. On entry w holds the states y (first n_states entries, taken
