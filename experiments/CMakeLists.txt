@@ -15,6 +15,7 @@ add_library(lpesim_experiments STATIC
   nls/engine_cases.cpp
   scenario.cpp
   study.cpp
+  study_fingerprint.cpp
   study_sweep.cpp
   study_metrics.cpp
   study_process.cpp

@@ -13,6 +13,7 @@
 
 #include "experiments/history.hpp"
 #include "experiments/scenario.hpp"
+#include "experiments/study_fingerprint.hpp"
 #include "experiments/study_metrics.hpp"
 #include "experiments/study_mpi.hpp"
 #include "experiments/study_population.hpp"
@@ -21,6 +22,7 @@
 #include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
+#include "model/engine_loader.hpp"
 #include "solvers/registry.hpp"
 
 namespace fs = std::filesystem;
@@ -759,6 +761,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
   }
   SweepFile sweep;
   std::vector<Scenario> scs;
+  std::vector<FingerprintInput> inputs;
   try {
     sweep = read_sweep(p.sweep);
     if (!solvers::find_backend(sweep.reference.solver))
@@ -798,8 +801,21 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
     }
     for (const auto& n : req.scenarios)
       if (!names.count(n)) throw model::InputError("--scenarios: no scenario named '" + n + "' in " + p.scenarios);
+    inputs = {{"program", p.exe}, {"engine", p.engine}, {"combustion_table", model::load_engine(p.engine)->spec().table_path},
+              {"sweep", p.sweep}};
+    for (auto& f : files) inputs.push_back({"scenario", f});
   } catch (const model::InputError& e) {
     err << "lpesim study: bad input: " << e.what() << "\n";
+    return 2;
+  }
+  try {
+    const std::string why = claim_study_dir(req.out_dir, study_fingerprint(inputs, req.quick));
+    if (!why.empty()) {
+      err << "lpesim study: " << why << "\n";
+      return 2;
+    }
+  } catch (const std::runtime_error& e) {
+    err << "lpesim study: " << e.what() << "\n";
     return 2;
   }
   fs::create_directories(req.out_dir + "/runs");

@@ -14,7 +14,8 @@
 //
 // DIR/runs/ID/ holds each case's run (log.txt, summary.json, row.tsv: its result row, written
 // last and atomically); a study that is stopped and started again skips every case whose row
-// exists. DIR/{runs,convergence,work_precision,sweep,best}.csv and tables.md are written from
+// exists, when DIR/fingerprint.txt says its rows were made by the same program from the same
+// inputs (study_fingerprint.hpp), and refuses the folder (exit code 2) when not. DIR/{runs,convergence,work_precision,sweep,best}.csv and tables.md are written from
 // the rows at the end; plots by experiments/plot_study.py.
 #include <ostream>
 #include <string>

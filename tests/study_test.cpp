@@ -153,3 +153,46 @@ TEST(Study, AKilledStudyLeavesNoCompleteLookingCaseAndResumes) {
   ASSERT_EQ(t.run(), 0);
   EXPECT_EQ(counts(fs::path(t.req.out_dir) / "runs.csv"), counts(fs::path(clean.req.out_dir) / "runs.csv"));
 }
+
+// A study resumes only with the program and inputs its rows were made with (fingerprint.txt):
+// rows of another build or of other inputs would pass for this one's. Changed inputs, or a
+// folder of an older lpesim (no fingerprint), are refused with exit code 2 and nothing run.
+TEST(Study, AStudyDoesNotResumeOnRowsOfOtherInputsOrOfAnOlderLpesim) {
+  Tiny t("fingerprint");
+  ASSERT_EQ(t.run(), 0);
+  const fs::path out(t.req.out_dir);
+  const std::string fp = [&] { std::ifstream in(out / "fingerprint.txt"); std::stringstream s; s << in.rdbuf(); return s.str(); }();
+  for (const char* label : {"program lpesim ", "engine re400.toml ", "combustion_table ", "sweep sweep.toml ",
+                            "scenario nominal.toml ", "scenario steady.toml ", "quick false"})
+    EXPECT_NE(fp.find(label), std::string::npos) << label << " in\n" << fp;
+  const std::string before = counts(out / "runs.csv");
+  auto refused = [&](const std::string& expect) {
+    std::ostringstream o, e;
+    EXPECT_EQ(study_command(t.req, o, e), 2) << e.str();
+    EXPECT_NE(e.str().find(expect), std::string::npos) << e.str();
+    EXPECT_EQ(counts(out / "runs.csv"), before) << "a refused study wrote its tables";
+  };
+  // Another scenario file: any change of its bytes (here a comment) is another input.
+  const fs::path steady = t.dir / "scenarios" / "steady.toml";
+  std::ofstream(steady, std::ios::app) << "# changed\n";
+  refused("made by another build of lpesim or from other inputs (");
+  refused("'scenario steady.toml ");
+  // The same inputs again: it resumes (every case is finished, so nothing runs).
+  {
+    std::ifstream in(steady);
+    std::stringstream s;
+    s << in.rdbuf();
+    std::string text = s.str();
+    text.erase(text.find("# changed\n"));
+    std::ofstream(steady) << text;
+  }
+  ASSERT_EQ(t.run(), 0);
+  EXPECT_EQ(counts(out / "runs.csv"), before);
+  // --quick sets every case's wall-time limit: not the same study either.
+  t.req.quick = true;
+  refused("'quick false' against this study's 'quick true'");
+  t.req.quick = false;
+  // A folder of an older lpesim.
+  fs::remove(out / "fingerprint.txt");
+  refused("without a fingerprint.txt");
+}
