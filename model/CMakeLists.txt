@@ -5,6 +5,7 @@ add_library(lpesim_model STATIC
   engine_input.cpp
   sizing.cpp
   engine_model.cpp
+  prepare_ops.cpp
   prepared_ops.cpp
   constant_partials.cpp
   hybrid.cpp

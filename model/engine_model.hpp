@@ -31,8 +31,8 @@ enum class EqKind : uint8_t;
 // The kind of a prepared op (model/components/parts.hpp).
 enum class OpKind : uint8_t;
 // OpKind::General (parts.hpp checks it): no closed form prepared; a default PreparedOp's kind.
-inline constexpr OpKind kOpGeneral = static_cast<OpKind>(31);
-inline constexpr OpKind kOpEnd = static_cast<OpKind>(37);  // OpKind::End (parts.hpp checks it)
+inline constexpr OpKind kOpGeneral = static_cast<OpKind>(46);
+inline constexpr OpKind kOpEnd = static_cast<OpKind>(52);  // OpKind::End (parts.hpp checks it)
 // A pressure that is an unknown, a state or a constant (model/components/parts.hpp).
 struct PRef;
 
@@ -85,6 +85,7 @@ struct PreparedOp {
   uint8_t a_src = 0, b_src = 0;
   int eq = -1, out = -1, a = -1, b = -1, c = -1;
   int comp = -1;  // element or node whose mode flag the step reads
+  int d = -1;     // a fourth operand
   double sign = 1, ka = 0, kb = 0;
   double k[3] = {0, 0, 0};
   // In EngineModel::residuals: the residual is (x[out] - value) / scale for rs = 1/scale, and

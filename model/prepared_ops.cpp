@@ -3,7 +3,7 @@
 // equation, its element or its spec. A record holds the indices and constants its law reads;
 // the law itself is the component's (model/components/<kind>_residual.hpp), the one function
 // the templated residual and solve_for call too, so an op computes bit for bit what they
-// compute (the tests check it).
+// compute (the tests check it). This file runs them; model/prepare_ops.cpp compiles them.
 #include <algorithm>
 #include <cmath>
 
@@ -17,185 +17,12 @@ namespace lpesim::model {
   X(Linear) X(LinearUU) X(OrificeDp) X(OrificeFlow) X(Outflow) X(FillRate) X(SeriesNode) X(ValveArea)         \
   X(PumpRiseDp) X(PumpRiseHead) X(PumpVolume) X(PumpMass) X(PumpHead) X(PumpA) X(PumpB) X(PumpPhyd) X(Torque) \
   X(ShaftRate) X(DelayedPast) X(Copy) X(ChIn) X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate)        \
-  X(TurbU) X(StPower) X(Spout) X(Ratio) X(Defined)
+  X(TurbU) X(StPower) X(Spout) X(Ratio) X(PumpEta) X(PumpPower) X(ShaftNet) X(ChOF) X(ChGamma) X(ChPe)        \
+  X(ChThrust) X(ChIsp) X(StWorkCh) X(StWorkSt) X(StEta) X(TurbPower) X(StarterP) X(EngOF) X(EngIsp) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
 static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 7 == static_cast<int>(OpKind::KindCount),
               "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General, the R kinds and End)");
 #undef LPESIM_COUNT_KIND
-
-PreparedOp EngineModel::prepare(int i, int var) const {
-  // Mirrors solve_closed_form case by case: the same test picks the same law on the same
-  // operands, so a prepared step computes bit for bit what solve_for computes. What depends on
-  // the mode is not decided here (see PreparedOp): those steps check their flag when they run.
-  const Eq& q = eqs_[i];
-  PreparedOp op;
-  op.eq = i;
-  op.out = var;
-  auto ref = [](const PRef& p, uint8_t& src, int& idx, double& k) {
-    if (p.var >= 0) { src = 0; idx = p.var; }
-    else if (p.state >= 0) { src = 1; idx = p.state; }
-    else { src = 2; k = p.value; }
-  };
-  switch (q.kind) {
-    case EqKind::DpDef: {
-      const PRef *A = nullptr, *B = nullptr;
-      if (!drop_form(el_[q.comp], var, A, op.sign, B)) return op;
-      op.kind = OpKind::Linear;
-      ref(*A, op.a_src, op.a, op.ka);
-      ref(*B, op.b_src, op.b, op.kb);
-      if (op.a_src == 0 && op.b_src == 0) op.kind = OpKind::LinearUU;
-      return op;
-    }
-    case EqKind::Orifice: {
-      const Elem& e = el_[q.comp];
-      if (var != e.dp && var != e.m_in) return op;
-      op.kind = var == e.dp ? OpKind::OrificeDp : OpKind::OrificeFlow;
-      op.a = var == e.dp ? e.m_in : e.dp;
-      op.b = e.area;
-      op.comp = q.comp;
-      op.k[0] = e.a_fixed;
-      op.k[1] = e.rho;
-      op.k[2] = e.m_t;
-      return op;
-    }
-    case EqKind::PumpRise: {  // only while active; the inactive form is left to solve_for
-      const Elem& e = el_[q.comp];
-      op.comp = q.comp;
-      op.k[0] = e.rho;
-      if (var == e.dp) { op.kind = OpKind::PumpRiseDp; op.a = e.H; }
-      else if (var == e.H) { op.kind = OpKind::PumpRiseHead; op.a = e.dp; }
-      return op;
-    }
-    case EqKind::Outflow: {
-      const Elem& e = el_[q.comp];
-      if (var == e.m_out) { op.kind = OpKind::Outflow; op.a = e.m_in; op.comp = q.comp; }
-      return op;
-    }
-    case EqKind::NodeBalance: {
-      const Node& n = nd_[q.comp];
-      if (n.in_elems.size() == 1 && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
-        op.kind = OpKind::SeriesNode;
-        op.a = el_[n.in_elem].m_out;
-        op.comp = q.comp;
-      }
-      return op;
-    }
-    case EqKind::PumpQ: {
-      const Elem& e = el_[q.comp];
-      op.k[0] = e.rho;
-      if (var == e.Q) { op.kind = OpKind::PumpVolume; op.a = e.m_in; }
-      else if (var == e.m_in) { op.kind = OpKind::PumpMass; op.a = e.Q; }
-      return op;
-    }
-    case EqKind::StSpout: {
-      const Stage& st = st_[q.comp];
-      if (var == st.C) { op.kind = OpKind::Spout; op.a = st.W; op.k[0] = spec_.smoothing_scale * 1.0; }
-      return op;
-    }
-    case EqKind::StRatio: {
-      const Stage& st = st_[q.comp];
-      if (var == st.ratio) { op.kind = OpKind::Ratio; op.a = u_; op.b = st.C; }
-      return op;
-    }
-    case EqKind::ChMach:
-      return op;
-    default:
-      if (var != q.v[0]) return op;
-      op.kind = OpKind::Defined;
-      prepare_definition(q, op);
-      return op;
-  }
-}
-
-void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
-  // The operands and constants of each definition's law, as defined_value passes them (constants
-  // that defined_value computes from the spec are computed here once, to the same double); the
-  // rest stay Defined and run defined_value itself.
-  using K = OpKind;
-  switch (q.kind) {
-    case EqKind::FillRate: {
-      const Elem& e = el_[q.comp];
-      op.kind = K::FillRate; op.a = e.m_in; op.comp = q.comp; op.k[0] = e.rho * e.spec->volume_m3;
-      return;
-    }
-    case EqKind::ValveArea: {
-      const Elem& e = el_[q.comp];
-      op.kind = K::ValveArea; op.a = e.opening; op.k[0] = e.a_fixed;
-      return;
-    }
-    case EqKind::PumpHead: {
-      const Elem& e = el_[q.comp];
-      op.kind = K::PumpHead; op.a = e.acoef; op.b = e.bcoef; op.c = e.Q; op.k[0] = e.spec->pump.C;
-      return;
-    }
-    case EqKind::PumpA:
-      op.kind = K::PumpA; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.A;
-      return;
-    case EqKind::PumpB:
-      op.kind = K::PumpB; op.a = w_state_; op.k[0] = el_[q.comp].spec->pump.B;
-      return;
-    case EqKind::PumpPhyd: {
-      const Elem& e = el_[q.comp];
-      op.kind = K::PumpPhyd; op.a = e.m_in; op.b = e.H;
-      return;
-    }
-    case EqKind::PumpTorque: case EqKind::StTorque:  // w_eff's bound and width
-      op.kind = K::Torque; op.a = q.kind == EqKind::PumpTorque ? el_[q.comp].power : st_[q.comp].power;
-      op.b = w_state_; op.k[0] = spec_.shaft.min_speed_in_torque_rad_s; op.k[1] = spec_.smoothing_scale * 1.0;
-      return;
-    case EqKind::Delayed: {
-      const Chamber& ch = ch_[q.comp];
-      if (ch.spec->delay_s > 0) { op.kind = K::DelayedPast; op.a = ch.delay_slot[q.aux]; }
-      else { op.kind = K::Copy; op.a = el_[q.aux == 0 ? ch.ox_inj : ch.fu_inj].m_in; }
-      return;
-    }
-    case EqKind::ChIn: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChIn; op.a = ch.m_ox_del; op.b = ch.m_fu_del;
-      return;
-    }
-    case EqKind::ChProp: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChProp; op.a = ch.p_state; op.b = ch.of; op.c = q.aux; op.k[0] = ch.corr[q.aux];
-      return;
-    }
-    case EqKind::ChOut: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChOut; op.comp = q.comp; op.a = ch.p_state; op.b = ch.cstar; op.c = ch.m_in;
-      op.k[0] = ch.spec->throat_area_m2;
-      return;
-    }
-    case EqKind::ChGasMass: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChGasMass; op.a = ch.p_state; op.b = ch.R; op.c = ch.T; op.k[0] = ch.Vc;
-      return;
-    }
-    case EqKind::ChMassRate: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChMassRate; op.comp = q.comp; op.a = ch.m_in; op.b = ch.m_out;
-      return;
-    }
-    case EqKind::ChPRate: {
-      const Chamber& ch = ch_[q.comp];
-      op.kind = K::ChPRate; op.a = ch.Gam; op.b = ch.cstar; op.c = ch.mrate;
-      op.k[0] = ch.spec->Lstar_m * ch.spec->throat_area_m2;
-      return;
-    }
-    case EqKind::TurbU:
-      op.kind = K::TurbU; op.a = w_state_; op.k[0] = 0.5 * spec_.turbine.mean_diameter_m;
-      return;
-    case EqKind::StPower: {
-      const Stage& s = st_[q.comp];
-      op.kind = K::StPower; op.a = s.chamber >= 0 ? ch_[s.chamber].m_out : m3_; op.b = s.W; op.c = s.eta;
-      return;
-    }
-    case EqKind::ShaftRate:
-      op.kind = K::ShaftRate; op.a = TQ_net_; op.k[0] = spec_.shaft.inertia_kg_m2;
-      return;
-    default:
-      return;
-  }
-}
 
 // The value each kind of op assigns to x[o.out]: its law on its operands; false where the op
 // holds no closed form for the mode (the caller then takes the general path). One function per
@@ -282,6 +109,54 @@ template <OpKind K>
   } else if constexpr (K == P::Ratio) {
     if (x[o.b] == 0.0) return false;
     v = turbine::velocity_ratio(x[o.a], x[o.b]);
+  } else if constexpr (K == P::PumpEta) {
+    v = pump::efficiency(x[o.a], shaft::speed_in_torque(y[o.b], o.k[0], o.k[1]), o.ka, o.kb, o.k[2]);
+  } else if constexpr (K == P::PumpPower) {
+    v = pump::shaft_power(x[o.a], x[o.b], o.k[0]);
+  } else if constexpr (K == P::ShaftNet) {  // shaft_value's sums, in its order
+    double tq = 0.0;
+    tq = tq + x[o.a];
+    if (o.b >= 0) tq = tq + x[o.b];
+    tq = tq - x[o.c];
+    if (o.d >= 0) tq = tq - x[o.d];
+    v = tq;
+  } else if constexpr (K == P::ChOF) {
+    v = chamber::mixture_ratio(x[o.a], x[o.b], o.k[0], o.k[1], o.k[2]);
+  } else if constexpr (K == P::ChGamma) {
+    v = gas::Gamma(x[o.a]);
+  } else if constexpr (K == P::ChPe) {
+    v = y[o.b] * gas::exit_pressure_ratio(x[o.a], x[o.c]);
+  } else if constexpr (K == P::ChThrust) {
+    v = chamber::thrust(s.lit[o.comp] != 0, x[o.a], y[o.b], o.k[0], o.k[1]);
+  } else if constexpr (K == P::ChIsp) {
+    v = chamber::specific_impulse(x[o.a], x[o.b], o.k[0], o.k[1]);
+  } else if constexpr (K == P::StWorkCh) {
+    v = gas::adiabatic_work(x[o.a], x[o.b], x[o.c], y[o.d], o.k[0], o.k[1]);
+  } else if constexpr (K == P::StWorkSt) {
+    v = gas::adiabatic_work(o.k[0], o.k[1], o.k[2], x[o.a], o.ka, o.kb);
+  } else if constexpr (K == P::StEta) {
+    v = gas::turbine_efficiency(x[o.a], o.k, o.ka);
+  } else if constexpr (K == P::TurbPower) {  // turbine_value's sum, in its order
+    double p = 0.0;
+    p = p + x[o.a];
+    if (o.b >= 0) p = p + x[o.b];
+    if (o.c >= 0) p = p + x[o.c];
+    v = p;
+  } else if constexpr (K == P::StarterP) {
+    v = starter::pressure(x[o.a], o.k[0], o.k[1], o.k[2], o.ka);
+  } else if constexpr (K == P::EngOF) {  // performance_value's sums, in its order
+    double mo = 0.0, mf = 0.0;
+    mo = mo + x[o.a];
+    if (o.b >= 0) mo = mo + x[o.b];
+    mf = mf + x[o.c];
+    if (o.d >= 0) mf = mf + x[o.d];
+    v = performance::per_flow(mo, mf, o.k[0]);
+  } else if constexpr (K == P::EngIsp) {
+    double m = 0.0, F = 0.0;
+    m = m + x[o.a];
+    m = m + x[o.b];
+    F = F + x[o.c];
+    v = performance::per_flow(F, m, o.k[0]);
   } else if constexpr (K == P::Defined) {
     v = defined_value<double>(eqs_[o.eq], PlainX{x, y}, c);
   } else {

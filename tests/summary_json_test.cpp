@@ -94,7 +94,9 @@ TEST(SummaryJson, IdaStepLimitsAreListedAndLoggedStepByStep) {
   for (size_t i = 0; i < limits.size(); ++i) {
     EXPECT_FALSE(limits[i].at("component").get<std::string>().empty());
     listed += limits[i].at("steps").get<long>();
-    if (i > 0) EXPECT_LE(limits[i].at("steps").get<long>(), limits[i - 1].at("steps").get<long>());
+    if (i > 0) {
+      EXPECT_LE(limits[i].at("steps").get<long>(), limits[i - 1].at("steps").get<long>());
+    }
   }
   const long steps = j.at("steps").get<long>();
   EXPECT_LE(listed, steps);

@@ -34,6 +34,24 @@ template <class T>
   T g = Gam * cstar;
   return g * g / LA_t * mrate;
 }
+// The mixture ratio O/F of what arrives, the fuel flow floored at eps (a smooth floor w_eps
+// wide) and the ratio capped at 100 (w_cap wide).
+template <class T>
+[[gnu::always_inline]] inline T mixture_ratio(const T& m_ox, const T& m_fu, double eps, double w_eps, double w_cap) {
+  T mf = smooth_max(m_fu, eps, w_eps);
+  return smooth_min(T(m_ox / mf), 100.0, w_cap);
+}
+// F = Cf p1 A_t; no separated-flow model, so no negative thrust (a smooth floor `width` wide);
+// none before ignition. p is the chamber's pressure state, a value or a Jet of its own.
+template <class T, class P>
+[[gnu::always_inline]] inline T thrust(bool lit, const T& Cf, const P& p, double A_t, double width) {
+  return lit ? smooth_max(T(Cf * p * A_t), 0.0, width) : T(0.0);
+}
+// Isp = F / m, the flow floored at eps (a smooth floor w_eps wide).
+template <class T>
+[[gnu::always_inline]] inline T specific_impulse(const T& F, const T& m_out, double eps, double w_eps) {
+  return F / smooth_max(m_out, eps, w_eps);
+}
 // The isentropic area-Mach relation at the nozzle's exit (supersonic root), as a residual.
 template <class T>
 [[gnu::always_inline]] inline T mach_residual(const T& M, const T& k, double area_ratio) {
@@ -56,8 +74,7 @@ T EngineModel::chamber_value(const Eq& q, const X& x, const Context& c) const {
     case EqKind::ChOF: {
       const Chamber& ch = ch_[q.comp];
       const double eps = 1e-6 * ch.spec->design_flow_kg_s;
-      T mf = smooth_max(U(ch.m_fu_del), eps, sw * eps);
-      return smooth_min(T(U(ch.m_ox_del) / mf), 100.0, sw * 1.0);
+      return chamber::mixture_ratio(U(ch.m_ox_del), U(ch.m_fu_del), eps, sw * eps, sw * 1.0);
     }
     case EqKind::ChProp: {  // table lookup at (p, O/F) times the input's correction factors
       const Chamber& ch = ch_[q.comp];
@@ -92,12 +109,12 @@ T EngineModel::chamber_value(const Eq& q, const X& x, const Context& c) const {
     }
     case EqKind::ChThrust: {  // F = Cf p1 A_t; no separated-flow model, so no negative thrust
       const Chamber& ch = ch_[q.comp];
-      return md.lit[q.comp] ? smooth_max(T(U(ch.Cf) * x.y(ch.p_state) * ch.spec->throat_area_m2), 0.0, sw * 100.0) : T(0.0);
+      return chamber::thrust(md.lit[q.comp] != 0, U(ch.Cf), x.y(ch.p_state), ch.spec->throat_area_m2, sw * 100.0);
     }
     case EqKind::ChIsp: {
       const Chamber& ch = ch_[q.comp];
       const double eps = 1e-6 * ch.spec->design_flow_kg_s;
-      return U(ch.F) / smooth_max(U(ch.m_out), eps, sw * eps);
+      return chamber::specific_impulse(U(ch.F), U(ch.m_out), eps, sw * eps);
     }
     default:
       return T(0.0);

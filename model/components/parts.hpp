@@ -82,6 +82,22 @@ enum class OpKind : uint8_t {
   StPower,      // turbine::stage_power(x[a], x[b], x[c])
   Spout,        // gas::spouting_velocity(x[a], k[0])
   Ratio,        // turbine::velocity_ratio(x[a], x[b]); none if x[b] = 0
+  // Definitions that defined_value would reach through two switches and the specs:
+  PumpEta,      // pump::efficiency(x[a] = Q, shaft::speed_in_torque(y[b], k[0], k[1]), ka, kb, k[2])
+  PumpPower,    // pump::shaft_power(x[a] = phyd, x[b] = eta, k[0])
+  ShaftNet,     // 0 + x[a] + x[b] - x[c] - x[d]: stage torques less pump torques (b, d < 0: absent)
+  ChOF,         // chamber::mixture_ratio(x[a] = m_ox, x[b] = m_fu, k[0], k[1], k[2])
+  ChGamma,      // gas::Gamma(x[a] = k)
+  ChPe,         // y[b] * gas::exit_pressure_ratio(x[a] = Me, x[c] = k)
+  ChThrust,     // chamber::thrust(lit, x[a] = Cf, y[b], k[0], k[1])
+  ChIsp,        // chamber::specific_impulse(x[a] = F, x[b] = m_out, k[0], k[1])
+  StWorkCh,     // gas::adiabatic_work(x[a] = k, x[b] = R, x[c] = T, y[d] = p, k[0] = p4, k[1])
+  StWorkSt,     // gas::adiabatic_work(k[0], k[1], k[2], x[a] = p3, ka = p4, kb): the starter's gas
+  StEta,        // gas::turbine_efficiency(x[a] = u/C, k[0..2], ka)
+  TurbPower,    // 0 + x[a] + x[b] + x[c]: the stages' powers (b, c < 0: absent)
+  StarterP,     // starter::pressure(x[a] = m, k[0] = c*, k[1] = A_t, k[2] = p_amb, ka)
+  EngOF,        // performance::per_flow(0 + x[a] + x[b], 0 + x[c] + x[d], k[0]) (b, d < 0: absent)
+  EngIsp,       // performance::per_flow(0 + x[c], 0 + x[a] + x[b], k[0])
   Defined,      // x[out] = defined_value of the equation
   General,      // anything else: EngineModel::solve_for (a default PreparedOp's kind, kOpGeneral)
   // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
