@@ -270,6 +270,42 @@ void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
       op.a = el_[tank_elems_ox_[0]].m_in; op.b = el_[tank_elems_fu_[0]].m_in;
       return;
     }
+    case EqKind::ValveOpening: {  // as valve_value: a diaphragm's or a piston's position
+      const Elem& e = el_[q.comp];
+      if (e.spec->type == ElementType::Stabilizer) {
+        op.kind = K::StrokeOpening; op.a = e.x_state;
+        op.k[0] = e.spec->stabilizer.stroke_m; op.k[1] = e.spec->stabilizer.min_opening;
+      } else if (e.spec->type == ElementType::Regulator) {
+        op.kind = K::StrokeOpening; op.a = e.x_state;
+        op.k[0] = e.spec->regulator.stroke_m; op.k[1] = e.spec->regulator.min_opening;
+      }
+      return;  // a schedule or the [controller]'s actuator: defined_value
+    }
+    case EqKind::StabFp: {  // as stabilizer_value
+      const Elem& e = el_[q.comp];
+      op.kind = K::StabFp; op.a = e.meter_dp; op.k[0] = e.spec->stabilizer.diaphragm_area_m2;
+      return;
+    }
+    case EqKind::StabFs: {
+      const Elem& e = el_[q.comp];
+      op.kind = K::StabFs; op.a = e.x_state;
+      op.k[0] = e.spec->stabilizer.spring_N_m; op.k[1] = e.spec->stabilizer.free_position_m;
+      return;
+    }
+    case EqKind::StabFd: {
+      const Elem& e = el_[q.comp];
+      op.kind = K::StabFd; op.a = e.v_state; op.k[0] = e.spec->stabilizer.damping_N_s_m;
+      return;
+    }
+    case EqKind::StabXRate:
+      op.kind = K::StabXRate; op.comp = q.comp; op.a = el_[q.comp].v_state;
+      return;
+    case EqKind::StabVRate: {
+      const Elem& e = el_[q.comp];
+      op.kind = K::StabVRate; op.comp = q.comp; op.a = e.Fs; op.b = e.Fp; op.c = e.Fd;
+      op.k[0] = e.spec->stabilizer.mass_kg;
+      return;
+    }
     default:
       return;
   }

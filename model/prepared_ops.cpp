@@ -18,7 +18,8 @@ namespace lpesim::model {
   X(PumpRiseDp) X(PumpRiseHead) X(PumpVolume) X(PumpMass) X(PumpHead) X(PumpA) X(PumpB) X(PumpPhyd) X(Torque) \
   X(ShaftRate) X(DelayedPast) X(Copy) X(ChIn) X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate)        \
   X(TurbU) X(StPower) X(Spout) X(Ratio) X(PumpEta) X(PumpPower) X(ShaftNet) X(ChOF) X(ChGamma) X(ChPe)        \
-  X(ChThrust) X(ChIsp) X(StWorkCh) X(StWorkSt) X(StEta) X(TurbPower) X(StarterP) X(EngOF) X(EngIsp) X(Defined)
+  X(ChThrust) X(ChIsp) X(StWorkCh) X(StWorkSt) X(StEta) X(TurbPower) X(StarterP) X(EngOF) X(EngIsp)  \
+  X(StrokeOpening) X(StabFp) X(StabFs) X(StabFd) X(StabXRate) X(StabVRate) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
 static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 7 == static_cast<int>(OpKind::KindCount),
               "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General, the R kinds and End)");
@@ -157,6 +158,18 @@ template <OpKind K>
     m = m + x[o.b];
     F = F + x[o.c];
     v = performance::per_flow(F, m, o.k[0]);
+  } else if constexpr (K == P::StrokeOpening) {
+    v = valve::stroke_opening<double>(y[o.a], o.k[0], o.k[1]);
+  } else if constexpr (K == P::StabFp) {
+    v = stabilizer::pressure_force(o.k[0], x[o.a]);
+  } else if constexpr (K == P::StabFs) {
+    v = stabilizer::spring_force(o.k[0], o.k[1], y[o.a]);
+  } else if constexpr (K == P::StabFd) {
+    v = stabilizer::damping_force(o.k[0], y[o.a]);
+  } else if constexpr (K == P::StabXRate) {
+    v = stabilizer::position_rate<double>(s.stop[o.comp] != 0, y[o.a]);
+  } else if constexpr (K == P::StabVRate) {
+    v = stabilizer::velocity_rate(s.stop[o.comp] != 0, x[o.a], x[o.b], x[o.c], o.k[0]);
   } else if constexpr (K == P::Defined) {
     v = defined_value<double>(eqs_[o.eq], PlainX{x, y}, c);
   } else {

@@ -1,7 +1,8 @@
 // The full residual runs through prepared ops (EngineModel::residuals, after every step), and so
 // does a single one (EngineModel::residual, the loops' closing equations); the templated
 // residual<double> is the reference. They must agree bit for bit, in every mode the
-// start-up passes through and off the solution (negative flows, closed valves, dry nodes).
+// start-up passes through and off the solution (negative flows, closed valves, dry nodes, and
+// states off their trajectory in the same mode).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -35,6 +36,9 @@ TEST(ResidualOps, MatchTheTemplatedResidualThroughTheStartUpAndOffTheSolution) {
     bad += mismatches(m, y, x, mode, t, &what);
     // Off the solution: every unknown moved by up to 150 % of its scale, so flows reverse.
     for (int i = 0; i < m.n_unknowns(); ++i) x[i] += 1.5 * m.unknowns()[i].scale * std::sin(0.7 * i + k);
+    bad += mismatches(m, y, x, mode, t, &what);
+    // And the states too, in the same mode: a diaphragm on its stop that moves, for instance.
+    for (int j = 0; j < m.n_states(); ++j) y[j] += 0.5 * m.states()[j].scale * std::cos(0.3 * j + k);
     bad += mismatches(m, y, x, mode, t, &what);
     ++states;
     bool seen = false;
@@ -120,6 +124,8 @@ TEST(PreparedSteps, SolveBitForBitWhatSolveForSolvesThroughTheStartUpAndOffTheSo
     std::vector<double> y(yp, yp + m.n_states()), x(xp, xp + m.n_unknowns());
     bad += prepared_mismatches(m, y, x, mode, t, &what, &solved);
     for (int i = 0; i < m.n_unknowns(); ++i) x[i] += 1.5 * m.unknowns()[i].scale * std::sin(0.7 * i + k);
+    bad += prepared_mismatches(m, y, x, mode, t, &what, &solved);
+    for (int j = 0; j < m.n_states(); ++j) y[j] += 0.5 * m.states()[j].scale * std::cos(0.3 * j + k);
     bad += prepared_mismatches(m, y, x, mode, t, &what, &solved);
     ++states;
     return true;

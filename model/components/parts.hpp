@@ -98,6 +98,12 @@ enum class OpKind : uint8_t {
   StarterP,     // starter::pressure(x[a] = m, k[0] = c*, k[1] = A_t, k[2] = p_amb, ka)
   EngOF,        // performance::per_flow(0 + x[a] + x[b], 0 + x[c] + x[d], k[0]) (b, d < 0: absent)
   EngIsp,       // performance::per_flow(0 + x[c], 0 + x[a] + x[b], k[0])
+  StrokeOpening,  // valve::stroke_opening(y[a] = x, k[0] = stroke, k[1]): a stabilizer's or regulator's valve
+  StabFp,       // stabilizer::pressure_force(k[0], x[a] = metering drop)
+  StabFs,       // stabilizer::spring_force(k[0], k[1], y[a] = x)
+  StabFd,       // stabilizer::damping_force(k[0], y[a] = v)
+  StabXRate,    // stabilizer::position_rate(stop, y[a] = v)
+  StabVRate,    // stabilizer::velocity_rate(stop, x[a] = Fs, x[b] = Fp, x[c] = Fd, k[0] = mass)
   Defined,      // x[out] = defined_value of the equation
   General,      // anything else: EngineModel::solve_for (a default PreparedOp's kind, kOpGeneral)
   // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
@@ -163,10 +169,11 @@ struct EngineModel::Stage {
 // What one pass over prepared ops reads of the mode, and its last run of table lookups.
 struct EngineModel::OpScratch {
   const uint8_t *active, *filled, *wet, *lit;
+  const int8_t* stop;
   double props[4];
   bool have_props = false;
   explicit OpScratch(const Mode& m)
-      : active(m.active.data()), filled(m.filled.data()), wet(m.wet.data()), lit(m.lit.data()) {}
+      : active(m.active.data()), filled(m.filled.data()), wet(m.wet.data()), lit(m.lit.data()), stop(m.stop.data()) {}
 };
 
 }  // namespace lpesim::model

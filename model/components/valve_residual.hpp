@@ -9,6 +9,13 @@ namespace valve {
 // The effective area Cd*A: the full area times the opening.
 template <class T>
 [[gnu::always_inline]] inline T area(double a_full, const T& opening) { return a_full * opening; }
+// A diaphragm's or a piston's valve: its position x over its stroke, between its least opening
+// and fully open (x is a state: a value, or a Jet of its own).
+template <class T, class P>
+[[gnu::always_inline]] inline T stroke_opening(const P& x, double stroke, double min_opening) {
+  T open = x / stroke;
+  return min_of(max_of(open, min_opening), 1.0);
+}
 }  // namespace valve
 
 template <class T, class X>
@@ -17,14 +24,10 @@ T EngineModel::valve_value(const Eq& q, const X& x, const Context& c) const {
   switch (q.kind) {
     case EqKind::ValveOpening: {
       const Elem& e = el_[q.comp];
-      if (e.spec->type == ElementType::Stabilizer) {
-        T open = x.y(e.x_state) / e.spec->stabilizer.stroke_m;
-        return min_of(max_of(open, e.spec->stabilizer.min_opening), 1.0);
-      }
-      if (e.spec->type == ElementType::Regulator) {  // its piston (regulator_residual.hpp)
-        T open = x.y(e.x_state) / e.spec->regulator.stroke_m;
-        return min_of(max_of(open, e.spec->regulator.min_opening), 1.0);
-      }
+      if (e.spec->type == ElementType::Stabilizer)
+        return valve::stroke_opening<T>(x.y(e.x_state), e.spec->stabilizer.stroke_m, e.spec->stabilizer.min_opening);
+      if (e.spec->type == ElementType::Regulator)  // its piston (regulator_residual.hpp)
+        return valve::stroke_opening<T>(x.y(e.x_state), e.spec->regulator.stroke_m, e.spec->regulator.min_opening);
       if (q.comp == ctrl_.elem) return x.y(ctrl_.pos);  // [controller]: its actuator's position
       return T(e.spec->opening.at(c.t));
     }
