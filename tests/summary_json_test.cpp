@@ -42,13 +42,19 @@ std::string read_text(const std::string& path) {
   return ss.str();
 }
 
-TEST(SummaryJson, AShortRunWritesTheDocumentedKeysAndANullFailure) {
-  std::ostringstream out, err;
+// A short run of the reference engine into a scratch folder.
+experiments::RunRequest short_run(const std::string& dir, double t_end_s) {
   experiments::RunRequest r;
   r.engine_file = testing::source_path("model/engines/re400.toml");
-  r.out_dir = testing::scratch_path("summary-json/run");
-  r.t_end_s = 0.02;
+  r.out_dir = testing::scratch_path(dir);
+  r.t_end_s = t_end_s;
   r.progress = false;
+  return r;
+}
+
+TEST(SummaryJson, AShortRunWritesTheDocumentedKeysAndANullFailure) {
+  std::ostringstream out, err;
+  experiments::RunRequest r = short_run("summary-json/run", 0.02);
   ASSERT_EQ(experiments::run_command(r, out, err), 0) << err.str();
   const ordered_json j = ordered_json::parse(read_text(r.out_dir + "/summary.json"));
   EXPECT_EQ(keys_of(j), kDocumentedKeys);
@@ -78,11 +84,7 @@ TEST(SummaryJson, AShortRunWritesTheDocumentedKeysAndANullFailure) {
 // without the option leaves no ida_steps.csv of the earlier run behind.
 TEST(SummaryJson, IdaStepLimitsAreListedAndLoggedStepByStep) {
   std::ostringstream out, err;
-  experiments::RunRequest r;
-  r.engine_file = testing::source_path("model/engines/re400.toml");
-  r.out_dir = testing::scratch_path("summary-json/ida-steps");
-  r.t_end_s = 0.05;
-  r.progress = false;
+  experiments::RunRequest r = short_run("summary-json/ida-steps", 0.05);
   r.solver = "ida";
   r.cli_options = {{"rtol", "1e-4"}, {"step_limits", "true"}};
   ASSERT_EQ(experiments::run_command(r, out, err), 0) << err.str();
