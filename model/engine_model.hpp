@@ -31,8 +31,8 @@ enum class EqKind : uint8_t;
 // The kind of a prepared op (model/components/parts.hpp).
 enum class OpKind : uint8_t;
 // OpKind::General (parts.hpp checks it): no closed form prepared; a default PreparedOp's kind.
-inline constexpr OpKind kOpGeneral = static_cast<OpKind>(52);
-inline constexpr OpKind kOpEnd = static_cast<OpKind>(58);  // OpKind::End (parts.hpp checks it)
+inline constexpr OpKind kOpGeneral = static_cast<OpKind>(54);
+inline constexpr OpKind kOpEnd = static_cast<OpKind>(60);  // OpKind::End (parts.hpp checks it)
 // A pressure that is an unknown, a state or a constant (model/components/parts.hpp).
 struct PRef;
 

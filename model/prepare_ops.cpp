@@ -279,8 +279,14 @@ void EngineModel::prepare_definition(const Eq& q, PreparedOp& op) const {
         op.kind = K::StrokeOpening; op.a = e.x_state;
         op.k[0] = e.spec->regulator.stroke_m; op.k[1] = e.spec->regulator.min_opening;
       }
-      return;  // a schedule or the [controller]'s actuator: defined_value
+      else if (q.comp != ctrl_.elem) {  // not the [controller]'s actuator (defined_value reads its state)
+        op.kind = K::ScheduleOpening; op.comp = q.comp;
+      }
+      return;
     }
+    case EqKind::StarterFlow:
+      op.kind = K::StarterFlow;
+      return;
     case EqKind::StabFp: {  // as stabilizer_value
       const Elem& e = el_[q.comp];
       op.kind = K::StabFp; op.a = e.meter_dp; op.k[0] = e.spec->stabilizer.diaphragm_area_m2;

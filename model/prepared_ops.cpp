@@ -19,7 +19,8 @@ namespace lpesim::model {
   X(ShaftRate) X(DelayedPast) X(Copy) X(ChIn) X(ChProp) X(ChOut) X(ChGasMass) X(ChMassRate) X(ChPRate)        \
   X(TurbU) X(StPower) X(Spout) X(Ratio) X(PumpEta) X(PumpPower) X(ShaftNet) X(ChOF) X(ChGamma) X(ChPe)        \
   X(ChThrust) X(ChIsp) X(StWorkCh) X(StWorkSt) X(StEta) X(TurbPower) X(StarterP) X(EngOF) X(EngIsp)  \
-  X(StrokeOpening) X(StabFp) X(StabFs) X(StabFd) X(StabXRate) X(StabVRate) X(Defined)
+  X(StrokeOpening) X(StabFp) X(StabFs) X(StabFd) X(StabXRate) X(StabVRate) X(ScheduleOpening)   \
+  X(StarterFlow) X(Defined)
 #define LPESIM_COUNT_KIND(K) +1
 static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 7 == static_cast<int>(OpKind::KindCount),
               "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General, the R kinds and End)");
@@ -170,6 +171,10 @@ template <OpKind K>
     v = stabilizer::position_rate<double>(s.stop[o.comp] != 0, y[o.a]);
   } else if constexpr (K == P::StabVRate) {
     v = stabilizer::velocity_rate(s.stop[o.comp] != 0, x[o.a], x[o.b], x[o.c], o.k[0]);
+  } else if constexpr (K == P::ScheduleOpening) {  // as valve_value
+    v = el_[o.comp].spec->opening.at(c.t);
+  } else if constexpr (K == P::StarterFlow) {  // as starter_value
+    v = spec_.starter.flow_at(c.t);
   } else if constexpr (K == P::Defined) {
     v = defined_value<double>(eqs_[o.eq], PlainX{x, y}, c);
   } else {

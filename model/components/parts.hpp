@@ -104,6 +104,8 @@ enum class OpKind : uint8_t {
   StabFd,       // stabilizer::damping_force(k[0], y[a] = v)
   StabXRate,    // stabilizer::position_rate(stop, y[a] = v)
   StabVRate,    // stabilizer::velocity_rate(stop, x[a] = Fs, x[b] = Fp, x[c] = Fd, k[0] = mass)
+  ScheduleOpening,  // element comp's opening schedule at t
+  StarterFlow,  // the starter's flow profile at t
   Defined,      // x[out] = defined_value of the equation
   General,      // anything else: EngineModel::solve_for (a default PreparedOp's kind, kOpGeneral)
   // Residual-only forms (EngineModel::residuals), for laws that define no unknown:
