@@ -12,32 +12,34 @@ namespace lpesim::experiments {
 
 namespace {
 
-// ida's step_limits: the ten components of w = [y; x] that limited the most steps, most first.
+// The name of component i of w = [y; x].
+const std::string& w_name(const model::EngineModel& m, int i) {
+  const int ns = m.n_states();
+  return i < ns ? m.states()[i].name : m.unknowns()[i - ns].name;
+}
+
+// ida's step_limits: the ten components of w that limited the most steps, most first.
 std::vector<solvers::Details> step_limit_records(const model::EngineModel& m, const std::vector<long>& counts) {
   std::vector<int> order(counts.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return counts[a] > counts[b]; });
-  const int ns = m.n_states();
   std::vector<solvers::Details> out;
   for (int i : order) {
     if (out.size() == 10 || counts[i] == 0) break;
-    const std::string& name = i < ns ? m.states()[i].name : m.unknowns()[i - ns].name;
-    out.push_back({{"component", name}, {"steps", counts[i]}});
+    out.push_back({{"component", w_name(m, i)}, {"steps", counts[i]}});
   }
   return out;
 }
 
 // ida's step_limits, step by step: t, h, order, and what limited the step.
 std::string step_log_csv(const model::EngineModel& m, const std::vector<solvers::IdaWork::Step>& log) {
-  const int ns = m.n_states();
   std::string out = "t_s,h_s,order,limiting_component,weighted_error\n";
   out.reserve(out.size() + log.size() * 64);
   char buf[96];
   for (const auto& st : log) {
-    const std::string& name = st.limiting < ns ? m.states()[st.limiting].name : m.unknowns()[st.limiting - ns].name;
     std::snprintf(buf, sizeof buf, "%.9g,%.6g,%d,", st.t, st.h, st.order);
     out += buf;
-    out += name;
+    out += w_name(m, st.limiting);
     std::snprintf(buf, sizeof buf, ",%.6g\n", st.weighted);
     out += buf;
   }
@@ -94,9 +96,9 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
                {"klu_factorizations", work.factorizations},
                {"klu_refactorizations", work.refactorizations},
                {"klu_pivot_refreshes", work.pivot_refreshes}};
-  if (!work.step_limits.empty()) {
-    s.backend.push_back({"step_limits", step_limit_records(m, work.step_limits)});
-    s.files.emplace_back("ida_steps.csv", step_log_csv(m, work.step_log));
+  if (work.steps_logged) {
+    s.backend.push_back({"step_limits", step_limit_records(m, work.limit_counts(w.size()))});
+    s.files.emplace_back(kIdaStepsFile, step_log_csv(m, work.step_log));
   }
   if (!r.converged) {
     s.failed = true;

@@ -67,7 +67,7 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     solvers::check_options(*info, cfg.options);  // before anything is written
     std::filesystem::create_directories(req.out_dir);
     // A result of an earlier run in this folder must not pass for this one's if this one dies.
-    for (const char* f : {"/history.csv", "/summary.json", "/ida_steps.csv"}) std::filesystem::remove(req.out_dir + f);
+    for (const char* f : {"history.csv", "summary.json", kIdaStepsFile}) std::filesystem::remove(req.out_dir + "/" + f);
     try {
       write_file_atomically(req.out_dir + "/input_echo.toml", model::echo_engine(m->spec()));
     } catch (const std::runtime_error& e) {

@@ -513,7 +513,7 @@ class Run {
       ele_ = sundials::new_serial_vector(n_, ctx_);
       ewt_ = sundials::new_serial_vector(n_, ctx_);
       if (!ele_ || !ewt_) return fail("N_VNew_Serial failed");
-      work_.step_limits.assign(n_, 0);
+      work_.steps_logged = true;
     }
     const std::vector<double>& scales = dae_.scales();
     for (int i = 0; i < n_; ++i) {
@@ -718,7 +718,6 @@ class Run {
         largest = v;
         worst = i;
       }
-    ++work_.step_limits[worst];
     double t = 0, h = 0;
     int order = 0;
     if (!check("IDAGetCurrentTime", IDAGetCurrentTime(ida_, &t)) || !check("IDAGetLastStep", IDAGetLastStep(ida_, &h)) ||

@@ -23,9 +23,9 @@ struct IdaWork {
   long consistent_ic = 0;      // IDACalcIC calls: at t0 and after every restart
   long corner_rates = 0;       // of those, followed by the algebraic rates from the system (corner_rates)
   long root_evaluations = 0;   // evaluations of the root functions (IDAGetNumGEvals)
-  // Option step_limits: per component of w, the steps whose largest weighted local error
-  // estimate was its own; and every step in order (both empty without the option).
-  std::vector<long> step_limits;
+  // Option step_limits: every step in order, with the component of w whose weighted local
+  // error estimate was the largest (empty, and steps_logged false, without the option).
+  bool steps_logged = false;
   struct Step {
     double t, h;         // where the step ended, and its size
     int order;           // of the BDF formula it used
@@ -33,6 +33,12 @@ struct IdaWork {
     double weighted;     // that estimate times its error weight (the test: their WRMS norm <= 1)
   };
   std::vector<Step> step_log;
+  // Per component of w (n of them), the logged steps it limited.
+  std::vector<long> limit_counts(size_t n) const {
+    std::vector<long> c(n, 0);
+    for (const Step& s : step_log) ++c[static_cast<size_t>(s.limiting)];
+    return c;
+  }
 };
 
 // Integrates dae from t0 to t_end. On entry w holds the states y (first n_states entries, taken

@@ -393,19 +393,25 @@ TEST(Ida, OptionValidation) {
     std::vector<double> wd = {1.0, 0.0, 0.0, 0.0};
     IdaWork none;
     ASSERT_TRUE(integrate_ida(d, 0, 1, 0.1, wd, OptionMap(), &none).converged);
-    EXPECT_TRUE(none.step_limits.empty()) << "counted without the option";
+    EXPECT_FALSE(none.steps_logged);
+    EXPECT_TRUE(none.step_log.empty()) << "logged without the option";
     LinearDae d2;
     std::vector<double> wd2 = {1.0, 0.0, 0.0, 0.0};
     IdaWork counted;
     SolveReport rc = integrate_ida(d2, 0, 1, 0.1, wd2, opt("step_limits", "true"), &counted);
     ASSERT_TRUE(rc.converged) << rc.reason;
-    ASSERT_EQ(counted.step_limits.size(), 4u);
+    EXPECT_TRUE(counted.steps_logged);
+    for (const auto& st : counted.step_log) {
+      ASSERT_GE(st.limiting, 0);
+      ASSERT_LT(st.limiting, 4);
+    }
+    const std::vector<long> limits = counted.limit_counts(4);
     long total = 0;
-    for (long c : counted.step_limits) total += c;
+    for (long c : limits) total += c;
     EXPECT_EQ(total, rc.steps);
     // The states carry the integration's error, and they limit most steps (43 of 51 when this
     // was written; x = -y and x = cos t the other 8).
-    EXPECT_GT(counted.step_limits[0] + counted.step_limits[1], counted.step_limits[2] + counted.step_limits[3]);
+    EXPECT_GT(limits[0] + limits[1], limits[2] + limits[3]);
   }
 
   const BackendInfo* reg = find_backend("ida");
