@@ -22,7 +22,6 @@
 #include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
 #include "model/engine_input.hpp"
-#include "model/engine_loader.hpp"
 #include "solvers/registry.hpp"
 
 namespace fs = std::filesystem;
@@ -762,6 +761,7 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
   SweepFile sweep;
   std::vector<Scenario> scs;
   std::vector<FingerprintInput> inputs;
+  std::string table_path;  // the engine's combustion table, as the engine file names it
   try {
     sweep = read_sweep(p.sweep);
     if (!solvers::find_backend(sweep.reference.solver))
@@ -795,14 +795,14 @@ int study_command(const StudyRequest& req, std::ostream& out, std::ostream& err)
       const bool wanted = req.scenarios.empty() ? (!req.quick || s.quick)
                                                 : std::find(req.scenarios.begin(), req.scenarios.end(), s.name) != req.scenarios.end();
       if (wanted || s.name == "nominal") {
-        prepare_scenario_run(p.engine, s, 0);  // its elements exist in this engine
+        const ScenarioRun run = prepare_scenario_run(p.engine, s, 0);  // its elements exist in this engine
+        if (table_path.empty()) table_path = run.model->spec().table_path;
         scs.push_back(std::move(s));
       }
     }
     for (const auto& n : req.scenarios)
       if (!names.count(n)) throw model::InputError("--scenarios: no scenario named '" + n + "' in " + p.scenarios);
-    inputs = {{"program", p.exe}, {"engine", p.engine}, {"combustion_table", model::load_engine(p.engine)->spec().table_path},
-              {"sweep", p.sweep}};
+    inputs = {{"program", p.exe}, {"engine", p.engine}, {"combustion_table", table_path}, {"sweep", p.sweep}};
     for (auto& f : files) inputs.push_back({"scenario", f});
   } catch (const model::InputError& e) {
     err << "lpesim study: bad input: " << e.what() << "\n";
