@@ -26,6 +26,17 @@ static_assert(0 LPESIM_ASSIGN_KINDS(LPESIM_COUNT_KIND) + 7 == static_cast<int>(O
               "LPESIM_ASSIGN_KINDS must list every assigning kind of OpKind (all but General, the R kinds and End)");
 #undef LPESIM_COUNT_KIND
 
+// s + x[a] + x[b] + x[c], added one at a time from the left as the templated value's loop adds
+// them (b, c < 0: absent), so that the sum is its sum bit for bit.
+namespace {
+[[gnu::always_inline]] inline double sum_in_order(double s, const double* x, int a, int b = -1, int c = -1) {
+  s = s + x[a];
+  if (b >= 0) s = s + x[b];
+  if (c >= 0) s = s + x[c];
+  return s;
+}
+}  // namespace
+
 // The value each kind of op assigns to x[o.out]: its law on its operands; false where the op
 // holds no closed form for the mode (the caller then takes the general path). One function per
 // kind, so that a loop over ops of one kind (residuals) runs without dispatch.
@@ -116,12 +127,9 @@ template <OpKind K>
   } else if constexpr (K == P::PumpPower) {
     v = pump::shaft_power(x[o.a], x[o.b], o.k[0]);
   } else if constexpr (K == P::ShaftNet) {  // shaft_value's sums, in its order
-    double tq = 0.0;
-    tq = tq + x[o.a];
-    if (o.b >= 0) tq = tq + x[o.b];
-    tq = tq - x[o.c];
-    if (o.d >= 0) tq = tq - x[o.d];
-    v = tq;
+    v = sum_in_order(0.0, x, o.a, o.b);
+    v = v - x[o.c];
+    if (o.d >= 0) v = v - x[o.d];
   } else if constexpr (K == P::ChOF) {
     v = chamber::mixture_ratio(x[o.a], x[o.b], o.k[0], o.k[1], o.k[2]);
   } else if constexpr (K == P::ChGamma) {
@@ -139,26 +147,13 @@ template <OpKind K>
   } else if constexpr (K == P::StEta) {
     v = gas::turbine_efficiency(x[o.a], o.k, o.ka);
   } else if constexpr (K == P::TurbPower) {  // turbine_value's sum, in its order
-    double p = 0.0;
-    p = p + x[o.a];
-    if (o.b >= 0) p = p + x[o.b];
-    if (o.c >= 0) p = p + x[o.c];
-    v = p;
+    v = sum_in_order(0.0, x, o.a, o.b, o.c);
   } else if constexpr (K == P::StarterP) {
     v = starter::pressure(x[o.a], o.k[0], o.k[1], o.k[2], o.ka);
   } else if constexpr (K == P::EngOF) {  // performance_value's sums, in its order
-    double mo = 0.0, mf = 0.0;
-    mo = mo + x[o.a];
-    if (o.b >= 0) mo = mo + x[o.b];
-    mf = mf + x[o.c];
-    if (o.d >= 0) mf = mf + x[o.d];
-    v = performance::per_flow(mo, mf, o.k[0]);
+    v = performance::per_flow(sum_in_order(0.0, x, o.a, o.b), sum_in_order(0.0, x, o.c, o.d), o.k[0]);
   } else if constexpr (K == P::EngIsp) {
-    double m = 0.0, F = 0.0;
-    m = m + x[o.a];
-    m = m + x[o.b];
-    F = F + x[o.c];
-    v = performance::per_flow(F, m, o.k[0]);
+    v = performance::per_flow(sum_in_order(0.0, x, o.c), sum_in_order(0.0, x, o.a, o.b), o.k[0]);
   } else if constexpr (K == P::StrokeOpening) {
     v = valve::stroke_opening<double>(y[o.a], o.k[0], o.k[1]);
   } else if constexpr (K == P::StabFp) {
