@@ -21,13 +21,15 @@ add_library(lpesim_solvers STATIC
   backends/newton.cpp
   backends/nlopt.cpp
   backends/ptc.cpp
+  backends/klu_replay.cpp
   backends/sparse_lu.cpp
 )
 add_library(lpesim::solvers ALIAS lpesim_solvers)
 set_target_properties(lpesim_solvers PROPERTIES EXPORT_NAME solvers)
 lpesim_layer_include_tree(lpesim_solvers PUBLIC solvers)
 # PUBLIC: solvers/backends/sparse_lu.hpp includes Eigen. Every other library is used in .cpp
-# files only (no header of solvers/ includes ceres, nlopt, cminpack, SUNDIALS, btf.h or klu.h).
+# files only (no header of solvers/ includes ceres, nlopt, cminpack, SUNDIALS or btf.h; klu.h only
+# backends/klu_replay.hpp, whose interface is KLU's factorisation, included by ida.cpp and its test).
 # KLU (sparse_lu.cpp) through SUNDIALS' own imported target SUNDIALS::KLU (the libklu, libamd,
 # libcolamd, libbtf and libsuitesparseconfig SUNDIALS was built with; Debian's libsuitesparse-dev).
 target_link_libraries(lpesim_solvers

@@ -57,6 +57,7 @@ add_executable(lpesim_solver_tests
   solvers/homotopy_test.cpp
   solvers/ida_klu_test.cpp
   solvers/ida_test.cpp
+  solvers/klu_replay_test.cpp
   solvers/kinsol_test.cpp
   solvers/linearize_test.cpp
   solvers/max_norm_test.cpp
@@ -76,7 +77,7 @@ add_executable(lpesim_solver_tests
   solvers/time_varying_system_test.cpp
 )
 lpesim_layer_include_tree(lpesim_solver_tests PRIVATE tests)
-target_link_libraries(lpesim_solver_tests PRIVATE lpesim::solvers GTest::gtest_main)
+target_link_libraries(lpesim_solver_tests PRIVATE lpesim::solvers GTest::gtest_main SUNDIALS::KLU)
 target_compile_definitions(lpesim_solver_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(lpesim_solver_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 

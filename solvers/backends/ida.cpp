@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "solvers/backends/backends.hpp"
+#include "solvers/backends/klu_replay.hpp"
 #include "solvers/backends/sundials_handles.hpp"
 
 namespace lpesim::solvers {
@@ -145,12 +146,18 @@ namespace {
 //
 // The matrix is CSR (the model's pattern); KLU reads it as the CSC matrix of A^T, factors that,
 // and klu_tsolve solves A x = b with it (what SUNLinSol_KLU does for CSR).
+//
+// Between two klu_factor calls, the refactorisations and the solves are KluReplay's: KLU's own
+// arithmetic, read off the factorisation once and replayed without KLU's interpretation
+// (klu_replay.hpp), the same results bit for bit. Where the replay cannot be built the calls
+// are KLU's.
 static_assert(std::is_same_v<sunindextype, SuiteSparse_long>, "SUNDIALS and KLU index types differ");
 
 struct Klu {
   klu_l_common common{};
   klu_l_symbolic* symbolic = nullptr;
   klu_l_numeric* numeric = nullptr;
+  KluReplay replay;                        // built after each klu_factor of a CSR matrix
   bool fresh_pivots = true;                // the next setup factors with pivoting (klu_factor)
   std::vector<sunindextype> ptr, idx;      // the pattern the analysis is of
   IdaWork* counts = nullptr;
@@ -188,6 +195,7 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
                             std::equal(ptr, ptr + n + 1, k.ptr.begin()) &&
                             static_cast<sunindextype>(k.idx.size()) == nnz && std::equal(idx, idx + nnz, k.idx.begin());
   if (!same_pattern) {
+    k.replay.clear();
     if (k.numeric) klu_l_free_numeric(&k.numeric, &k.common);
     if (k.symbolic) klu_l_free_symbolic(&k.symbolic, &k.common);
     k.symbolic = klu_l_analyze(n, ptr, idx, &k.common);
@@ -200,11 +208,14 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
   }
   if (!k.fresh_pivots && k.numeric) {
     ++k.counts->refactorizations;
-    if (klu_l_refactor(ptr, idx, val, k.symbolic, k.numeric, &k.common) &&
-        klu_l_rcond(k.symbolic, k.numeric, &k.common) && k.common.rcond >= Klu::kMinRcond)
-      return k.last_flag = SUNLS_SUCCESS;
+    const bool sound = k.replay.built()
+                           ? k.replay.refactor(val) && k.replay.rcond() >= Klu::kMinRcond
+                           : klu_l_refactor(ptr, idx, val, k.symbolic, k.numeric, &k.common) &&
+                                 klu_l_rcond(k.symbolic, k.numeric, &k.common) && k.common.rcond >= Klu::kMinRcond;
+    if (sound) return k.last_flag = SUNLS_SUCCESS;
     ++k.counts->pivot_refreshes;
   }
+  k.replay.clear();
   if (k.numeric) klu_l_free_numeric(&k.numeric, &k.common);
   k.numeric = klu_l_factor(ptr, idx, val, k.symbolic, &k.common);
   ++k.counts->factorizations;
@@ -212,6 +223,8 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
   // (with a larger cj on the state rows) is another one.
   if (!k.numeric) return k.last_flag = SUNLS_PACKAGE_FAIL_REC;
   k.fresh_pivots = false;
+  std::string why;  // a replay that cannot be built leaves the work to KLU, which is only slower
+  if (SUNSparseMatrix_SparseType(A) == CSR_MAT) (void)k.replay.build(k.symbolic, k.numeric, &k.common, n, ptr, idx, why);
   return k.last_flag = SUNLS_SUCCESS;
 }
 
@@ -221,6 +234,10 @@ int klu_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, realtype) 
   const sunindextype n = SUNSparseMatrix_NP(A);
   double* xd = N_VGetArrayPointer(x);
   const double* bd = N_VGetArrayPointer(b);
+  if (k.replay.built()) {
+    k.replay.tsolve(bd, xd);
+    return k.last_flag = SUNLS_SUCCESS;
+  }
   if (xd != bd) std::memcpy(xd, bd, static_cast<size_t>(n) * sizeof(double));
   const bool ok = SUNSparseMatrix_SparseType(A) == CSR_MAT ? klu_l_tsolve(k.symbolic, k.numeric, n, 1, xd, &k.common)
                                                            : klu_l_solve(k.symbolic, k.numeric, n, 1, xd, &k.common);

@@ -1,0 +1,288 @@
+#include "solvers/backends/klu_replay.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+// The replay must round as KLU does: one rounding per multiply and per subtract, never a fused
+// multiply-add (Debian's libklu is built for baseline x86-64, without FMA).
+#pragma GCC optimize("fp-contract=off")
+
+namespace lpesim::solvers {
+
+void KluReplay::clear() {
+  built_ = false;
+  n_ = 0;
+  ex_structure_.clear();
+}
+
+bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_common* common, long n,
+                      const long* ptr, const long* idx, std::string& why) {
+  built_ = false;
+  auto fail = [&](const std::string& what) {
+    clear();
+    why = "KLU replay: " + what;
+    return false;
+  };
+  if (!symbolic || !numeric || !common || n <= 0 || !ptr || !idx) return fail("no factorisation");
+  if (symbolic->n != n || numeric->n != n) return fail("the factorisation is of another size");
+  if (common->scale != 2 || !numeric->Rs) return fail("only KLU's max-row scaling (scale 2) is replayed");
+  const long nb = symbolic->nblocks, lnz = numeric->lnz, unz = numeric->unz, nzoff = numeric->nzoff;
+  const long nz = ptr[n];
+  if (n > INT_MAX / 4 || nz > INT_MAX / 4 || lnz + unz + nzoff > INT_MAX / 4) return fail("too large");
+
+  Extracted& e = ex_;
+  e.Lp.resize(n + 1), e.Li.resize(lnz), e.Lx.resize(lnz), e.Up.resize(n + 1), e.Ui.resize(unz), e.Ux.resize(unz);
+  e.Fp.resize(n + 1), e.Fi.resize(std::max(nzoff, 1L)), e.Fx.resize(std::max(nzoff, 1L));
+  e.P.resize(n), e.Q.resize(n), e.R.resize(nb + 1), e.Rs.resize(n);
+  if (!klu_l_extract(numeric, symbolic, e.Lp.data(), e.Li.data(), e.Lx.data(), e.Up.data(), e.Ui.data(), e.Ux.data(),
+                     e.Fp.data(), e.Fi.data(), e.Fx.data(), e.P.data(), e.Q.data(), e.Rs.data(), e.R.data(), common))
+    return fail("klu_l_extract failed");
+
+  // The structure: the input pattern, the permutations, the blocks and the factors' patterns.
+  // The same as at the last reading: the programs stand, only the values are new.
+  std::vector<long> key;
+  key.reserve(ex_structure_.size());
+  key.push_back(n);
+  key.push_back(nzoff);
+  for (const std::vector<long>* v : {&e.Lp, &e.Li, &e.Up, &e.Ui, &e.Fp, &e.Fi, &e.P, &e.Q, &e.R}) {
+    key.push_back(static_cast<long>(v->size()));
+    key.insert(key.end(), v->begin(), v->end());
+  }
+  key.insert(key.end(), ptr, ptr + n + 1);
+  key.insert(key.end(), idx, idx + nz);
+  if (key != ex_structure_) {
+    ex_structure_.clear();
+    if (!read_programs(ptr, idx, why)) return fail(why);
+    ex_structure_ = std::move(key);
+    ++programs_read_;
+  }
+
+  // The factorisation's values, into the replay's layout.
+  double* st = store_.data();
+  long f = 0;
+  for (long k = 0; k < n; ++k) {
+    for (long p = e.Fp[k]; p < e.Fp[k + 1]; ++p) st[f++] = e.Fx[p];
+    for (long p = e.Up[k]; p < e.Up[k + 1] - 1; ++p) st[f++] = e.Ux[p];
+    st[diag_ + k] = e.Ux[e.Up[k + 1] - 1];
+    double* l = st + l_ptr_[k];
+    for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) *l++ = e.Lx[p];
+  }
+  for (long k = 0; k < n; ++k) rs_[e.P[k]] = e.Rs[k];  // KLU keeps them in pivotal order
+  built_ = true;
+  return true;
+}
+
+bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why) {
+  const Extracted& e = ex_;
+  const long n = static_cast<long>(e.P.size()), nb = static_cast<long>(e.R.size()) - 1;
+  const long nzoff = e.Fp[n], nz = ptr[n];
+  auto fail = [&](const std::string& what) {
+    why = what;
+    return false;
+  };
+  // Per column: its off-diagonal entries, U's strict entries (U's diagonal comes last in its
+  // column), L's strict entries (L's unit diagonal comes first).
+  long nfwd = 0, nl = 0;
+  for (long k = 0; k < n; ++k) {
+    if (e.Up[k + 1] <= e.Up[k] || e.Ui[e.Up[k + 1] - 1] != k)
+      return fail("U's column " + std::to_string(k) + " does not end on its diagonal");
+    if (e.Lp[k + 1] <= e.Lp[k] || e.Li[e.Lp[k]] != k)
+      return fail("L's column " + std::to_string(k) + " does not start on its diagonal");
+    nfwd += (e.Fp[k + 1] - e.Fp[k]) + (e.Up[k + 1] - e.Up[k] - 1);
+    nl += e.Lp[k + 1] - e.Lp[k] - 1;
+  }
+  n_ = n;
+  diag_ = static_cast<int>(nfwd);
+  store_.assign(static_cast<size_t>(nfwd + n + nl), 0.0);
+  fwd_cnt_.assign(n, 0);
+  fwd_x_.assign(nfwd, 0);
+  l_ptr_.assign(n, 0);
+  l_cnt_.assign(n, 0);
+  l_x_.assign(store_.size(), -1);
+  std::vector<int> fwd_ptr(n + 1, 0), off_cnt(n, 0);
+  long f = 0, l = nfwd + n;
+  for (long k = 0; k < n; ++k) {
+    fwd_ptr[k] = static_cast<int>(f);
+    off_cnt[k] = static_cast<int>(e.Fp[k + 1] - e.Fp[k]);
+    for (long p = e.Fp[k]; p < e.Fp[k + 1]; ++p) fwd_x_[f++] = static_cast<int>(e.Fi[p]);
+    for (long p = e.Up[k]; p < e.Up[k + 1] - 1; ++p) fwd_x_[f++] = static_cast<int>(e.Ui[p]);
+    fwd_cnt_[k] = static_cast<int>(f) - fwd_ptr[k];
+    l_ptr_[k] = static_cast<int>(l);
+    for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) l_x_[l++] = static_cast<int>(e.Li[p]);
+    l_cnt_[k] = static_cast<int>(l) - l_ptr_[k];
+  }
+  fwd_ptr[n] = static_cast<int>(f);
+
+  // The solve's runs: U^T rows run on across single blocks; a larger block's L^T rows follow
+  // its U^T rows.
+  runs_.clear();
+  int run_start = 0;
+  for (long b = 0; b < nb; ++b) {
+    const int k1 = static_cast<int>(e.R[b]), k2 = static_cast<int>(e.R[b + 1]);
+    if (k2 - k1 > 1) {
+      runs_.insert(runs_.end(), {run_start, k2, k2, k1});
+      run_start = k2;
+    }
+  }
+  if (run_start < n) runs_.insert(runs_.end(), {run_start, static_cast<int>(n)});
+
+  q_.assign(e.Q.begin(), e.Q.end());
+  pnum_.assign(e.P.begin(), e.P.end());
+  rs_.assign(n, 0.0);
+  x_.assign(n, 0.0);
+  std::vector<long> pinv(n, -1);
+  for (long k = 0; k < n; ++k) {
+    if (e.P[k] < 0 || e.P[k] >= n || pinv[e.P[k]] >= 0) return fail("the row permutation is not one");
+    pinv[e.P[k]] = k;
+  }
+
+  // where[row] = the slot of (row, k) in column k's factor values while column k is read.
+  std::vector<int> where(n, -1);
+  auto mark = [&](long k, bool on) {
+    for (int s = fwd_ptr[k] + off_cnt[k]; s < fwd_ptr[k + 1]; ++s) where[fwd_x_[s]] = on ? s : -1;
+    where[k] = on ? diag_ + static_cast<int>(k) : -1;
+    for (int s = l_ptr_[k]; s < l_ptr_[k] + l_cnt_[k]; ++s) where[l_x_[s]] = on ? s : -1;
+  };
+  // The scatter (klu_refactor.c's, column by column in the pivot order) and the elimination.
+  dest_.assign(nz, -1);
+  row_.assign(nz, 0);
+  steps_.clear();
+  elim_.clear();
+  long poff = 0;
+  for (long b = 0; b < nb; ++b) {
+    const long k1 = e.R[b], k2 = e.R[b + 1];
+    for (long k = k1; k < k2; ++k) {
+      mark(k, true);
+      const long col = e.Q[k];
+      for (long p = ptr[col]; p < ptr[col + 1]; ++p) {
+        const long oldrow = idx[p];
+        if (oldrow < 0 || oldrow >= n) return fail("row index out of range");
+        row_[p] = static_cast<int>(oldrow);
+        if (pinv[oldrow] - k1 < 0 && poff < nzoff) {
+          if (poff < e.Fp[k] || poff >= e.Fp[k + 1] || e.Fi[poff] != pinv[oldrow])
+            return fail("an off-diagonal entry is not where KLU keeps it");
+          dest_[p] = fwd_ptr[k] + static_cast<int>(poff - e.Fp[k]);
+          ++poff;
+        } else {
+          dest_[p] = where[pinv[oldrow]];
+          if (dest_[p] < 0) return fail("an entry of column " + std::to_string(col) + " is outside its factor's pattern");
+        }
+      }
+      if (k2 - k1 > 1) {
+        for (int s = fwd_ptr[k] + off_cnt[k]; s < fwd_ptr[k + 1]; ++s) {
+          const int j = fwd_x_[s];
+          if (l_cnt_[j] == 0) continue;
+          steps_.insert(steps_.end(), {s, l_ptr_[j], l_cnt_[j]});
+          for (int t = l_ptr_[j]; t < l_ptr_[j] + l_cnt_[j]; ++t) {
+            const int target = where[l_x_[t]];
+            if (target < 0) return fail("an update of column " + std::to_string(k) + " falls outside its pattern");
+            elim_.push_back(target);
+          }
+        }
+        steps_.insert(steps_.end(), {-1 - (diag_ + static_cast<int>(k)), l_ptr_[k], l_cnt_[k]});
+      }
+      mark(k, false);
+    }
+  }
+  if (poff != nzoff) return fail("the off-diagonal entries do not add up");
+  // The slots no input entry lands on (fill-in): zero before every scatter, as KLU's workspace is.
+  std::vector<char> hit(store_.size(), 0);
+  for (int d : dest_) hit[d] = 1;
+  fill_.clear();
+  for (size_t s = 0; s < hit.size(); ++s)
+    if (!hit[s]) fill_.push_back(static_cast<int>(s));
+  return true;
+}
+
+bool KluReplay::refactor(const double* values) {
+  const int n = static_cast<int>(n_);
+  double* __restrict rs = rs_.data();
+  double* __restrict st = store_.data();
+  // klu_scale, scale 2: the largest magnitude of each row of M, 1 for an empty or zero row.
+  std::fill(rs, rs + n, 0.0);
+  const int nz = static_cast<int>(dest_.size());
+  const int* __restrict row = row_.data();
+  for (int p = 0; p < nz; ++p) {
+    const double a = std::fabs(values[p]);
+    double& r = rs[row[p]];
+    r = r > a ? r : a;
+  }
+  for (int i = 0; i < n; ++i)
+    if (rs[i] == 0.0) rs[i] = 1.0;
+  for (int s : fill_) st[s] = 0.0;
+  const int* __restrict dest = dest_.data();
+  for (int p = 0; p < nz; ++p) st[dest[p]] = values[p] / rs[row[p]];
+  // Column by column: every U entry u (final when reached) updates the column's entries under
+  // the L column it multiplies; then the pivot, and L's column divided by it.
+  const int* s = steps_.data();
+  const int* const end = s + steps_.size();
+  const int* __restrict e = elim_.data();
+  for (; s < end; s += 3) {
+    const int a = s[0], lb = s[1], cnt = s[2];
+    if (a >= 0) {
+      const double u = st[a];
+      const double* l = st + lb;
+      for (int t = 0; t < cnt; ++t) st[e[t]] -= l[t] * u;
+      e += cnt;
+    } else {
+      const double d = st[-1 - a];
+      if (d == 0.0) return false;  // KLU halts at a zero pivot of a block (halt_if_singular)
+      for (int t = lb; t < lb + cnt; ++t) st[t] = st[t] / d;
+    }
+  }
+  return true;
+}
+
+double KluReplay::rcond() const {
+  const double* u = store_.data() + diag_;
+  const long n = n_;
+  double umin = std::fabs(u[0]), umax = umin;
+  bool bad = !(umin > 0.0);  // zero or NaN
+  for (long j = 1; j < n; ++j) {
+    const double a = std::fabs(u[j]);
+    bad |= !(a > 0.0);
+    umin = umin < a ? umin : a;
+    umax = umax > a ? umax : a;
+  }
+  if (bad) return 0.0;
+  const double r = umin / umax;
+  return std::isnan(r) || r == 0.0 ? 0.0 : r;
+}
+
+void KluReplay::tsolve(const double* b, double* x) {
+  double* __restrict X = x_.data();
+  const double* __restrict st = store_.data();
+  const double* __restrict diag = st + diag_;
+  const int* __restrict fx = fwd_x_.data();
+  const int* __restrict fc = fwd_cnt_.data();
+  const int* __restrict lp = l_ptr_.data();
+  const int* __restrict lc = l_cnt_.data();
+  const int* __restrict lx = l_x_.data();
+  const int* __restrict q = q_.data();
+  int e = 0;  // the next forward entry: rows take theirs in order
+  for (size_t r = 0; r < runs_.size(); r += 2) {
+    const int a = runs_[r], z = runs_[r + 1];
+    if (a < z) {
+      // U^T: row k's off-diagonal blocks' and U's entries, then U_kk (X = Q^T b on the way).
+      for (int k = a; k < z; ++k) {
+        double v = b[q[k]];
+        for (const int end = e + fc[k]; e < end; ++e) v -= st[e] * X[fx[e]];
+        X[k] = v / diag[k];
+      }
+    } else {
+      // L^T (unit diagonal) of one block, backwards.
+      for (int k = a - 1; k >= z; --k) {
+        double v = X[k];
+        for (int t = lp[k], end = lp[k] + lc[k]; t < end; ++t) v -= st[t] * X[lx[t]];
+        X[k] = v;
+      }
+    }
+  }
+  const long n = n_;
+  const int* __restrict pn = pnum_.data();
+  const double* __restrict rs = rs_.data();
+  for (long k = 0; k < n; ++k) x[pn[k]] = X[k] / rs[pn[k]];
+}
+
+}  // namespace lpesim::solvers

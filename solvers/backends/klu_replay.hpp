@@ -1,0 +1,84 @@
+#pragma once
+// KLU's numeric refactorisation and its transposed solve, replayed as flat index programs.
+//
+// A klu_l_factor fixes a pivot order and the patterns of L, U and the off-diagonal blocks. On
+// that order klu_l_refactor and klu_l_tsolve (nrhs 1) are fixed sequences of floating-point
+// operations on fixed positions; KLU interprets them anew at every call, walking its blocks,
+// its packed per-column index/value records and its workspace, and recomputing the row scales
+// through klu_l_scale's input checks. KluReplay reads the sequences once, after the
+// factorisation (klu_l_extract), and replays them: the same operations on the same operands in
+// the same order, so its factors, reciprocal condition estimate and solutions are bit for bit
+// KLU's (SuiteSparse 5.12's klu_refactor.c, klu_scale.c with scale = 2, klu_diagnostics.c's
+// klu_rcond, klu_tsolve.c, klu.c's utsolve and ltsolve). tests/solvers/klu_replay_test.cpp
+// checks that against KLU itself.
+//
+// The IDA back end uses it for every factorisation on an old pivot order and for every solve
+// (where KLU's refactorisations and solves were a third of a start-up's instructions).
+#include <klu.h>
+
+#include <string>
+#include <vector>
+
+namespace lpesim::solvers {
+
+class KluReplay {
+ public:
+  // Reads the programs from a successful klu_l_factor (numeric, on symbolic) of the n x n CSC
+  // matrix (ptr, idx), and takes that factorisation's values. common must hold the options the
+  // factorisation ran with: the replay knows max-row scaling (scale 2) only. False, with why,
+  // when the objects are not what the replay knows (it is then empty). A factorisation with the
+  // pivot order and patterns of the previous build reuses its programs.
+  bool build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_common* common, long n, const long* ptr,
+             const long* idx, std::string& why);
+  bool built() const { return built_; }
+  void clear();
+
+  // klu_l_refactor on the CSC values (the pattern build saw): false where it would be, at an
+  // exactly zero pivot of a block larger than one (the factors are then not usable).
+  bool refactor(const double* values);
+  // klu_l_rcond of the current factors: the smallest over the largest |U_kk|, 0 for a zero or
+  // NaN pivot (or a NaN or zero ratio).
+  double rcond() const;
+  // klu_l_tsolve with one right-hand side: x solves M^T x = b for the CSC matrix M (for a CSR
+  // matrix A given to KLU as the CSC of A^T: A x = b). b and x may be the same array.
+  void tsolve(const double* b, double* x);
+
+  long size() const { return n_; }
+  long eliminations() const { return static_cast<long>(elim_.size()); }  // multiply-subtracts per refactor
+  long programs_read() const { return programs_read_; }                  // builds that did not reuse
+
+ private:
+  bool read_programs(const long* ptr, const long* idx, std::string& why);
+
+  bool built_ = false;
+  long n_ = 0;
+  long programs_read_ = 0;
+  // What klu_l_extract gives (kept to recognise the next factorisation's structure).
+  struct Extracted {
+    std::vector<long> Lp, Li, Up, Ui, Fp, Fi, P, Q, R;
+    std::vector<double> Lx, Ux, Fx, Rs;
+  } ex_;
+  std::vector<long> ex_structure_;  // the structural arrays of ex_ at the last read_programs
+  // Factor values: per column k, its off-diagonal entries (KLU's Offx order) then the strict
+  // upper entries of U (KLU's order), fwd_cnt_[k] of them, columns one after another; then U's
+  // diagonal at diag_ + k; then the strict lower entries of L, l_cnt_[k] from l_ptr_[k].
+  std::vector<double> store_;
+  int diag_ = 0;
+  std::vector<int> fwd_cnt_, fwd_x_;  // fwd_x_: the pivotal row each forward entry multiplies
+  std::vector<int> l_ptr_, l_cnt_, l_x_;  // l_x_[slot]: the pivotal row of the L entry there
+  // The solve's schedule: runs of U^T rows [a, b) (b > a), or, for a block larger than one
+  // (b < a), its L^T rows from a - 1 down to b.
+  std::vector<int> runs_;
+  std::vector<int> q_, pnum_;  // column permutation; final row permutation
+  std::vector<double> rs_;     // row scales, original order
+  // The scatter: input entry p goes to store_[dest_[p]], divided by rs_[row_[p]].
+  std::vector<int> dest_, row_;
+  std::vector<int> fill_;  // the slots no input entry lands on, zeroed before each scatter
+  // The elimination, column by column of the blocks larger than one: steps_ holds per U entry
+  // (u slot, first L slot of its column, L count) and per column end (-1 - diag slot, first L
+  // slot, L count); elim_ holds the target slots of each L entry.
+  std::vector<int> steps_, elim_;
+  std::vector<double> x_;  // the solve's workspace
+};
+
+}  // namespace lpesim::solvers
