@@ -215,7 +215,7 @@ int klu_setup(SUNLinearSolver S, SUNMatrix A) {
     if (sound) return k.last_flag = SUNLS_SUCCESS;
     ++k.counts->pivot_refreshes;
   }
-  k.replay.clear();
+  k.replay.invalidate();  // its programs stay, for the next pivot order that was met before
   if (k.numeric) klu_l_free_numeric(&k.numeric, &k.common);
   k.numeric = klu_l_factor(ptr, idx, val, k.symbolic, &k.common);
   ++k.counts->factorizations;

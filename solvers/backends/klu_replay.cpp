@@ -14,6 +14,18 @@ void KluReplay::clear() {
   built_ = false;
   n_ = 0;
   ex_structure_.clear();
+  cache_.clear();
+  cache_next_ = 0;
+}
+
+void KluReplay::swap_program(Program& p) {
+  std::swap(p.key, ex_structure_);
+  std::swap(p.diag, diag_);
+  std::swap(p.store, store_);
+  std::swap(p.fwd_cnt, fwd_cnt_), std::swap(p.fwd_x, fwd_x_), std::swap(p.l_ptr, l_ptr_), std::swap(p.l_cnt, l_cnt_);
+  std::swap(p.l_x, l_x_), std::swap(p.runs, runs_), std::swap(p.q, q_), std::swap(p.pnum, pnum_);
+  std::swap(p.dest, dest_), std::swap(p.row, row_), std::swap(p.fill, fill_), std::swap(p.steps, steps_);
+  std::swap(p.elim, elim_);
 }
 
 bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_common* common, long n,
@@ -52,11 +64,28 @@ bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_co
   key.insert(key.end(), ptr, ptr + n + 1);
   key.insert(key.end(), idx, idx + nz);
   if (key != ex_structure_) {
-    ex_structure_.clear();
-    if (!read_programs(ptr, idx, why)) return fail(why);
-    ex_structure_ = std::move(key);
-    ++programs_read_;
+    auto hit = std::find_if(cache_.begin(), cache_.end(), [&](const Program& p) { return p.key == key; });
+    if (hit != cache_.end()) {
+      swap_program(*hit);  // the active program goes where the one found was
+    } else {
+      if (!ex_structure_.empty()) {  // keep the active one
+        if (cache_.size() < kCachedPrograms) {
+          cache_.emplace_back();
+          swap_program(cache_.back());
+        } else {
+          swap_program(cache_[cache_next_]);
+          cache_next_ = (cache_next_ + 1) % kCachedPrograms;
+        }
+      }
+      ex_structure_.clear();
+      if (!read_programs(ptr, idx, why)) return fail(why);
+      ex_structure_ = std::move(key);
+      ++programs_read_;
+    }
   }
+  n_ = n;
+  rs_.resize(n);
+  x_.resize(n);
 
   // The factorisation's values, into the replay's layout.
   double* st = store_.data();

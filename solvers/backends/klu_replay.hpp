@@ -27,10 +27,13 @@ class KluReplay {
   // matrix (ptr, idx), and takes that factorisation's values. common must hold the options the
   // factorisation ran with: the replay knows max-row scaling (scale 2) only. False, with why,
   // when the objects are not what the replay knows (it is then empty). A factorisation with the
-  // pivot order and patterns of the previous build reuses its programs.
+  // pivot order and patterns of one of the last kCachedPrograms + 1 structures reuses its programs.
   bool build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_common* common, long n, const long* ptr,
              const long* idx, std::string& why);
   bool built() const { return built_; }
+  // Not built, until the next build; the programs read so far are kept for it.
+  void invalidate() { built_ = false; }
+  // Not built, and nothing kept (for another pattern).
   void clear();
 
   // klu_l_refactor on the CSC values (the pattern build saw): false where it would be, at an
@@ -45,10 +48,22 @@ class KluReplay {
 
   long size() const { return n_; }
   long eliminations() const { return static_cast<long>(elim_.size()); }  // multiply-subtracts per refactor
-  long programs_read() const { return programs_read_; }                  // builds that did not reuse
+  long programs_read() const { return programs_read_; }  // builds that found no program of their structure
 
  private:
   bool read_programs(const long* ptr, const long* idx, std::string& why);
+  // The programs of structures met before, kept to swap in: IDA's fresh factorisations after
+  // each restart return to a few pivot orders (on the engine, 25 orders in 62 factorisations).
+  struct Program {
+    std::vector<long> key;
+    int diag = 0;
+    std::vector<double> store;
+    std::vector<int> fwd_cnt, fwd_x, l_ptr, l_cnt, l_x, runs, q, pnum, dest, row, fill, steps, elim;
+  };
+  static constexpr size_t kCachedPrograms = 8;
+  void swap_program(Program& p);
+  std::vector<Program> cache_;
+  size_t cache_next_ = 0;  // the slot the next program read replaces, once the cache is full
 
   bool built_ = false;
   long n_ = 0;

@@ -160,7 +160,8 @@ TEST(KluReplay, FailsWhereKluFails) {
 }
 
 // A fresh factorisation of other values on the same pivot order reuses the programs and takes
-// the new factors; one with another pivot order reads them again.
+// the new factors; one with another pivot order reads them; one with an earlier order finds its
+// programs kept.
 TEST(KluReplay, ReusesItsProgramsForTheSameStructure) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -194,6 +195,24 @@ TEST(KluReplay, ReusesItsProgramsForTheSameStructure) {
   ASSERT_TRUE(klu_l_refactor(m.ptr.data(), m.idx.data(), v.data(), k.s, k.num, &k.c));
   ASSERT_TRUE(r.refactor(v.data()));
   EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  // Back to the first pivot order: its programs come back from the ones kept, also after an
+  // invalidate (what the IDA adapter does before each klu_factor).
+  r.invalidate();
+  EXPECT_FALSE(r.built());
+  klu_l_free_numeric(&k.num, &k.c);
+  k.num = klu_l_factor(m.ptr.data(), m.idx.data(), m.val.data(), k.s, &k.c);
+  ASSERT_TRUE(r.build(k.s, k.num, &k.c, m.n, m.ptr.data(), m.idx.data(), why)) << why;
+  EXPECT_EQ(r.programs_read(), 2);
+  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  v = m.val;
+  for (auto& x : v) x *= 1.0 + 0.1 * u(rng);
+  ASSERT_TRUE(klu_l_refactor(m.ptr.data(), m.idx.data(), v.data(), k.s, k.num, &k.c));
+  ASSERT_TRUE(r.refactor(v.data()));
+  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  // clear() keeps nothing.
+  r.clear();
+  ASSERT_TRUE(r.build(k.s, k.num, &k.c, m.n, m.ptr.data(), m.idx.data(), why)) << why;
+  EXPECT_EQ(r.programs_read(), 3);
 }
 
 TEST(KluReplay, RefusesWhatItDoesNotReplay) {
