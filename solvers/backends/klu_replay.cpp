@@ -26,6 +26,9 @@ void KluReplay::swap_program(Program& p) {
   std::swap(p.l_x, l_x_), std::swap(p.runs, runs_), std::swap(p.q, q_), std::swap(p.pnum, pnum_);
   std::swap(p.dest, dest_), std::swap(p.row, row_), std::swap(p.fill, fill_), std::swap(p.steps, steps_);
   std::swap(p.elim, elim_);
+  std::swap(p.fwd_ptr, fwd_ptr_), std::swap(p.off_cnt, off_cnt_), std::swap(p.blocks, blocks_);
+  std::swap(p.grow_col, grow_col_), std::swap(p.grow_ptr, grow_ptr_), std::swap(p.grow_p, grow_p_);
+  std::swap(p.grow_end, grow_end_);
 }
 
 bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_common* common, long n,
@@ -142,6 +145,7 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
     l_cnt_[k] = static_cast<int>(l) - l_ptr_[k];
   }
   fwd_ptr[n] = static_cast<int>(f);
+  blocks_.assign(e.R.begin(), e.R.end());
 
   // The solve's runs: U^T rows run on across single blocks; a larger block's L^T rows follow
   // its U^T rows.
@@ -178,6 +182,10 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
   row_.assign(nz, 0);
   steps_.clear();
   elim_.clear();
+  grow_col_.clear();
+  grow_ptr_.assign(1, 0);
+  grow_p_.clear();
+  grow_end_.clear();
   long poff = 0;
   for (long b = 0; b < nb; ++b) {
     const long k1 = e.R[b], k2 = e.R[b + 1];
@@ -196,7 +204,13 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
         } else {
           dest_[p] = where[pinv[oldrow]];
           if (dest_[p] < 0) return fail("an entry of column " + std::to_string(col) + " is outside its factor's pattern");
+          if (k2 - k1 > 1) grow_p_.push_back(static_cast<int>(p));
         }
+      }
+      if (k2 - k1 > 1) {
+        grow_col_.push_back(static_cast<int>(k));
+        grow_ptr_.push_back(static_cast<int>(grow_p_.size()));
+        grow_end_.push_back(k + 1 == k2);
       }
       if (k2 - k1 > 1) {
         for (int s = fwd_ptr[k] + off_cnt[k]; s < fwd_ptr[k + 1]; ++s) {
@@ -215,6 +229,8 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
     }
   }
   if (poff != nzoff) return fail("the off-diagonal entries do not add up");
+  fwd_ptr_ = std::move(fwd_ptr);
+  off_cnt_ = std::move(off_cnt);
   // The slots no input entry lands on (fill-in): zero before every scatter, as KLU's workspace is.
   std::vector<char> hit(store_.size(), 0);
   for (int d : dest_) hit[d] = 1;
@@ -312,6 +328,76 @@ void KluReplay::tsolve(const double* b, double* x) {
   const int* __restrict pn = pnum_.data();
   const double* __restrict rs = rs_.data();
   for (long k = 0; k < n; ++k) x[pn[k]] = X[k] / rs[pn[k]];
+}
+
+void KluReplay::solve(const double* b, double* x) {
+  double* __restrict X = x_.data();
+  const double* __restrict st = store_.data();
+  const double* __restrict diag = st + diag_;
+  const int* __restrict fx = fwd_x_.data();
+  const int* __restrict fp = fwd_ptr_.data();
+  const int* __restrict oc = off_cnt_.data();
+  const int* __restrict fc = fwd_cnt_.data();
+  const int* __restrict lp = l_ptr_.data();
+  const int* __restrict lc = l_cnt_.data();
+  const int* __restrict lx = l_x_.data();
+  const int* __restrict pn = pnum_.data();
+  const double* __restrict rs = rs_.data();
+  const int n = static_cast<int>(n_);
+  for (int k = 0; k < n; ++k) X[k] = b[pn[k]] / rs[pn[k]];  // X = P (R \ b)
+  for (int bl = static_cast<int>(blocks_.size()) - 2; bl >= 0; --bl) {
+    const int k1 = blocks_[bl], k2 = blocks_[bl + 1];
+    if (k2 - k1 == 1) {
+      X[k1] = X[k1] / diag[k1];
+    } else {
+      for (int k = k1; k < k2; ++k) {  // L, unit diagonal, by columns
+        const double v = X[k];
+        for (int t = lp[k], end = lp[k] + lc[k]; t < end; ++t) X[lx[t]] -= st[t] * v;
+      }
+      for (int k = k2 - 1; k >= k1; --k) {  // U, by columns, backwards
+        const double v = X[k] / diag[k];
+        X[k] = v;
+        for (int e = fp[k] + oc[k], end = fp[k] + fc[k]; e < end; ++e) X[fx[e]] -= st[e] * v;
+      }
+    }
+    if (bl > 0)  // the off-diagonal blocks above
+      for (int k = k1; k < k2; ++k) {
+        const double v = X[k];
+        for (int e = fp[k], end = fp[k] + oc[k]; e < end; ++e) X[fx[e]] -= st[e] * v;
+      }
+  }
+  const int* __restrict q = q_.data();
+  for (int k = 0; k < n; ++k) x[q[k]] = X[k];
+}
+
+double KluReplay::rgrowth(const double* values) const {
+  const double* st = store_.data();
+  const double* diag = st + diag_;
+  double growth = 1.0, block_min = 1.0;
+  for (size_t j = 0; j < grow_col_.size(); ++j) {
+    const int k = grow_col_[j];
+    double max_a = 0.0, max_u = 0.0;
+    for (int t = grow_ptr_[j]; t < grow_ptr_[j + 1]; ++t) {
+      const int p = grow_p_[t];
+      const double a = std::fabs(values[p] / rs_[row_[p]]);
+      if (a > max_a) max_a = a;
+    }
+    for (int e = fwd_ptr_[k] + off_cnt_[k]; e < fwd_ptr_[k] + fwd_cnt_[k]; ++e) {
+      const double u = std::fabs(st[e]);
+      if (u > max_u) max_u = u;
+    }
+    const double d = std::fabs(diag[k]);
+    if (d > max_u) max_u = d;
+    if (max_u != 0.0) {
+      const double g = max_a / max_u;
+      if (g < block_min) block_min = g;
+    }
+    if (grow_end_[j]) {
+      if (block_min < growth) growth = block_min;
+      block_min = 1.0;
+    }
+  }
+  return growth;
 }
 
 }  // namespace lpesim::solvers

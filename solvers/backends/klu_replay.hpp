@@ -1,19 +1,22 @@
 #pragma once
-// KLU's numeric refactorisation and its transposed solve, replayed as flat index programs.
+// KLU's numeric refactorisation and its solves, replayed as flat index programs.
 //
 // A klu_l_factor fixes a pivot order and the patterns of L, U and the off-diagonal blocks. On
-// that order klu_l_refactor and klu_l_tsolve (nrhs 1) are fixed sequences of floating-point
+// that order klu_l_refactor, klu_l_tsolve and klu_l_solve (nrhs 1) are fixed sequences of floating-point
 // operations on fixed positions; KLU interprets them anew at every call, walking its blocks,
 // its packed per-column index/value records and its workspace, and recomputing the row scales
 // through klu_l_scale's input checks. KluReplay reads the sequences once, after the
 // factorisation (klu_l_extract), and replays them: the same operations on the same operands in
-// the same order, so its factors, reciprocal condition estimate and solutions are bit for bit
-// KLU's (SuiteSparse 5.12's klu_refactor.c, klu_scale.c with scale = 2, klu_diagnostics.c's
-// klu_rcond, klu_tsolve.c, klu.c's utsolve and ltsolve). tests/solvers/klu_replay_test.cpp
+// the same order, so its factors, reciprocal condition estimate, pivot growth and solutions are
+// bit for bit KLU's (SuiteSparse 5.12's klu_refactor.c, klu_scale.c with scale = 2,
+// klu_diagnostics.c's klu_rcond and klu_rgrowth, klu_tsolve.c and klu_solve.c, klu.c's utsolve,
+// ltsolve, usolve and lsolve). tests/solvers/klu_replay_test.cpp
 // checks that against KLU itself.
 //
 // The IDA back end uses it for every factorisation on an old pivot order and for every solve
-// (where KLU's refactorisations and solves were a third of a start-up's instructions).
+// (where KLU's refactorisations and solves were a third of a start-up's instructions), and so
+// does SparseJacobianLU (newton, broyden, ptc, homotopy), with klu_solve's and klu_rgrowth's
+// replays.
 #include <klu.h>
 
 #include <string>
@@ -45,6 +48,12 @@ class KluReplay {
   // klu_l_tsolve with one right-hand side: x solves M^T x = b for the CSC matrix M (for a CSR
   // matrix A given to KLU as the CSC of A^T: A x = b). b and x may be the same array.
   void tsolve(const double* b, double* x);
+  // klu_l_solve with one right-hand side: x solves M x = b. b and x may be the same array.
+  void solve(const double* b, double* x);
+  // klu_l_rgrowth of the current factors of the CSC values the last refactor (or the build's
+  // factorisation) had: the smallest over the blocks larger than one of min_j max|scaled A(:,j)|
+  // / max|U(:,j)|, and 1 without such blocks.
+  double rgrowth(const double* values) const;
 
   long size() const { return n_; }
   long eliminations() const { return static_cast<long>(elim_.size()); }  // multiply-subtracts per refactor
@@ -58,7 +67,9 @@ class KluReplay {
     std::vector<long> key;
     int diag = 0;
     std::vector<double> store;
-    std::vector<int> fwd_cnt, fwd_x, l_ptr, l_cnt, l_x, runs, q, pnum, dest, row, fill, steps, elim;
+    std::vector<int> fwd_cnt, fwd_x, fwd_ptr, off_cnt, blocks, grow_col, grow_ptr, grow_p;
+    std::vector<char> grow_end;
+    std::vector<int> l_ptr, l_cnt, l_x, runs, q, pnum, dest, row, fill, steps, elim;
   };
   static constexpr size_t kCachedPrograms = 8;
   void swap_program(Program& p);
@@ -80,6 +91,12 @@ class KluReplay {
   std::vector<double> store_;
   int diag_ = 0;
   std::vector<int> fwd_cnt_, fwd_x_;  // fwd_x_: the pivotal row each forward entry multiplies
+  std::vector<int> fwd_ptr_, off_cnt_;  // where column k's entries start; how many are off-diagonal
+  std::vector<int> blocks_;             // block boundaries (KLU's R), nblocks + 1
+  // klu_rgrowth's reading: per column k of a block larger than one (grow_col_), its input
+  // entries inside the block, grow_p_[grow_ptr_[j]..grow_ptr_[j + 1]); grow_end_[j]: k ends a block.
+  std::vector<int> grow_col_, grow_ptr_, grow_p_;
+  std::vector<char> grow_end_;
   std::vector<int> l_ptr_, l_cnt_, l_x_;  // l_x_[slot]: the pivotal row of the L entry there
   // The solve's schedule: runs of U^T rows [a, b) (b > a), or, for a block larger than one
   // (b < a), its L^T rows from a - 1 down to b.

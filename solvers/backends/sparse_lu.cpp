@@ -2,6 +2,8 @@
 
 #include <klu.h>
 
+#include "solvers/backends/klu_replay.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -31,24 +33,30 @@ std::string klu_status_words(int status) {
 
 // KLU's handles, each freed by its own klu_free_* (with the Common it was made with, which is
 // why Klu lives behind a pointer: the deleters hold &common).
+// KLU's long-index interface (klu_l_*), whose factorisation KluReplay reads: the pattern's
+// indices are copied to longs once per build.
 struct SparseJacobianLU::Klu {
   struct FreeSymbolic {
-    klu_common* c;
-    void operator()(klu_symbolic* s) const { klu_free_symbolic(&s, c); }
+    klu_l_common* c;
+    void operator()(klu_l_symbolic* s) const { klu_l_free_symbolic(&s, c); }
   };
   struct FreeNumeric {
-    klu_common* c;
-    void operator()(klu_numeric* s) const { klu_free_numeric(&s, c); }
+    klu_l_common* c;
+    void operator()(klu_l_numeric* s) const { klu_l_free_numeric(&s, c); }
   };
-  klu_common common;
-  std::unique_ptr<klu_symbolic, FreeSymbolic> symbolic{nullptr, FreeSymbolic{&common}};
-  std::unique_ptr<klu_numeric, FreeNumeric> numeric{nullptr, FreeNumeric{&common}};
+  klu_l_common common;
+  std::unique_ptr<klu_l_symbolic, FreeSymbolic> symbolic{nullptr, FreeSymbolic{&common}};
+  std::unique_ptr<klu_l_numeric, FreeNumeric> numeric{nullptr, FreeNumeric{&common}};
+  std::vector<long> ap, ai;            // A_'s column pointers and row indices, as KLU's longs
+  // From each klu_factor to the next, the refactorisations, their pivot growth and the solves
+  // are KLU's own arithmetic replayed (klu_replay.hpp), bit for bit; KLU's where it cannot be.
+  KluReplay replay;
   std::string analyze_error;           // non-empty: klu_analyze failed on this pattern
   std::vector<unsigned char> live;     // entry k nonzero at the last fresh factorisation; empty: none usable
   double fresh_growth = 0;             // klu_rgrowth of the last fresh factorisation
   std::vector<double> rhs;
   Klu() {
-    klu_defaults(&common);
+    klu_l_defaults(&common);
     // Plain partial pivoting (the largest entry of the column), not KLU's default preference for
     // the diagonal down to 1e-3 of the largest: BTF's diagonal is a structural matching, not a
     // numerical one, and with 1e-3 a row-permuted, diagonally dominant random matrix solved 1e-10
@@ -98,7 +106,9 @@ void SparseJacobianLU::build(const SparsityPattern& p, bool with_diagonal) {
   ++counts_.analyses;
   if (method_ == Method::Klu) {
     klu_ = std::make_unique<Klu>();
-    klu_->symbolic.reset(klu_analyze(n, A_.outerIndexPtr(), A_.innerIndexPtr(), &klu_->common));
+    klu_->ap.assign(A_.outerIndexPtr(), A_.outerIndexPtr() + n + 1);
+    klu_->ai.assign(A_.innerIndexPtr(), A_.innerIndexPtr() + A_.nonZeros());
+    klu_->symbolic.reset(klu_l_analyze(n, klu_->ap.data(), klu_->ai.data(), &klu_->common));
     if (!klu_->symbolic) klu_->analyze_error = "klu_analyze: " + klu_status_words(klu_->common.status);
     klu_->rhs.resize(n);
   } else {
@@ -148,17 +158,21 @@ bool SparseJacobianLU::factorize_klu(std::string& why) {
     why = k.analyze_error;
     return false;
   }
-  int* Ap = A_.outerIndexPtr();
-  int* Ai = A_.innerIndexPtr();
+  long* Ap = k.ap.data();
+  long* Ai = k.ai.data();
   double* Ax = A_.valuePtr();
   const int nz = static_cast<int>(A_.nonZeros());
   // klu_refactor keeps the pivot sequence: only on the nonzeros the fresh factorisation saw.
   bool same = k.numeric && static_cast<int>(k.live.size()) == nz;
   for (int e = 0; same && e < nz; ++e) same = (Ax[e] != 0.0) == (k.live[e] != 0);
   if (same) {
-    if (klu_refactor(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common) && k.common.status == KLU_OK &&
-        klu_rgrowth(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common) &&
-        k.common.rgrowth >= kMinGrowthRatio * k.fresh_growth) {
+    const bool sound =
+        k.replay.built()
+            ? k.replay.refactor(Ax) && k.replay.rgrowth(Ax) >= kMinGrowthRatio * k.fresh_growth
+            : klu_l_refactor(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common) && k.common.status == KLU_OK &&
+                  klu_l_rgrowth(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common) &&
+                  k.common.rgrowth >= kMinGrowthRatio * k.fresh_growth;
+    if (sound) {
       ++counts_.refactors;
       return true;
     }
@@ -166,8 +180,9 @@ bool SparseJacobianLU::factorize_klu(std::string& why) {
   }
   ++counts_.fresh;
   k.live.clear();
+  k.replay.invalidate();
   k.numeric.reset();  // before klu_factor: at most one numeric object alive
-  k.numeric.reset(klu_factor(Ap, Ai, Ax, k.symbolic.get(), &k.common));
+  k.numeric.reset(klu_l_factor(Ap, Ai, Ax, k.symbolic.get(), &k.common));
   if (!k.numeric || k.common.status != KLU_OK) {
     k.numeric.reset();
     why = "KLU: " + klu_status_words(k.common.status);
@@ -175,10 +190,12 @@ bool SparseJacobianLU::factorize_klu(std::string& why) {
       why += " (zero pivot in column " + std::to_string(k.common.singular_col) + ")";
     return false;
   }
-  klu_rgrowth(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common);
+  klu_l_rgrowth(Ap, Ai, Ax, k.symbolic.get(), k.numeric.get(), &k.common);
   k.fresh_growth = std::isfinite(k.common.rgrowth) ? k.common.rgrowth : 0.0;
   k.live.resize(nz);
   for (int e = 0; e < nz; ++e) k.live[e] = Ax[e] != 0.0;
+  std::string unused;  // a replay that cannot be built leaves the work to KLU, only slower
+  (void)k.replay.build(k.symbolic.get(), k.numeric.get(), &k.common, n_, Ap, Ai, unused);
   return true;
 }
 
@@ -190,8 +207,12 @@ void SparseJacobianLU::solve(const double* b, double* x) {
       std::fill(x, x + n, std::nan(""));
       return;
     }
+    if (k.replay.built()) {
+      k.replay.solve(b, x);
+      return;
+    }
     std::copy(b, b + n, k.rhs.begin());
-    klu_solve(k.symbolic.get(), k.numeric.get(), n, 1, k.rhs.data(), &k.common);
+    klu_l_solve(k.symbolic.get(), k.numeric.get(), n, 1, k.rhs.data(), &k.common);
     std::copy(k.rhs.begin(), k.rhs.end(), x);
     return;
   }

@@ -1,8 +1,8 @@
 // KluReplay against KLU itself: on random sparse matrices with a block triangular form (single
 // and larger diagonal blocks, off-diagonal blocks, rows and columns shuffled), its
-// refactorisation, reciprocal condition estimate and transposed solves must equal
-// klu_l_refactor's, klu_l_rcond's and klu_l_tsolve's bit for bit, and it must fail where
-// klu_l_refactor fails.
+// refactorisation, reciprocal condition estimate, pivot growth and solves must equal
+// klu_l_refactor's, klu_l_rcond's, klu_l_rgrowth's, klu_l_tsolve's and klu_l_solve's bit for bit,
+// and it must fail where klu_l_refactor fails.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -85,6 +85,24 @@ std::vector<double> replay_tsolve(KluReplay& r, const std::vector<double>& b) {
   return x;
 }
 
+std::vector<double> klu_solve(Klu& k, const Csc& m, std::vector<double> b) {
+  EXPECT_TRUE(klu_l_solve(k.s, k.num, m.n, 1, b.data(), &k.c));
+  return b;
+}
+
+std::vector<double> replay_solve(KluReplay& r, const std::vector<double>& b) {
+  std::vector<double> x(b.size());
+  r.solve(b.data(), x.data());
+  return x;
+}
+
+// klu_l_rgrowth against the replay's, bit for bit.
+void expect_same_growth(Klu& k, Csc& m, const std::vector<double>& v, KluReplay& r) {
+  ASSERT_TRUE(klu_l_rgrowth(m.ptr.data(), m.idx.data(), const_cast<double*>(v.data()), k.s, k.num, &k.c));
+  const double g = r.rgrowth(v.data());
+  EXPECT_EQ(std::memcmp(&k.c.rgrowth, &g, sizeof g), 0) << k.c.rgrowth << " against " << g;
+}
+
 TEST(KluReplay, EqualsKluBitForBit) {
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -105,6 +123,8 @@ TEST(KluReplay, EqualsKluBitForBit) {
       std::vector<double> b(n);
       for (auto& v : b) v = u(rng);
       EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "after the factorisation, n " << n;
+      EXPECT_TRUE(same_bits(klu_solve(k, m, b), replay_solve(r, b))) << "after the factorisation, n " << n;
+      expect_same_growth(k, m, m.val, r);
       for (int round = 0; round < 5; ++round) {
         std::vector<double> v = m.val;
         for (auto& x : v) x *= 1.0 + 0.5 * u(rng);
@@ -115,9 +135,14 @@ TEST(KluReplay, EqualsKluBitForBit) {
         EXPECT_EQ(std::memcmp(&k.c.rcond, &rc, sizeof rc), 0) << k.c.rcond << " against " << rc;
         for (auto& x : b) x = u(rng) * 1e3;
         EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "n " << n << ", round " << round;
+        EXPECT_TRUE(same_bits(klu_solve(k, m, b), replay_solve(r, b))) << "n " << n << ", round " << round;
+        expect_same_growth(k, m, v, r);
         std::vector<double> same = b;  // b and x the same array
         r.tsolve(same.data(), same.data());
         EXPECT_TRUE(same_bits(same, replay_tsolve(r, b)));
+        same = b;
+        r.solve(same.data(), same.data());
+        EXPECT_TRUE(same_bits(same, replay_solve(r, b)));
       }
     }
   }
