@@ -74,27 +74,21 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
 }
 
-std::vector<double> klu_tsolve(Klu& k, const Csc& m, std::vector<double> b) {
-  EXPECT_TRUE(klu_l_tsolve(k.s, k.num, m.n, 1, b.data(), &k.c));
+// x with M^T x = b (transposed) or M x = b: by KLU, and by the replay.
+std::vector<double> klu_solution(Klu& k, const Csc& m, std::vector<double> b, bool transposed) {
+  EXPECT_TRUE(transposed ? klu_l_tsolve(k.s, k.num, m.n, 1, b.data(), &k.c)
+                         : klu_l_solve(k.s, k.num, m.n, 1, b.data(), &k.c));
   return b;
 }
-
-std::vector<double> replay_tsolve(KluReplay& r, const std::vector<double>& b) {
+std::vector<double> replay_solution(KluReplay& r, const std::vector<double>& b, bool transposed) {
   std::vector<double> x(b.size());
-  r.tsolve(b.data(), x.data());
+  transposed ? r.tsolve(b.data(), x.data()) : r.solve(b.data(), x.data());
   return x;
 }
-
-std::vector<double> klu_solve(Klu& k, const Csc& m, std::vector<double> b) {
-  EXPECT_TRUE(klu_l_solve(k.s, k.num, m.n, 1, b.data(), &k.c));
-  return b;
-}
-
-std::vector<double> replay_solve(KluReplay& r, const std::vector<double>& b) {
-  std::vector<double> x(b.size());
-  r.solve(b.data(), x.data());
-  return x;
-}
+std::vector<double> klu_tsolve(Klu& k, const Csc& m, const std::vector<double>& b) { return klu_solution(k, m, b, true); }
+std::vector<double> replay_tsolve(KluReplay& r, const std::vector<double>& b) { return replay_solution(r, b, true); }
+std::vector<double> klu_solve(Klu& k, const Csc& m, const std::vector<double>& b) { return klu_solution(k, m, b, false); }
+std::vector<double> replay_solve(KluReplay& r, const std::vector<double>& b) { return replay_solution(r, b, false); }
 
 // klu_l_rgrowth against the replay's, bit for bit.
 void expect_same_growth(Klu& k, Csc& m, const std::vector<double>& v, KluReplay& r) {
