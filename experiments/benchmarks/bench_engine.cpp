@@ -1,6 +1,7 @@
 // Speed of the model and of the nested back end (Google Benchmark; quote medians):
-//   one residual evaluation of the whole model, its exact Jacobian, one nested step at the
-//   design point, and the whole nominal 5 s start-up at dt = 1e-4 s.
+//   one residual evaluation of the whole model, its exact Jacobian, KLU's refactorisation and
+//   solve of it (by KLU and by its replay), one nested step at the design point, and the whole
+//   nominal 5 s start-up at dt = 1e-4 s.
 // Run: bash scripts/bench.sh (pinned to one core, 10 repetitions; writes results/benchmarks.txt)
 #include <benchmark/benchmark.h>
 
@@ -12,6 +13,7 @@
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
 #include "model/engine_loader.hpp"
+#include "solvers/backends/klu_replay.hpp"
 #include "solvers/nested/nested_solver.hpp"
 
 using namespace lpesim;
@@ -105,6 +107,70 @@ void BM_StateJacobianReferenceEvaluation(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_StateJacobianReferenceEvaluation);
+
+// KLU's numeric work on the design point's Jacobian, CSR, which KLU reads as the CSC matrix of
+// J^T (as the IDA back end gives it its DAE's): a refactorisation on the pivots of one
+// klu_factor with the condition estimate IDA's adapter checks, and a transposed solve. By KLU,
+// and by its replay (solvers/backends/klu_replay.hpp), whose results are KLU's bit for bit.
+struct KluAtDesign {
+  DesignStep d;
+  std::vector<long> ptr, idx;
+  std::vector<double> val, b, x;
+  klu_l_common c{};
+  klu_l_symbolic* s = nullptr;
+  klu_l_numeric* num = nullptr;
+  solvers::KluReplay replay;
+  std::string why;
+  KluAtDesign() {
+    const solvers::SparsityPattern& p = d.sys.sparsity();
+    ptr.assign(p.row_ptr.begin(), p.row_ptr.end());
+    idx.assign(p.col.begin(), p.col.end());
+    val.resize(p.nnz());
+    d.sys.jacobian(d.x.data(), val.data());
+    klu_l_defaults(&c);
+    c.ordering = 0;  // AMD, as the IDA back end chooses
+    s = klu_l_analyze(p.rows, ptr.data(), idx.data(), &c);
+    num = s ? klu_l_factor(ptr.data(), idx.data(), val.data(), s, &c) : nullptr;
+    if (!num) why = "klu_l_factor failed at the design point";
+    else replay.build(s, num, &c, p.rows, ptr.data(), idx.data(), why);
+    b.assign(p.rows, 1.0);
+    x.resize(p.rows);
+  }
+  ~KluAtDesign() {
+    if (num) klu_l_free_numeric(&num, &c);
+    if (s) klu_l_free_symbolic(&s, &c);
+  }
+};
+
+void BM_KluRefactor(benchmark::State& st, bool replayed) {
+  KluAtDesign k;
+  if (!k.replay.built()) return st.SkipWithError(k.why.c_str());
+  for (auto _ : st) {
+    const bool ok = replayed ? k.replay.refactor(k.val.data()) && k.replay.rcond() > 0
+                             : klu_l_refactor(k.ptr.data(), k.idx.data(), k.val.data(), k.s, k.num, &k.c) &&
+                                   klu_l_rcond(k.s, k.num, &k.c) && k.c.rcond > 0;
+    benchmark::DoNotOptimize(ok);
+  }
+  st.counters["eliminations"] = static_cast<double>(k.replay.eliminations());
+}
+BENCHMARK_CAPTURE(BM_KluRefactor, klu, false);
+BENCHMARK_CAPTURE(BM_KluRefactor, replay, true);
+
+void BM_KluTransposedSolve(benchmark::State& st, bool replayed) {
+  KluAtDesign k;
+  if (!k.replay.built()) return st.SkipWithError(k.why.c_str());
+  for (auto _ : st) {
+    if (replayed) {
+      k.replay.tsolve(k.b.data(), k.x.data());
+    } else {
+      std::copy(k.b.begin(), k.b.end(), k.x.begin());
+      klu_l_tsolve(k.s, k.num, static_cast<long>(k.x.size()), 1, k.x.data(), &k.c);
+    }
+    benchmark::DoNotOptimize(k.x.data());
+  }
+}
+BENCHMARK_CAPTURE(BM_KluTransposedSolve, klu, false);
+BENCHMARK_CAPTURE(BM_KluTransposedSolve, replay, true);
 
 // One nested step at the design point, from the previous step's solution (slightly moved,
 // as a time step moves it).
