@@ -13,22 +13,9 @@ namespace lpesim::solvers {
 void KluReplay::clear() {
   built_ = false;
   n_ = 0;
-  ex_structure_.clear();
+  p_ = Program();
   cache_.clear();
   cache_next_ = 0;
-}
-
-void KluReplay::swap_program(Program& p) {
-  std::swap(p.key, ex_structure_);
-  std::swap(p.diag, diag_);
-  std::swap(p.store, store_);
-  std::swap(p.fwd_cnt, fwd_cnt_), std::swap(p.fwd_x, fwd_x_), std::swap(p.l_ptr, l_ptr_), std::swap(p.l_cnt, l_cnt_);
-  std::swap(p.l_x, l_x_), std::swap(p.runs, runs_), std::swap(p.q, q_), std::swap(p.pnum, pnum_);
-  std::swap(p.dest, dest_), std::swap(p.row, row_), std::swap(p.fill, fill_), std::swap(p.steps, steps_);
-  std::swap(p.elim, elim_);
-  std::swap(p.fwd_ptr, fwd_ptr_), std::swap(p.off_cnt, off_cnt_), std::swap(p.blocks, blocks_);
-  std::swap(p.grow_col, grow_col_), std::swap(p.grow_ptr, grow_ptr_), std::swap(p.grow_p, grow_p_);
-  std::swap(p.grow_end, grow_end_);
 }
 
 bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_common* common, long n,
@@ -57,7 +44,7 @@ bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_co
   // The structure: the input pattern, the permutations, the blocks and the factors' patterns.
   // The same as at the last reading: the programs stand, only the values are new.
   std::vector<long> key;
-  key.reserve(ex_structure_.size());
+  key.reserve(p_.key.size());
   key.push_back(n);
   key.push_back(nzoff);
   for (const std::vector<long>* v : {&e.Lp, &e.Li, &e.Up, &e.Ui, &e.Fp, &e.Fi, &e.P, &e.Q, &e.R}) {
@@ -66,23 +53,22 @@ bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_co
   }
   key.insert(key.end(), ptr, ptr + n + 1);
   key.insert(key.end(), idx, idx + nz);
-  if (key != ex_structure_) {
+  if (key != p_.key) {
     auto hit = std::find_if(cache_.begin(), cache_.end(), [&](const Program& p) { return p.key == key; });
     if (hit != cache_.end()) {
-      swap_program(*hit);  // the active program goes where the one found was
+      std::swap(p_, *hit);  // the active program goes where the one found was
     } else {
-      if (!ex_structure_.empty()) {  // keep the active one
+      if (!p_.key.empty()) {  // keep the active one
         if (cache_.size() < kCachedPrograms) {
-          cache_.emplace_back();
-          swap_program(cache_.back());
+          cache_.push_back(std::move(p_));
         } else {
-          swap_program(cache_[cache_next_]);
+          std::swap(p_, cache_[cache_next_]);  // its storage is reused by the reading
           cache_next_ = (cache_next_ + 1) % kCachedPrograms;
         }
       }
-      ex_structure_.clear();
+      p_.key.clear();
       if (!read_programs(ptr, idx, why)) return fail(why);
-      ex_structure_ = std::move(key);
+      p_.key = std::move(key);
       ++programs_read_;
     }
   }
@@ -91,13 +77,13 @@ bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_co
   x_.resize(n);
 
   // The factorisation's values, into the replay's layout.
-  double* st = store_.data();
+  double* st = p_.store.data();
   long f = 0;
   for (long k = 0; k < n; ++k) {
     for (long p = e.Fp[k]; p < e.Fp[k + 1]; ++p) st[f++] = e.Fx[p];
     for (long p = e.Up[k]; p < e.Up[k + 1] - 1; ++p) st[f++] = e.Ux[p];
-    st[diag_ + k] = e.Ux[e.Up[k + 1] - 1];
-    double* l = st + l_ptr_[k];
+    st[p_.diag + k] = e.Ux[e.Up[k + 1] - 1];
+    double* l = st + p_.l_ptr[k];
     for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) *l++ = e.Lx[p];
   }
   for (long k = 0; k < n; ++k) rs_[e.P[k]] = e.Rs[k];  // KLU keeps them in pivotal order
@@ -125,43 +111,41 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
     nl += e.Lp[k + 1] - e.Lp[k] - 1;
   }
   n_ = n;
-  diag_ = static_cast<int>(nfwd);
-  store_.assign(static_cast<size_t>(nfwd + n + nl), 0.0);
-  fwd_cnt_.assign(n, 0);
-  fwd_x_.assign(nfwd, 0);
-  l_ptr_.assign(n, 0);
-  l_cnt_.assign(n, 0);
-  l_x_.assign(store_.size(), -1);
-  std::vector<int> fwd_ptr(n + 1, 0), off_cnt(n, 0);
+  p_.diag = static_cast<int>(nfwd);
+  p_.store.assign(static_cast<size_t>(nfwd + n + nl), 0.0);
+  p_.fwd_ptr.assign(n + 1, 0);
+  p_.off_cnt.assign(n, 0);
+  p_.fwd_x.assign(nfwd, 0);
+  p_.l_ptr.assign(n + 1, 0);
+  p_.l_x.assign(p_.store.size(), -1);
   long f = 0, l = nfwd + n;
   for (long k = 0; k < n; ++k) {
-    fwd_ptr[k] = static_cast<int>(f);
-    off_cnt[k] = static_cast<int>(e.Fp[k + 1] - e.Fp[k]);
-    for (long p = e.Fp[k]; p < e.Fp[k + 1]; ++p) fwd_x_[f++] = static_cast<int>(e.Fi[p]);
-    for (long p = e.Up[k]; p < e.Up[k + 1] - 1; ++p) fwd_x_[f++] = static_cast<int>(e.Ui[p]);
-    fwd_cnt_[k] = static_cast<int>(f) - fwd_ptr[k];
-    l_ptr_[k] = static_cast<int>(l);
-    for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) l_x_[l++] = static_cast<int>(e.Li[p]);
-    l_cnt_[k] = static_cast<int>(l) - l_ptr_[k];
+    p_.fwd_ptr[k] = static_cast<int>(f);
+    p_.off_cnt[k] = static_cast<int>(e.Fp[k + 1] - e.Fp[k]);
+    for (long p = e.Fp[k]; p < e.Fp[k + 1]; ++p) p_.fwd_x[f++] = static_cast<int>(e.Fi[p]);
+    for (long p = e.Up[k]; p < e.Up[k + 1] - 1; ++p) p_.fwd_x[f++] = static_cast<int>(e.Ui[p]);
+    p_.l_ptr[k] = static_cast<int>(l);
+    for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) p_.l_x[l++] = static_cast<int>(e.Li[p]);
   }
-  fwd_ptr[n] = static_cast<int>(f);
-  blocks_.assign(e.R.begin(), e.R.end());
+  p_.fwd_ptr[n] = static_cast<int>(f);
+  p_.l_ptr[n] = static_cast<int>(l);
+  p_.blocks.assign(e.R.begin(), e.R.end());
 
   // The solve's runs: U^T rows run on across single blocks; a larger block's L^T rows follow
   // its U^T rows.
-  runs_.clear();
+  p_.runs.clear();
   int run_start = 0;
   for (long b = 0; b < nb; ++b) {
     const int k1 = static_cast<int>(e.R[b]), k2 = static_cast<int>(e.R[b + 1]);
     if (k2 - k1 > 1) {
-      runs_.insert(runs_.end(), {run_start, k2, k2, k1});
+      p_.runs.insert(p_.runs.end(), {run_start, k2, k2, k1});
       run_start = k2;
     }
   }
-  if (run_start < n) runs_.insert(runs_.end(), {run_start, static_cast<int>(n)});
+  if (run_start < n) p_.runs.insert(p_.runs.end(), {run_start, static_cast<int>(n)});
 
-  q_.assign(e.Q.begin(), e.Q.end());
-  pnum_.assign(e.P.begin(), e.P.end());
+  p_.q.assign(e.Q.begin(), e.Q.end());
+  p_.pnum.assign(e.P.begin(), e.P.end());
   rs_.assign(n, 0.0);
   x_.assign(n, 0.0);
   std::vector<long> pinv(n, -1);
@@ -173,19 +157,19 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
   // where[row] = the slot of (row, k) in column k's factor values while column k is read.
   std::vector<int> where(n, -1);
   auto mark = [&](long k, bool on) {
-    for (int s = fwd_ptr[k] + off_cnt[k]; s < fwd_ptr[k + 1]; ++s) where[fwd_x_[s]] = on ? s : -1;
-    where[k] = on ? diag_ + static_cast<int>(k) : -1;
-    for (int s = l_ptr_[k]; s < l_ptr_[k] + l_cnt_[k]; ++s) where[l_x_[s]] = on ? s : -1;
+    for (int s = p_.fwd_ptr[k] + p_.off_cnt[k]; s < p_.fwd_ptr[k + 1]; ++s) where[p_.fwd_x[s]] = on ? s : -1;
+    where[k] = on ? p_.diag + static_cast<int>(k) : -1;
+    for (int s = p_.l_ptr[k]; s < p_.l_ptr[k + 1]; ++s) where[p_.l_x[s]] = on ? s : -1;
   };
   // The scatter (klu_refactor.c's, column by column in the pivot order) and the elimination.
-  dest_.assign(nz, -1);
-  row_.assign(nz, 0);
-  steps_.clear();
-  elim_.clear();
-  grow_col_.clear();
-  grow_ptr_.assign(1, 0);
-  grow_p_.clear();
-  grow_end_.clear();
+  p_.dest.assign(nz, -1);
+  p_.row.assign(nz, 0);
+  p_.steps.clear();
+  p_.elim.clear();
+  p_.grow_col.clear();
+  p_.grow_ptr.assign(1, 0);
+  p_.grow_p.clear();
+  p_.grow_end.clear();
   long poff = 0;
   for (long b = 0; b < nb; ++b) {
     const long k1 = e.R[b], k2 = e.R[b + 1];
@@ -195,59 +179,56 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
       for (long p = ptr[col]; p < ptr[col + 1]; ++p) {
         const long oldrow = idx[p];
         if (oldrow < 0 || oldrow >= n) return fail("row index out of range");
-        row_[p] = static_cast<int>(oldrow);
+        p_.row[p] = static_cast<int>(oldrow);
         if (pinv[oldrow] - k1 < 0 && poff < nzoff) {
           if (poff < e.Fp[k] || poff >= e.Fp[k + 1] || e.Fi[poff] != pinv[oldrow])
             return fail("an off-diagonal entry is not where KLU keeps it");
-          dest_[p] = fwd_ptr[k] + static_cast<int>(poff - e.Fp[k]);
+          p_.dest[p] = p_.fwd_ptr[k] + static_cast<int>(poff - e.Fp[k]);
           ++poff;
         } else {
-          dest_[p] = where[pinv[oldrow]];
-          if (dest_[p] < 0) return fail("an entry of column " + std::to_string(col) + " is outside its factor's pattern");
-          if (k2 - k1 > 1) grow_p_.push_back(static_cast<int>(p));
+          p_.dest[p] = where[pinv[oldrow]];
+          if (p_.dest[p] < 0) return fail("an entry of column " + std::to_string(col) + " is outside its factor's pattern");
+          if (k2 - k1 > 1) p_.grow_p.push_back(static_cast<int>(p));
         }
       }
       if (k2 - k1 > 1) {
-        grow_col_.push_back(static_cast<int>(k));
-        grow_ptr_.push_back(static_cast<int>(grow_p_.size()));
-        grow_end_.push_back(k + 1 == k2);
-      }
-      if (k2 - k1 > 1) {
-        for (int s = fwd_ptr[k] + off_cnt[k]; s < fwd_ptr[k + 1]; ++s) {
-          const int j = fwd_x_[s];
-          if (l_cnt_[j] == 0) continue;
-          steps_.insert(steps_.end(), {s, l_ptr_[j], l_cnt_[j]});
-          for (int t = l_ptr_[j]; t < l_ptr_[j] + l_cnt_[j]; ++t) {
-            const int target = where[l_x_[t]];
+        p_.grow_col.push_back(static_cast<int>(k));
+        p_.grow_ptr.push_back(static_cast<int>(p_.grow_p.size()));
+        p_.grow_end.push_back(k + 1 == k2);
+        for (int s = p_.fwd_ptr[k] + p_.off_cnt[k]; s < p_.fwd_ptr[k + 1]; ++s) {
+          const int j = p_.fwd_x[s];
+          const int lb = p_.l_ptr[j], cnt = p_.l_ptr[j + 1] - lb;
+          if (cnt == 0) continue;
+          p_.steps.insert(p_.steps.end(), {s, lb, cnt});
+          for (int t = lb; t < lb + cnt; ++t) {
+            const int target = where[p_.l_x[t]];
             if (target < 0) return fail("an update of column " + std::to_string(k) + " falls outside its pattern");
-            elim_.push_back(target);
+            p_.elim.push_back(target);
           }
         }
-        steps_.insert(steps_.end(), {-1 - (diag_ + static_cast<int>(k)), l_ptr_[k], l_cnt_[k]});
+        p_.steps.insert(p_.steps.end(), {-1 - (p_.diag + static_cast<int>(k)), p_.l_ptr[k], p_.l_ptr[k + 1] - p_.l_ptr[k]});
       }
       mark(k, false);
     }
   }
   if (poff != nzoff) return fail("the off-diagonal entries do not add up");
-  fwd_ptr_ = std::move(fwd_ptr);
-  off_cnt_ = std::move(off_cnt);
   // The slots no input entry lands on (fill-in): zero before every scatter, as KLU's workspace is.
-  std::vector<char> hit(store_.size(), 0);
-  for (int d : dest_) hit[d] = 1;
-  fill_.clear();
+  std::vector<char> hit(p_.store.size(), 0);
+  for (int d : p_.dest) hit[d] = 1;
+  p_.fill.clear();
   for (size_t s = 0; s < hit.size(); ++s)
-    if (!hit[s]) fill_.push_back(static_cast<int>(s));
+    if (!hit[s]) p_.fill.push_back(static_cast<int>(s));
   return true;
 }
 
 bool KluReplay::refactor(const double* values) {
   const int n = static_cast<int>(n_);
   double* __restrict rs = rs_.data();
-  double* __restrict st = store_.data();
+  double* __restrict st = p_.store.data();
   // klu_scale, scale 2: the largest magnitude of each row of M, 1 for an empty or zero row.
   std::fill(rs, rs + n, 0.0);
-  const int nz = static_cast<int>(dest_.size());
-  const int* __restrict row = row_.data();
+  const int nz = static_cast<int>(p_.dest.size());
+  const int* __restrict row = p_.row.data();
   for (int p = 0; p < nz; ++p) {
     const double a = std::fabs(values[p]);
     double& r = rs[row[p]];
@@ -255,14 +236,14 @@ bool KluReplay::refactor(const double* values) {
   }
   for (int i = 0; i < n; ++i)
     if (rs[i] == 0.0) rs[i] = 1.0;
-  for (int s : fill_) st[s] = 0.0;
-  const int* __restrict dest = dest_.data();
+  for (int s : p_.fill) st[s] = 0.0;
+  const int* __restrict dest = p_.dest.data();
   for (int p = 0; p < nz; ++p) st[dest[p]] = values[p] / rs[row[p]];
   // Column by column: every U entry u (final when reached) updates the column's entries under
   // the L column it multiplies; then the pivot, and L's column divided by it.
-  const int* s = steps_.data();
-  const int* const end = s + steps_.size();
-  const int* __restrict e = elim_.data();
+  const int* s = p_.steps.data();
+  const int* const end = s + p_.steps.size();
+  const int* __restrict e = p_.elim.data();
   for (; s < end; s += 3) {
     const int a = s[0], lb = s[1], cnt = s[2];
     if (a >= 0) {
@@ -280,7 +261,7 @@ bool KluReplay::refactor(const double* values) {
 }
 
 double KluReplay::rcond() const {
-  const double* u = store_.data() + diag_;
+  const double* u = p_.store.data() + p_.diag;
   const long n = n_;
   double umin = std::fabs(u[0]), umax = umin;
   bool bad = !(umin > 0.0);  // zero or NaN
@@ -297,67 +278,63 @@ double KluReplay::rcond() const {
 
 void KluReplay::tsolve(const double* b, double* x) {
   double* __restrict X = x_.data();
-  const double* __restrict st = store_.data();
-  const double* __restrict diag = st + diag_;
-  const int* __restrict fx = fwd_x_.data();
-  const int* __restrict fc = fwd_cnt_.data();
-  const int* __restrict lp = l_ptr_.data();
-  const int* __restrict lc = l_cnt_.data();
-  const int* __restrict lx = l_x_.data();
-  const int* __restrict q = q_.data();
-  int e = 0;  // the next forward entry: rows take theirs in order
-  for (size_t r = 0; r < runs_.size(); r += 2) {
-    const int a = runs_[r], z = runs_[r + 1];
+  const double* __restrict st = p_.store.data();
+  const double* __restrict diag = st + p_.diag;
+  const int* __restrict fp = p_.fwd_ptr.data();
+  const int* __restrict fx = p_.fwd_x.data();
+  const int* __restrict lp = p_.l_ptr.data();
+  const int* __restrict lx = p_.l_x.data();
+  const int* __restrict q = p_.q.data();
+  for (size_t r = 0; r < p_.runs.size(); r += 2) {
+    const int a = p_.runs[r], z = p_.runs[r + 1];
     if (a < z) {
       // U^T: row k's off-diagonal blocks' and U's entries, then U_kk (X = Q^T b on the way).
       for (int k = a; k < z; ++k) {
         double v = b[q[k]];
-        for (const int end = e + fc[k]; e < end; ++e) v -= st[e] * X[fx[e]];
+        for (int e = fp[k], end = fp[k + 1]; e < end; ++e) v -= st[e] * X[fx[e]];
         X[k] = v / diag[k];
       }
     } else {
       // L^T (unit diagonal) of one block, backwards.
       for (int k = a - 1; k >= z; --k) {
         double v = X[k];
-        for (int t = lp[k], end = lp[k] + lc[k]; t < end; ++t) v -= st[t] * X[lx[t]];
+        for (int t = lp[k], end = lp[k + 1]; t < end; ++t) v -= st[t] * X[lx[t]];
         X[k] = v;
       }
     }
   }
   const long n = n_;
-  const int* __restrict pn = pnum_.data();
+  const int* __restrict pn = p_.pnum.data();
   const double* __restrict rs = rs_.data();
   for (long k = 0; k < n; ++k) x[pn[k]] = X[k] / rs[pn[k]];
 }
 
 void KluReplay::solve(const double* b, double* x) {
   double* __restrict X = x_.data();
-  const double* __restrict st = store_.data();
-  const double* __restrict diag = st + diag_;
-  const int* __restrict fx = fwd_x_.data();
-  const int* __restrict fp = fwd_ptr_.data();
-  const int* __restrict oc = off_cnt_.data();
-  const int* __restrict fc = fwd_cnt_.data();
-  const int* __restrict lp = l_ptr_.data();
-  const int* __restrict lc = l_cnt_.data();
-  const int* __restrict lx = l_x_.data();
-  const int* __restrict pn = pnum_.data();
+  const double* __restrict st = p_.store.data();
+  const double* __restrict diag = st + p_.diag;
+  const int* __restrict fx = p_.fwd_x.data();
+  const int* __restrict fp = p_.fwd_ptr.data();
+  const int* __restrict oc = p_.off_cnt.data();
+  const int* __restrict lp = p_.l_ptr.data();
+  const int* __restrict lx = p_.l_x.data();
+  const int* __restrict pn = p_.pnum.data();
   const double* __restrict rs = rs_.data();
   const int n = static_cast<int>(n_);
   for (int k = 0; k < n; ++k) X[k] = b[pn[k]] / rs[pn[k]];  // X = P (R \ b)
-  for (int bl = static_cast<int>(blocks_.size()) - 2; bl >= 0; --bl) {
-    const int k1 = blocks_[bl], k2 = blocks_[bl + 1];
+  for (int bl = static_cast<int>(p_.blocks.size()) - 2; bl >= 0; --bl) {
+    const int k1 = p_.blocks[bl], k2 = p_.blocks[bl + 1];
     if (k2 - k1 == 1) {
       X[k1] = X[k1] / diag[k1];
     } else {
       for (int k = k1; k < k2; ++k) {  // L, unit diagonal, by columns
         const double v = X[k];
-        for (int t = lp[k], end = lp[k] + lc[k]; t < end; ++t) X[lx[t]] -= st[t] * v;
+        for (int t = lp[k], end = lp[k + 1]; t < end; ++t) X[lx[t]] -= st[t] * v;
       }
       for (int k = k2 - 1; k >= k1; --k) {  // U, by columns, backwards
         const double v = X[k] / diag[k];
         X[k] = v;
-        for (int e = fp[k] + oc[k], end = fp[k] + fc[k]; e < end; ++e) X[fx[e]] -= st[e] * v;
+        for (int e = fp[k] + oc[k], end = fp[k + 1]; e < end; ++e) X[fx[e]] -= st[e] * v;
       }
     }
     if (bl > 0)  // the off-diagonal blocks above
@@ -366,23 +343,23 @@ void KluReplay::solve(const double* b, double* x) {
         for (int e = fp[k], end = fp[k] + oc[k]; e < end; ++e) X[fx[e]] -= st[e] * v;
       }
   }
-  const int* __restrict q = q_.data();
+  const int* __restrict q = p_.q.data();
   for (int k = 0; k < n; ++k) x[q[k]] = X[k];
 }
 
 double KluReplay::rgrowth(const double* values) const {
-  const double* st = store_.data();
-  const double* diag = st + diag_;
+  const double* st = p_.store.data();
+  const double* diag = st + p_.diag;
   double growth = 1.0, block_min = 1.0;
-  for (size_t j = 0; j < grow_col_.size(); ++j) {
-    const int k = grow_col_[j];
+  for (size_t j = 0; j < p_.grow_col.size(); ++j) {
+    const int k = p_.grow_col[j];
     double max_a = 0.0, max_u = 0.0;
-    for (int t = grow_ptr_[j]; t < grow_ptr_[j + 1]; ++t) {
-      const int p = grow_p_[t];
-      const double a = std::fabs(values[p] / rs_[row_[p]]);
+    for (int t = p_.grow_ptr[j]; t < p_.grow_ptr[j + 1]; ++t) {
+      const int p = p_.grow_p[t];
+      const double a = std::fabs(values[p] / rs_[p_.row[p]]);
       if (a > max_a) max_a = a;
     }
-    for (int e = fwd_ptr_[k] + off_cnt_[k]; e < fwd_ptr_[k] + fwd_cnt_[k]; ++e) {
+    for (int e = p_.fwd_ptr[k] + p_.off_cnt[k]; e < p_.fwd_ptr[k + 1]; ++e) {
       const double u = std::fabs(st[e]);
       if (u > max_u) max_u = u;
     }
@@ -392,7 +369,7 @@ double KluReplay::rgrowth(const double* values) const {
       const double g = max_a / max_u;
       if (g < block_min) block_min = g;
     }
-    if (grow_end_[j]) {
+    if (p_.grow_end[j]) {
       if (block_min < growth) growth = block_min;
       block_min = 1.0;
     }

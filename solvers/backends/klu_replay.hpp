@@ -56,61 +56,57 @@ class KluReplay {
   double rgrowth(const double* values) const;
 
   long size() const { return n_; }
-  long eliminations() const { return static_cast<long>(elim_.size()); }  // multiply-subtracts per refactor
+  long eliminations() const { return static_cast<long>(p_.elim.size()); }  // multiply-subtracts per refactor
   long programs_read() const { return programs_read_; }  // builds that found no program of their structure
 
  private:
   bool read_programs(const long* ptr, const long* idx, std::string& why);
+
+  // What one pivot order's replay reads and runs.
+  struct Program {
+    std::vector<long> key;  // the structure it is of: the input pattern, the permutations, the
+                            // blocks and the factors' patterns (from klu_l_extract)
+    // Factor values: per column k, its off-diagonal entries (KLU's Offx order), off_cnt[k] of
+    // them, then the strict upper entries of U (KLU's order), at [fwd_ptr[k], fwd_ptr[k + 1]);
+    // then U's diagonal at diag + k; then the strict lower entries of L at [l_ptr[k], l_ptr[k + 1]).
+    std::vector<double> store;
+    int diag = 0;
+    std::vector<int> fwd_ptr, off_cnt, fwd_x;  // fwd_x: the pivotal row each forward entry multiplies
+    std::vector<int> l_ptr, l_x;               // l_x[slot]: the pivotal row of the L entry there
+    std::vector<int> blocks;                   // block boundaries (KLU's R), nblocks + 1
+    // The transposed solve's schedule: runs of U^T rows [a, b) (b > a), or, for a block larger
+    // than one (b < a), its L^T rows from a - 1 down to b.
+    std::vector<int> runs;
+    std::vector<int> q, pnum;  // column permutation; final row permutation
+    // The scatter: input entry p goes to store[dest[p]], divided by rs_[row[p]].
+    std::vector<int> dest, row;
+    std::vector<int> fill;  // the slots no input entry lands on, zeroed before each scatter
+    // The elimination, column by column of the blocks larger than one: steps holds per U entry
+    // (u slot, first L slot of its column, L count) and per column end (-1 - diag slot, first L
+    // slot, L count); elim holds the target slots of each L entry.
+    std::vector<int> steps, elim;
+    // klu_rgrowth's reading: per column k of a block larger than one (grow_col), its input
+    // entries inside the block, grow_p[grow_ptr[j]..grow_ptr[j + 1]); grow_end[j]: k ends a block.
+    std::vector<int> grow_col, grow_ptr, grow_p;
+    std::vector<char> grow_end;
+  };
+  Program p_;  // the active one (empty key: none)
   // The programs of structures met before, kept to swap in: IDA's fresh factorisations after
   // each restart return to a few pivot orders (on the engine, 25 orders in 62 factorisations).
-  struct Program {
-    std::vector<long> key;
-    int diag = 0;
-    std::vector<double> store;
-    std::vector<int> fwd_cnt, fwd_x, fwd_ptr, off_cnt, blocks, grow_col, grow_ptr, grow_p;
-    std::vector<char> grow_end;
-    std::vector<int> l_ptr, l_cnt, l_x, runs, q, pnum, dest, row, fill, steps, elim;
-  };
   static constexpr size_t kCachedPrograms = 8;
-  void swap_program(Program& p);
   std::vector<Program> cache_;
   size_t cache_next_ = 0;  // the slot the next program read replaces, once the cache is full
 
   bool built_ = false;
   long n_ = 0;
   long programs_read_ = 0;
-  // What klu_l_extract gives (kept to recognise the next factorisation's structure).
+  // What klu_l_extract gives.
   struct Extracted {
     std::vector<long> Lp, Li, Up, Ui, Fp, Fi, P, Q, R;
     std::vector<double> Lx, Ux, Fx, Rs;
   } ex_;
-  std::vector<long> ex_structure_;  // the structural arrays of ex_ at the last read_programs
-  // Factor values: per column k, its off-diagonal entries (KLU's Offx order) then the strict
-  // upper entries of U (KLU's order), fwd_cnt_[k] of them, columns one after another; then U's
-  // diagonal at diag_ + k; then the strict lower entries of L, l_cnt_[k] from l_ptr_[k].
-  std::vector<double> store_;
-  int diag_ = 0;
-  std::vector<int> fwd_cnt_, fwd_x_;  // fwd_x_: the pivotal row each forward entry multiplies
-  std::vector<int> fwd_ptr_, off_cnt_;  // where column k's entries start; how many are off-diagonal
-  std::vector<int> blocks_;             // block boundaries (KLU's R), nblocks + 1
-  // klu_rgrowth's reading: per column k of a block larger than one (grow_col_), its input
-  // entries inside the block, grow_p_[grow_ptr_[j]..grow_ptr_[j + 1]); grow_end_[j]: k ends a block.
-  std::vector<int> grow_col_, grow_ptr_, grow_p_;
-  std::vector<char> grow_end_;
-  std::vector<int> l_ptr_, l_cnt_, l_x_;  // l_x_[slot]: the pivotal row of the L entry there
-  // The solve's schedule: runs of U^T rows [a, b) (b > a), or, for a block larger than one
-  // (b < a), its L^T rows from a - 1 down to b.
-  std::vector<int> runs_;
-  std::vector<int> q_, pnum_;  // column permutation; final row permutation
-  std::vector<double> rs_;     // row scales, original order
-  // The scatter: input entry p goes to store_[dest_[p]], divided by rs_[row_[p]].
-  std::vector<int> dest_, row_;
-  std::vector<int> fill_;  // the slots no input entry lands on, zeroed before each scatter
-  // The elimination, column by column of the blocks larger than one: steps_ holds per U entry
-  // (u slot, first L slot of its column, L count) and per column end (-1 - diag slot, first L
-  // slot, L count); elim_ holds the target slots of each L entry.
-  std::vector<int> steps_, elim_;
-  std::vector<double> x_;  // the solve's workspace
+  std::vector<double> rs_;  // row scales, original order
+  std::vector<double> x_;   // the solve's workspace
 };
 
 }  // namespace lpesim::solvers
