@@ -48,9 +48,11 @@ struct SparseJacobianLU::Klu {
   std::unique_ptr<klu_l_symbolic, FreeSymbolic> symbolic{nullptr, FreeSymbolic{&common}};
   std::unique_ptr<klu_l_numeric, FreeNumeric> numeric{nullptr, FreeNumeric{&common}};
   std::vector<long> ap, ai;            // A_'s column pointers and row indices, as KLU's longs
-  // From each klu_factor to the next, the refactorisations, their pivot growth and the solves
-  // are KLU's own arithmetic replayed (klu_replay.hpp), bit for bit; KLU's where it cannot be.
+  // From the first refactorisation after a klu_factor to the next klu_factor, the
+  // refactorisations, their pivot growth and the solves are KLU's own arithmetic replayed
+  // (klu_replay.hpp), bit for bit; before it, and where it cannot be built, KLU's.
   KluReplay replay;
+  bool replay_refused = false;         // KluReplay::build failed on this klu_factor's objects
   std::string analyze_error;           // non-empty: klu_analyze failed on this pattern
   std::vector<unsigned char> live;     // entry k nonzero at the last fresh factorisation; empty: none usable
   double fresh_growth = 0;             // klu_rgrowth of the last fresh factorisation
@@ -166,6 +168,13 @@ bool SparseJacobianLU::factorize_klu(std::string& why) {
   bool same = k.numeric && static_cast<int>(k.live.size()) == nz;
   for (int e = 0; same && e < nz; ++e) same = (Ax[e] != 0.0) == (k.live[e] != 0);
   if (same) {
+    // The replay is read at the first refactorisation on a pivot order, not at its klu_factor:
+    // a factorisation solved once and dropped (IDA's corner rates, one per restart) does not pay
+    // for the reading.
+    if (!k.replay.built() && !k.replay_refused) {
+      std::string unused;  // a replay that cannot be built leaves the work to KLU, only slower
+      k.replay_refused = !k.replay.build(k.symbolic.get(), k.numeric.get(), &k.common, n_, Ap, Ai, unused);
+    }
     const bool sound =
         k.replay.built()
             ? k.replay.refactor(Ax) && k.replay.rgrowth(Ax) >= kMinGrowthRatio * k.fresh_growth
@@ -194,8 +203,7 @@ bool SparseJacobianLU::factorize_klu(std::string& why) {
   k.fresh_growth = std::isfinite(k.common.rgrowth) ? k.common.rgrowth : 0.0;
   k.live.resize(nz);
   for (int e = 0; e < nz; ++e) k.live[e] = Ax[e] != 0.0;
-  std::string unused;  // a replay that cannot be built leaves the work to KLU, only slower
-  (void)k.replay.build(k.symbolic.get(), k.numeric.get(), &k.common, n_, Ap, Ai, unused);
+  k.replay_refused = false;
   return true;
 }
 
