@@ -1,6 +1,7 @@
 #include "solvers/nested/nested_solver.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -216,6 +217,8 @@ void NestedSolver::prove_exact_rows(const AlgebraicSystem& sys, const Capabiliti
   const int n = sys.size();
   exact_row_.assign(n, 0);
   checked_rows_.clear();
+  reused_loops_.clear();
+  loop_f_.assign(plan_.loops.size(), 0.0);
   checked_set_.reset();
   all_rows_ = !opt_.skip_exact_rows || !c.closed_forms;
   if (all_rows_) return;
@@ -223,11 +226,14 @@ void NestedSolver::prove_exact_rows(const AlgebraicSystem& sys, const Capabiliti
   std::vector<Assign> assigns;
   std::vector<int> last(n, -1);  // position of each unknown's last write
   int pos = 0;
+  struct Close { int loop, pos; };
+  std::vector<Close> closes;
   auto walk = [&](auto&& self, const Blocks& blocks) -> void {
     for (const Block& b : blocks) {
       if (b.loop >= 0) {
         last[plan_.loops[b.loop].var] = pos++;  // the tear, set at each iterate before the body
         self(self, body_[b.loop]);
+        closes.push_back({b.loop, pos++});  // its closing row, evaluated after each body
         continue;
       }
       for (int k = 0; k < b.count; ++k) {
@@ -248,9 +254,23 @@ void NestedSolver::prove_exact_rows(const AlgebraicSystem& sys, const Capabiliti
     }
     exact_row_[a.eq] = final;
   }
+  // A loop's closing row is evaluated after every run of its body, the last time at the root
+  // the loop returns: where every unknown it reads was last written before that, the loop's
+  // last closing residual is the row's final residual, bit for bit (the same function on the
+  // same values), and the check takes it instead of evaluating the row again.
+  std::vector<uint8_t> reused(n, 0);
+  for (const Close& cl : closes) {
+    const int eq = plan_.loops[cl.loop].closing_eq;
+    if (exact_row_[eq] || reused[eq]) continue;
+    bool final = true;
+    for (int j = sp.row_ptr[eq]; j < sp.row_ptr[eq + 1] && final; ++j) final = last[sp.col[j]] >= 0 && last[sp.col[j]] < cl.pos;
+    if (!final) continue;
+    reused[eq] = 1;
+    reused_loops_.push_back(cl.loop);
+  }
   for (int i = 0; i < n; ++i)
-    if (!exact_row_[i]) checked_rows_.push_back(i);
-  rr_.resize(checked_rows_.size());
+    if (!exact_row_[i] && !reused[i]) checked_rows_.push_back(i);
+  rr_.resize(checked_rows_.size() + reused_loops_.size());
   checked_set_ = sys.prepare_rows(checked_rows_.data(), static_cast<int>(checked_rows_.size()));
 }
 
@@ -359,6 +379,7 @@ bool NestedSolver::run_loop(int loop, AlgebraicSystem& sys, double* x) {
   ScalarResult r = solve_scalar(f, theta0, lo_[L.var], hi_[L.var], scale_[L.var], loop_options_,
                                 opt_.reuse_derivative ? &mem.slope : nullptr);
   if (r.converged) {
+    loop_f_[loop] = r.f;  // its closing row's residual at the root (the final check may take it)
     // The root as well as the accepted iterate shows it: one more (unevaluated) Newton step
     // with the loop's slope. Accepted iterates scatter within the tolerance, and extrapolating
     // through them would amplify that scatter into the next step's first residual.
@@ -447,7 +468,9 @@ void NestedSolver::solve_into(AlgebraicSystem& sys, double* x, SolveReport& rep)
     const int m = static_cast<int>(checked_rows_.size());
     if (checked_set_) checked_set_->evaluate(x, rr_.data());
     else sys.residual_rows(checked_rows_.data(), m, x, rr_.data());
-    rep.residual_norm = max_norm(rr_.data(), m);
+    const int k = static_cast<int>(reused_loops_.size());
+    for (int j = 0; j < k; ++j) rr_[m + j] = loop_f_[reused_loops_[j]];
+    rep.residual_norm = max_norm(rr_.data(), m + k);
   }
   rep.iterations = iterations_;
   rep.residual_evaluations = 1 + static_cast<int>((equation_evals_ + n - 1) / n);
@@ -456,6 +479,20 @@ void NestedSolver::solve_into(AlgebraicSystem& sys, double* x, SolveReport& rep)
     sys.residual(x, r_.data());
     rep.residual_norm = max_norm(r_.data(), n);
     if (opt_.verify_exact_rows && ok)
+      for (int loop : reused_loops_) {
+        const int i = plan_.loops[loop].closing_eq;
+        if (std::bit_cast<uint64_t>(r_[i]) == std::bit_cast<uint64_t>(loop_f_[loop])) continue;
+        char v[160];
+        std::snprintf(v, sizeof v, "' was proved final at its loop's root, but its residual is %.17g, its loop's "
+                      "last closing residual %.17g: the plan is wrong", r_[i], loop_f_[loop]);
+        failure_ = "row '";
+        failure_ += sys.equation_name(i);
+        failure_ += v;
+        failure_termination_ = Termination::InvalidInput;
+        rep.converged = false;
+        break;
+      }
+    if (opt_.verify_exact_rows && ok && rep.converged)
       for (int i = 0; i < n; ++i)
         if (exact_row_[i] && r_[i] != 0.0) {
           char v[32];

@@ -118,7 +118,11 @@ class NestedSolver final : public AlgebraicSolver {
   std::vector<uint8_t> exact_row_;
   bool all_rows_ = true;
   bool unproven_ = false;  // this solve assigned an exact row by Newton: check every row
-  std::vector<double> rr_;  // the checked rows' residuals
+  // Loops whose closing row the check takes from the loop (its last closing residual, loop_f_,
+  // is the row's final one: prove_exact_rows), not evaluated again.
+  std::vector<int> reused_loops_;
+  std::vector<double> loop_f_;  // per loop: its closing residual at its last root
+  std::vector<double> rr_;  // the checked rows' residuals, then the reused loops'
   std::unique_ptr<PreparedRows> checked_set_;  // checked_rows_ compiled by the system (or none)
   // The system's bounds and scales, looked up once per solve.
   const double *lo_ = nullptr, *hi_ = nullptr, *scale_ = nullptr;

@@ -127,6 +127,86 @@ TEST(NestedExactRows, VerificationFindsAWrongDefinition) {
   EXPECT_NEAR(r.residual_norm, 1e-3, 1e-12);
 }
 
+// A loop's closing row: r0 = x0 - (3 - x1) and r1 = x1^3 + x1 - x0 form one block, torn on x0
+// into one loop whose body solves r0 for x1 (by Newton: the system has a closed form for x0
+// only) and which r1 closes. The check evaluates r0, a row solved within a tolerance, and takes
+// r1's residual from the loop's last evaluation, at its root, after every write of what r1
+// reads: the check's norm is the full residual's at the solution, bit for bit.
+class Cubic final : public lpesim::solvers::testing::TestSystem, public ClosedForms {
+ public:
+  Cubic() : structure_(new_structure_number()) {
+    set_structure({{0, 1}, {0, 1}});
+    start = {0.0, 0.0};
+  }
+  Capabilities capabilities() override { return {this, nullptr, structure_}; }
+  bool solve_one(int eq, int var, double* x) override {
+    if (eq != 0 || var != 0) return false;
+    x[0] = 3.0 - x[1];
+    return true;
+  }
+  std::unique_ptr<ClosedFormSequence> prepare(const int* eq, const int* var, int n) override {
+    struct Seq final : ClosedFormSequence {
+      Cubic* c;
+      std::vector<int> eq, var;
+      int solve(int first, double* x) override {
+        int k = first;
+        while (k < static_cast<int>(eq.size()) && c->solve_one(eq[k], var[k], x)) ++k;
+        return k - first;
+      }
+    };
+    auto s = std::make_unique<Seq>();
+    s->c = this;
+    s->eq.assign(eq, eq + n);
+    s->var.assign(var, var + n);
+    return s;
+  }
+  bool defines(int eq, int var) const override { return eq == 0 && var == 0; }
+  void residual_rows(const int* rows, int n, const double* x, double* r) override {
+    rows_evaluated += n;
+    TestSystem::residual_rows(rows, n, x, r);
+  }
+  long rows_evaluated = 0;
+
+ protected:
+  void eval_residual(const double* x, double* r) override {
+    r[0] = x[0] - (3.0 - x[1]);
+    r[1] = x[1] * x[1] * x[1] + x[1] - x[0];
+  }
+  void eval_jacobian(const double* x, double* v) override {
+    v[0] = 1;
+    v[1] = 1;
+    v[2] = -1;
+    v[3] = 3 * x[1] * x[1] + 1;
+  }
+
+ private:
+  long structure_;
+};
+
+TEST(NestedExactRows, TheClosingRowIsTakenFromItsLoop) {
+  for (bool verify : {false, true}) {
+    Cubic sys;
+    NestedOptions o;
+    o.verify_exact_rows = verify;  // evaluates every row and compares the taken one, bit for bit
+    o.loop_tolerance = 1e-9;       // above roundoff: the root's residual is seldom exactly zero
+    NestedSolver s{o};
+    std::vector<double> x = sys.start;
+    SolveReport r = s.solve(sys, x.data());
+    ASSERT_TRUE(r.converged) << r.reason;
+    ASSERT_EQ(s.plan().loops.size(), 1u);
+    EXPECT_EQ(s.plan().loops[0].closing_eq, 1);
+    EXPECT_EQ(checked_rows(s), 1);  // r0; r1 is taken from the loop
+    EXPECT_NEAR(x[0], 2.0, 1e-9);
+    EXPECT_NEAR(x[1], 1.0, 1e-9);
+    EXPECT_EQ(r.residual_norm, sys.residual_norm(x.data()));
+    EXPECT_GT(r.residual_norm, 0.0);  // not trivially equal
+    if (!verify) {
+      EXPECT_EQ(sys.rows_evaluated, 1);
+      EXPECT_EQ(sys.residual_calls, 0);
+    }
+  }
+}
+
 TEST(NestedExactRows, OptionsParse) {
   NestedOptions o = NestedOptions::from(OptionMap({{"skip_exact_rows", "false"}, {"verify_exact_rows", "true"}}));
   EXPECT_FALSE(o.skip_exact_rows);
