@@ -173,9 +173,9 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
     if (locate) {
       // The first guard that crosses on the Euler line from y_old to y, at fraction theta.
       // (The guards at the start only where one is down at the end: most steps cross none.)
-      const double least = hybrid.guards(y.data(), x.data(), mode, g1.data());
+      hybrid.guards(y.data(), x.data(), mode, g1.data());
       double theta = 1.0;
-      if (!g1.empty() && least <= 0) {
+      if (!g1.empty() && *std::min_element(g1.begin(), g1.end()) <= 0) {
         hybrid.guards(y_old.data(), x.data(), mode, g0.data());
         for (size_t j = 0; j < g0.size(); ++j)
           if (g0[j] > 0 && g1[j] <= 0) theta = std::min(theta, g0[j] / (g0[j] - g1[j]));

@@ -315,13 +315,6 @@ bool EngineModel::update_mode(const double* y, Mode& m) const {
   // fraction crosses 1 there is nothing to redo. This runs once per time step.
   const size_t nf = fill_states_.size();
   bool same = m.full.size() == nf && m.active.size() == el_.size();
-  if (same) {  // the common case, without writing: no fill fraction crossed 1
-    const uint8_t* full = m.full.data();
-    const int* fs = fill_states_.data();
-    size_t i = 0;
-    while (i < nf && static_cast<uint8_t>(y[fs[i]] >= 1.0) == full[i]) ++i;
-    if (i == nf) return false;
-  }
   m.full.resize(nf);
   for (size_t i = 0; i < nf; ++i) {
     const uint8_t f = y[fill_states_[i]] >= 1.0;

@@ -81,7 +81,7 @@ double Hybrid::push(const DiaphragmStop& d, const double* x, int s, bool at_rest
   return s * (x[d.Fs] - x[d.Fp] - damping) / (std::abs(x[d.Fp]) + 1.0);
 }
 
-double Hybrid::guards(const double* y, const double* x, const Mode& m, double* g) const {
+void Hybrid::guards(const double* y, const double* x, const Mode& m, double* g) const {
   size_t j = 0;
   for (const FillGuard& f : fills_) g[j++] = m.filled[f.elem] ? 1.0 : 1.0 - y[f.state];
   for (const DiaphragmStop& d : stops_) {
@@ -94,11 +94,6 @@ double Hybrid::guards(const double* y, const double* x, const Mode& m, double* g
     g[j++] = m.shaft_held ? 1.0 : y[shaft_.w] / shaft_.w_scale;   // comes to rest
     g[j++] = m.shaft_held ? -x[shaft_.tq] / shaft_.tq_scale : 1.0;  // held: the torque turns it forwards
   }
-  if (j == 0) return 1.0;
-  double least = g[0];
-  for (size_t k = 1; k < j; ++k)
-    if (g[k] < least) least = g[k];
-  return least;
 }
 
 bool Hybrid::reset(double* y, const double* x, Mode& m) const {

@@ -50,9 +50,7 @@ class Hybrid {
   int n_guards() const { return static_cast<int>(fills_.size() + 3 * stops_.size() + (shaft_.w >= 0 ? 2 : 0)); }
   // g[j] > 0 while the mode holds; a guard of an inactive change (an element already full, a
   // free diaphragm's release, a held one's impacts) is 1.
-  // Returns the smallest, as std::min_element finds it (the first g[j] below every earlier one;
-  // 1 without guards): the Euler loop locates a crossing only where it is <= 0.
-  double guards(const double* y, const double* x, const Mode& m, double* g) const;
+  void guards(const double* y, const double* x, const Mode& m, double* g) const;
   // Applies the reset of every change whose guard has crossed (g <= 0) at (y, x) and settles the
   // stops' flags in m (update_mode runs on what it moved; m must be current for y before):
   // true if y or the mode changed, so that the algebraic unknowns must be solved again.
