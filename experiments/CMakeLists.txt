@@ -37,14 +37,22 @@ target_link_libraries(lpesim PRIVATE lpesim::experiments)
 # The study's defaults (engine, scenarios, sweep, plot script) are the source tree's.
 target_compile_definitions(lpesim_experiments PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(lpesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-# The study's MPI transport (study_mpi.hpp), the one file that includes <mpi.h>: linked to the
-# program only, which installs it; lpesim::experiments stays free of MPI.
+# The study's MPI transport (study_mpi.hpp), the one file that includes <mpi.h>: the module
+# liblpesim_mpi.so beside the program, which loads it when a study asks for MPI
+# (mpi_module.cpp); lpesim::experiments and every other lpesim process stay free of MPI.
 if(LPESIM_MPI)
-  add_library(lpesim_study_mpi STATIC study_mpi_transport.cpp)
+  add_library(lpesim_study_mpi MODULE study_mpi_transport.cpp)
   lpesim_layer_include_tree(lpesim_study_mpi PRIVATE experiments)
   target_link_libraries(lpesim_study_mpi PRIVATE MPI::MPI_CXX)
-  target_link_libraries(lpesim PRIVATE lpesim_study_mpi)
-  target_compile_definitions(lpesim PRIVATE LPESIM_HAVE_MPI=1)
+  set_target_properties(lpesim_study_mpi PROPERTIES OUTPUT_NAME lpesim_mpi PREFIX lib
+                        LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+  target_sources(lpesim PRIVATE mpi_module.cpp)
+  target_link_libraries(lpesim PRIVATE ${CMAKE_DL_LIBS})
+  # Where an installed program finds it: from bin/ to lib/lpesim/ (GNUInstallDirs' names).
+  file(RELATIVE_PATH mpi_module_reldir "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INSTALL_LIBDIR}/lpesim")
+  target_compile_definitions(lpesim PRIVATE LPESIM_HAVE_MPI=1 LPESIM_MPI_MODULE_RELDIR="${mpi_module_reldir}")
+  add_dependencies(lpesim lpesim_study_mpi)  # `cmake --build --target lpesim` makes both
+  install(TARGETS lpesim_study_mpi LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}/lpesim")
 endif()
 
 # Speed: the model and the nested step and start-up; one step per back end, side by side.

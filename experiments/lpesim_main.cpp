@@ -177,7 +177,8 @@ int list_solvers() {
 
 int main(int argc, char** argv) {
 #ifdef LPESIM_HAVE_MPI
-  experiments::mpi::install(experiments::mpi::mpi_transport());  // `mpirun -n N lpesim study --engines ...`
+  // `mpirun -n N lpesim study --engines ...`: liblpesim_mpi.so, loaded when a study asks for MPI.
+  experiments::mpi::install(experiments::mpi::module_transport());
 #endif
   if (argc < 2) return usage("no command");
   std::string cmd = argv[1];

@@ -12,6 +12,7 @@ bool g_active = false;
 
 void install(const Transport& t) { g_transport = &t; }
 bool built_with_mpi() { return g_transport != nullptr; }
+std::string load_error() { return g_transport && g_transport->load ? g_transport->load() : std::string(); }
 
 int launched_size() {
   for (const char* k : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})

@@ -20,11 +20,21 @@ struct Transport {
   void (*finalize)();
   std::vector<std::string> (*gather)(const std::string& mine);
   int (*max_over_ranks)(int v);
+  // Where the transport is loaded on demand (mpi_module.cpp): "" once it is loaded, else why
+  // it cannot be. nullptr: always ready.
+  std::string (*load)() = nullptr;
 };
 void install(const Transport& t);   // lpesim_main.cpp, once, before any study
-const Transport& mpi_transport();  // defined in study_mpi_transport.cpp (LPESIM_MPI builds only)
+// Defined in study_mpi_transport.cpp (LPESIM_MPI builds only), the module liblpesim_mpi.so,
+// which exports it to the program as lpesim_mpi_transport_v1 (mpi_module.cpp loads it).
+const Transport& mpi_transport();
+// The program's transport: loads liblpesim_mpi.so at the first use (mpi_module.cpp), so that
+// only a study under MPI pays for loading MPI (some 3 ms and 4 million instructions a process).
+const Transport& module_transport();
 
 bool built_with_mpi();  // a transport is installed
+// "" when the installed transport can be used (loading it if it is loaded on demand), else why not.
+std::string load_error();
 // The environment of a process started by mpirun / mpiexec (OpenMPI's OMPI_COMM_WORLD_SIZE,
 // MPICH's PMI_SIZE; a PMIx launch counts 1 until MPI says); 0 when there is none.
 int launched_size();

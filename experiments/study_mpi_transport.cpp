@@ -1,5 +1,6 @@
-// The MPI transport of the study (study_mpi.hpp): compiled only when LPESIM_MPI is ON, into
-// lpesim_study_mpi, which alone links MPI::MPI_CXX; the lpesim program installs it.
+// The MPI transport of the study (study_mpi.hpp): compiled only when LPESIM_MPI is ON, into the
+// module liblpesim_mpi.so, which alone links MPI::MPI_CXX; the lpesim program loads it when a
+// study asks for MPI (mpi_module.cpp), through lpesim_mpi_transport_v1 below.
 #include <mpi.h>
 
 #include "experiments/study_mpi.hpp"
@@ -66,3 +67,8 @@ const Transport& mpi_transport() {
 }
 
 }  // namespace lpesim::experiments::mpi
+
+// The module's one entry point (mpi_module.cpp looks it up by this name).
+extern "C" [[gnu::visibility("default")]] const lpesim::experiments::mpi::Transport* lpesim_mpi_transport_v1() {
+  return &lpesim::experiments::mpi::mpi_transport();
+}

@@ -623,7 +623,13 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
     return 2;
   }
   mpi::World w;
-  if (req.mpi || launched > 0) w = mpi::init();
+  if (req.mpi || launched > 0) {
+    if (const std::string why = mpi::load_error(); !why.empty()) {
+      err_in << "lpesim study: " << (req.mpi ? "--mpi" : "started by mpirun") << ": " << why << "\n";
+      return 2;
+    }
+    w = mpi::init();
+  }
   // Only rank 0 speaks: every rank reads the same inputs and meets the same errors. A rank's
   // own error (a file it cannot read) is said when rank 0 had none.
   std::ostringstream quiet, rank_err;

@@ -11,6 +11,8 @@
 #include <map>
 #include <sstream>
 
+#include <sys/wait.h>
+
 #include "experiments/study.hpp"
 #include "tests/csv_rows.hpp"
 
@@ -136,6 +138,36 @@ TEST(Study, EnginesRefusesWhatItCannotRun) {
   mc.req.solvers = {"no_such_method"};
   EXPECT_EQ(mc.run("o5", &e), 2);
   EXPECT_NE(e.find("no [[solver]] entry"), std::string::npos) << e;
+}
+
+// The program loads its MPI transport (liblpesim_mpi.so, beside it) only for a study under MPI:
+// a copy of the program without the module runs everything else, and --mpi then says what is
+// missing (exit 2) instead of starting.
+TEST(Study, TheMpiModuleIsLoadedOnlyWhenAsked) {
+#ifndef LPESIM_MPIEXEC
+  GTEST_SKIP() << "built without MPI (LPESIM_MPI=OFF)";
+#else
+  Mc mc("mpi_module");
+  const fs::path lone = mc.dir / "bin";
+  fs::create_directories(lone);
+  fs::copy_file(std::string(LPESIM_BINARY_DIR) + "/lpesim", lone / "lpesim");
+  const std::string exe = (lone / "lpesim").string(), log = (mc.dir / "log.txt").string();
+  auto text = [&] {
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  ASSERT_EQ(std::system((exe + " solvers > " + log + " 2>&1").c_str()), 0) << text();
+  const std::string cmd = exe + " study --engines 1 --solvers nested --mpi --scenario-dir " + mc.req.scenario_dir +
+                          " --engine " + mc.req.engine_file + " --quiet --out " + (mc.dir / "out").string() + " > " +
+                          log + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(rc)) << cmd;
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << text();
+  EXPECT_NE(text().find("its MPI transport cannot be loaded"), std::string::npos) << text();
+  EXPECT_NE(text().find("liblpesim_mpi.so"), std::string::npos) << text();
+#endif
 }
 
 TEST(Study, MpirunGathersTheResultsOfTheLocalRun) {
