@@ -14,26 +14,15 @@ using namespace lpesim::solvers::nested;
 
 namespace {
 
-// r0 = x0 - 2 and r1 = x1 - x0^2 - bias define x0 and x1; r2 = x2 + x1 - 5 is a law, solved
-// for x2 by its inverse. The closed forms are x0 = 2, x1 = x0^2, x2 = 5 - x1: with bias = 0
-// the first two are each row's own definition, as defines() says; with bias != 0 defines()
-// says so wrongly (row 1 is then 'bias' after its assignment).
-class Chain final : public lpesim::solvers::testing::TestSystem, public ClosedForms {
+// A test system with closed forms (solve_one, defines: the derived system's), which runs its
+// steps one by one and counts the rows the final check evaluates.
+class ClosedFormSystem : public lpesim::solvers::testing::TestSystem, public ClosedForms {
  public:
-  explicit Chain(double bias) : bias_(bias), structure_(new_structure_number()) {
-    set_structure({{0}, {0, 1}, {1, 2}});
-    start = {0.0, 0.0, 0.0};
-    root = {2.0, 4.0, 1.0};
-  }
+  ClosedFormSystem() : structure_(new_structure_number()) {}
   Capabilities capabilities() override { return {this, nullptr, structure_}; }
-  bool solve_one(int eq, int var, double* x) override {
-    if (eq != var) return false;
-    x[var] = eq == 0 ? 2.0 : eq == 1 ? x[0] * x[0] : 5.0 - x[1];
-    return true;
-  }
   std::unique_ptr<ClosedFormSequence> prepare(const int* eq, const int* var, int n) override {
     struct Seq final : ClosedFormSequence {
-      Chain* c;
+      ClosedForms* c;
       std::vector<int> eq, var;
       int solve(int first, double* x) override {
         int k = first;
@@ -47,12 +36,33 @@ class Chain final : public lpesim::solvers::testing::TestSystem, public ClosedFo
     s->var.assign(var, var + n);
     return s;
   }
-  bool defines(int eq, int var) const override { return eq == var && eq < 2; }
   void residual_rows(const int* rows, int n, const double* x, double* r) override {
     rows_evaluated += n;
     TestSystem::residual_rows(rows, n, x, r);
   }
   long rows_evaluated = 0;
+
+ private:
+  long structure_;
+};
+
+// r0 = x0 - 2 and r1 = x1 - x0^2 - bias define x0 and x1; r2 = x2 + x1 - 5 is a law, solved
+// for x2 by its inverse. The closed forms are x0 = 2, x1 = x0^2, x2 = 5 - x1: with bias = 0
+// the first two are each row's own definition, as defines() says; with bias != 0 defines()
+// says so wrongly (row 1 is then 'bias' after its assignment).
+class Chain final : public ClosedFormSystem {
+ public:
+  explicit Chain(double bias) : bias_(bias) {
+    set_structure({{0}, {0, 1}, {1, 2}});
+    start = {0.0, 0.0, 0.0};
+    root = {2.0, 4.0, 1.0};
+  }
+  bool solve_one(int eq, int var, double* x) override {
+    if (eq != var) return false;
+    x[var] = eq == 0 ? 2.0 : eq == 1 ? x[0] * x[0] : 5.0 - x[1];
+    return true;
+  }
+  bool defines(int eq, int var) const override { return eq == var && eq < 2; }
 
  protected:
   void eval_residual(const double* x, double* r) override {
@@ -70,7 +80,6 @@ class Chain final : public lpesim::solvers::testing::TestSystem, public ClosedFo
 
  private:
   double bias_;
-  long structure_;
 };
 
 long checked_rows(const NestedSolver& s) {
@@ -132,40 +141,18 @@ TEST(NestedExactRows, VerificationFindsAWrongDefinition) {
 // only) and which r1 closes. The check evaluates r0, a row solved within a tolerance, and takes
 // r1's residual from the loop's last evaluation, at its root, after every write of what r1
 // reads: the check's norm is the full residual's at the solution, bit for bit.
-class Cubic final : public lpesim::solvers::testing::TestSystem, public ClosedForms {
+class Cubic final : public ClosedFormSystem {
  public:
-  Cubic() : structure_(new_structure_number()) {
+  Cubic() {
     set_structure({{0, 1}, {0, 1}});
     start = {0.0, 0.0};
   }
-  Capabilities capabilities() override { return {this, nullptr, structure_}; }
   bool solve_one(int eq, int var, double* x) override {
     if (eq != 0 || var != 0) return false;
     x[0] = 3.0 - x[1];
     return true;
   }
-  std::unique_ptr<ClosedFormSequence> prepare(const int* eq, const int* var, int n) override {
-    struct Seq final : ClosedFormSequence {
-      Cubic* c;
-      std::vector<int> eq, var;
-      int solve(int first, double* x) override {
-        int k = first;
-        while (k < static_cast<int>(eq.size()) && c->solve_one(eq[k], var[k], x)) ++k;
-        return k - first;
-      }
-    };
-    auto s = std::make_unique<Seq>();
-    s->c = this;
-    s->eq.assign(eq, eq + n);
-    s->var.assign(var, var + n);
-    return s;
-  }
   bool defines(int eq, int var) const override { return eq == 0 && var == 0; }
-  void residual_rows(const int* rows, int n, const double* x, double* r) override {
-    rows_evaluated += n;
-    TestSystem::residual_rows(rows, n, x, r);
-  }
-  long rows_evaluated = 0;
 
  protected:
   void eval_residual(const double* x, double* r) override {
@@ -178,9 +165,6 @@ class Cubic final : public lpesim::solvers::testing::TestSystem, public ClosedFo
     v[2] = -1;
     v[3] = 3 * x[1] * x[1] + 1;
   }
-
- private:
-  long structure_;
 };
 
 TEST(NestedExactRows, TheClosingRowIsTakenFromItsLoop) {
