@@ -14,7 +14,6 @@ add_library(lpesim_solvers STATIC
   backends/ceres.cpp
   backends/homotopy.cpp
   backends/ida.cpp
-  backends/wsqr_sum.cpp
   backends/kinsol.cpp
   backends/line_search.cpp
   backends/list.cpp

@@ -135,12 +135,16 @@ inline realtype max_norm(N_Vector x) {
   for (sunindextype i = 0; i < n; ++i) m = std::max(m, std::abs(d(x)[i]));
   return m;
 }
-namespace detail {
-// The sum of (x_i w_i)^2 in the order of i, bit for bit; its exactly zero squares left out
-// where the CPU has AVX-512 (wsqr_sum.cpp says why that is the same sum).
-double wsqr_sum(const double* x, const double* w, long n);
-}  // namespace detail
-inline realtype wsqr_sum(N_Vector x, N_Vector w) { return detail::wsqr_sum(d(x), d(w), len(x)); }
+inline realtype wsqr_sum(N_Vector x, N_Vector w) {
+  realtype s = 0;
+  const realtype *xd = d(x), *wd = d(w);
+  const sunindextype n = len(x);
+  for (sunindextype i = 0; i < n; ++i) {
+    const realtype p = xd[i] * wd[i];
+    s += p * p;
+  }
+  return s;
+}
 inline realtype wsqr_sum_mask(N_Vector x, N_Vector w, N_Vector id) {
   realtype s = 0;
   const realtype *xd = d(x), *wd = d(w), *md = d(id);

@@ -6,8 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <limits>
 #include <random>
 #include <vector>
 
@@ -208,36 +206,6 @@ TEST_F(SerialOps, CompiledOperationsAgreeWithSundials) {
   near(N_VWL2Norm(x.mine, w.mine), N_VWL2Norm_Serial(x.theirs, w.theirs));
   near(N_VWSqrSumLocal(x.mine, w.mine), N_VWSqrSumLocal_Serial(x.theirs, w.theirs));
   near(N_VWSqrSumMaskLocal(x.mine, w.mine, id.mine), N_VWSqrSumMaskLocal_Serial(x.theirs, w.theirs, id.theirs));
-}
-
-// The weighted square sum leaves its exactly zero squares out where the CPU has AVX-512
-// (wsqr_sum.cpp); the sum is the plain loop's bit for bit: half zeros, -0.0, squares that
-// underflow to zero, subnormal squares, and a NaN or an infinity, at lengths around the chunks.
-TEST_F(SerialOps, WeightedSquareSumIsThePlainLoopsBitForBit) {
-  std::uniform_real_distribution<double> u(-2.0, 2.0);
-  std::uniform_int_distribution<int> pick(0, 9);
-  auto plain = [](const std::vector<double>& x, const std::vector<double>& w) {
-    double s = 0;
-    for (size_t i = 0; i < x.size(); ++i) {
-      const double p = x[i] * w[i];
-      s += p * p;
-    }
-    return s;
-  };
-  for (long n : {0L, 1L, 7L, 8L, 9L, 203L, 255L, 256L, 257L, 600L}) {
-    for (int trial = 0; trial < 4; ++trial) {
-      std::vector<double> x(n), w(n);
-      for (long i = 0; i < n; ++i) {
-        w[i] = std::abs(u(rng_)) + 0.1;
-        const int k = pick(rng_);
-        x[i] = k < 5 ? 0.0 : k == 5 ? -0.0 : k == 6 ? 1e-170 : k == 7 ? 1e-160 : u(rng_) * 1e3;
-      }
-      if (trial == 2 && n > 0) x[n / 2] = std::numeric_limits<double>::infinity();
-      if (trial == 3 && n > 0) x[n - 1] = std::numeric_limits<double>::quiet_NaN();
-      const double a = ss::serial_ops::detail::wsqr_sum(x.data(), w.data(), n), b = plain(x, w);
-      EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "n " << n << " trial " << trial << ": " << a << " vs " << b;
-    }
-  }
 }
 
 // The fused and vector-array operations IDA's predictor, interpolation and corrector use
