@@ -232,7 +232,7 @@ TEST(Startup, SkippingTheProvedRowsChangesNoBit) {
   const nlohmann::json backend = nlohmann::json::parse(d.to_json()).at("backend");
   const long rows = backend.at("rows").get<long>(), checked = backend.at("checked_rows").get<long>();
   EXPECT_EQ(rows, reference_model().n_unknowns());
-  EXPECT_LT(checked, rows / 2);  // 67 of 180 in the last plan: the laws, inverses and closing rows
+  EXPECT_LT(checked, rows / 2);  // 61 of 180 in the last plan: the laws and inverses (closing rows come from the loops)
   EXPECT_GT(checked, 0);
   experiments::RunConfig cfg;
   cfg.options.set("skip_exact_rows", "false");
