@@ -24,8 +24,8 @@ std::vector<OptionDoc> NestedOptions::docs() {
           choice_option("order", "auto", {"auto", "given"}, "the loops when no flow graph is followed: auto = block triangular form (SuiteSparse BTF: maximum matching + strongly connected components), each block of more than one equation torn by Cellier's heuristic, one loop per tear, a block's loops nested; given = the unknowns of option tears torn first, in that nesting order, the rest ordered as auto would; the plan is built at the first solve and again for a system of another size or pattern"),
           text_option("tears", "", "order=given: comma-separated unknowns to tear (names as the system calls them, or indices), outermost loop first"),
           bool_option("print_plan", "false", "print each plan (its loops and what closes them) to stderr when it is built"),
-          bool_option("skip_exact_rows", "true", "the final check (every row's scaled residual at most tolerance) skips the rows the plan proves exactly zero: a definition x[v] = f(x) assigned by its own closed form (ClosedForms::defines) after the last write of every unknown its row reads, in the plan's order (a loop's tear at the loop's start; each converged loop's last body evaluation is at its root); false: evaluates every row"),
-          bool_option("verify_exact_rows", "false", "evaluate the rows skip_exact_rows skips as well: a skipped row whose residual is not exactly zero fails the solve (invalid_input), naming the row (the system's ClosedForms::defines or the plan is wrong): a check for tests and for new models"),
+          bool_option("skip_exact_rows", "true", "the final check (every row's scaled residual at most tolerance) skips the rows the plan proves exactly zero: a definition x[v] = f(x) assigned by its own closed form (ClosedForms::defines) after the last write of every unknown its row reads, in the plan's order (a loop's tear at the loop's start; each converged loop's last body evaluation is at its root); and takes a loop's closing row from the loop (its residual at the root) where every unknown the row reads was last written before that; false: evaluates every row"),
+          bool_option("verify_exact_rows", "false", "evaluate the rows skip_exact_rows skips as well: a skipped row whose residual is not exactly zero, or a closing row whose residual is not its loop's bit for bit, fails the solve (invalid_input), naming the row (the system's ClosedForms::defines or the plan is wrong): a check for tests and for new models"),
           integer_option("max_evaluations", "10000000", at_least(1), "loop body evaluations allowed per solve; the work of nested loops grows as max_iterations^depth, so a deep plan fails when it has used these up")};
 }
 
@@ -144,7 +144,7 @@ Details NestedSolver::run_details() const {
   long levels = 0;
   for (const LoopTotal& e : totals) levels = std::max(levels, static_cast<long>(e.depth) + 1);
   // checked_rows: how many rows the current plan's final check evaluates (the others it proves
-  // exactly zero: prove_exact_rows), of rows.
+  // exactly zero, or takes from their loops: prove_exact_rows), of rows.
   const long rows = static_cast<long>(exact_row_.size());
   const long checked = all_rows_ ? rows : static_cast<long>(checked_rows_.size());
   return {{"plans", plans_ + (have_plan_ ? 1 : 0)}, {"plan_depth", levels}, {"rows", rows},
