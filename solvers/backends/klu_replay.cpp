@@ -110,7 +110,6 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
     nfwd += (e.Fp[k + 1] - e.Fp[k]) + (e.Up[k + 1] - e.Up[k] - 1);
     nl += e.Lp[k + 1] - e.Lp[k] - 1;
   }
-  n_ = n;
   p_.diag = static_cast<int>(nfwd);
   p_.store.assign(static_cast<size_t>(nfwd + n + nl), 0.0);
   p_.fwd_ptr.assign(n + 1, 0);
@@ -146,8 +145,6 @@ bool KluReplay::read_programs(const long* ptr, const long* idx, std::string& why
 
   p_.q.assign(e.Q.begin(), e.Q.end());
   p_.pnum.assign(e.P.begin(), e.P.end());
-  rs_.assign(n, 0.0);
-  x_.assign(n, 0.0);
   std::vector<long> pinv(n, -1);
   for (long k = 0; k < n; ++k) {
     if (e.P[k] < 0 || e.P[k] >= n || pinv[e.P[k]] >= 0) return fail("the row permutation is not one");

@@ -2,11 +2,11 @@
 
 #include <klu.h>
 
-#include "solvers/backends/klu_replay.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+
+#include "solvers/backends/klu_replay.hpp"
 
 namespace lpesim::solvers {
 
