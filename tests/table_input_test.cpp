@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -90,4 +91,48 @@ TEST(CombustionTableInput, ARowOneFieldLongAndBadNumbersAreRejected) {
   std::string crlf = std::string(kHeader7) + kRows7;
   for (size_t i = crlf.find('\n'); i != std::string::npos; i = crlf.find('\n', i + 2)) crlf.insert(i, "\r");
   EXPECT_EQ(load_error(table_file("crlf", crlf)), "");
+}
+
+TEST(CombustionTableInput, TheShippedTableReadsAsStrtodReadsIt) {
+  // load parses with std::from_chars; strtod (what std::stod called) rounds correctly too, so
+  // every grid value must be the same double. At a grid point below the last pressure and the
+  // last O/F the interpolation weights are exactly 0, which returns the stored value itself.
+  const std::string path = lpesim::testing::source_path("model/data/rp1_irfna.csv");
+  const auto t = CombustionTable::load(path);
+  std::ifstream in(path);
+  std::string line;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'p') continue;
+    double v[6];
+    const char* s = line.c_str();
+    for (double& x : v) {
+      char* end = nullptr;
+      x = std::strtod(s, &end);
+      s = *end == ',' ? end + 1 : end;
+    }
+    ++rows;
+    if (v[0] == t.pressures().back() || v[1] == t.mixture_ratios().back()) continue;
+    const auto g = t.at(v[0], v[1]);
+    EXPECT_EQ(g.T_K, v[2]) << line;
+    EXPECT_EQ(g.cstar_m_s, v[3]) << line;
+    EXPECT_EQ(g.gamma, v[4]) << line;
+    EXPECT_EQ(g.R_J_kgK, v[5]) << line;
+  }
+  EXPECT_EQ(static_cast<size_t>(rows), t.pressures().size() * t.mixture_ratios().size());
+}
+
+TEST(CombustionTableInput, SpacesAndSignsAroundANumberAreTaken) {
+  const std::string p = table_file("spaces", std::string(kHeader7) +
+                                                 " 1e5,+1, 1000 ,1200,1.2,300,20\n"
+                                                 "1e5,2,2000,1500,1.2,320,21\n"
+                                                 "1e6,1,1100,1250,1.21,300,20\n"
+                                                 "1e6,2,2100,1550,1.19,310,21\n"
+                                                 "1e6,2,2200,1550,1.19,310,21\n");  // again: the last row counts
+  EXPECT_EQ(load_error(p), "");
+  const auto t = CombustionTable::load(p);
+  EXPECT_EQ(t.at(1e5, 1).T_K, 1000.0);
+  EXPECT_EQ(t.at(1e6, 2).T_K, 2200.0);
+  EXPECT_EQ(load_error(table_file("plusminus", std::string(kHeader7) + "1e5,+-1,1000,1200,1.2,300,20\n")),
+            table_file("plusminus", std::string(kHeader7) + "1e5,+-1,1000,1200,1.2,300,20\n") + ":2: not a number: '+-1'");
 }
