@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <type_traits>
 #include <variant>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -42,12 +43,18 @@ void History::write_csv(const std::string& path) const {
   text += "\n";
   // "%.9g" in the C locale, whatever the process's (write_g9: std::to_chars's characters, faster):
   // the main job's history has some 200 000 numbers.
+  // A row at a time into a buffer, one append per row (an append per number was about a third
+  // of the writing's instructions); each number has write_g9's 32 characters of room.
   const size_t nc = columns.size();
   text.reserve(text.size() + data.size() * 16);
-  char buf[40];
-  for (size_t i = 0; i < data.size(); ++i) {
-    text.append(buf, write_g9(buf, buf + sizeof buf, data[i]));
-    text.push_back((i + 1) % nc ? ',' : '\n');
+  std::vector<char> row(nc * 33 + 32);
+  for (size_t i = 0; i < data.size();) {
+    char* p = row.data();
+    for (size_t c = 0; c < nc && i < data.size(); ++c, ++i) {
+      p = write_g9(p, p + 32, data[i]);
+      *p++ = (i + 1) % nc ? ',' : '\n';
+    }
+    text.append(row.data(), static_cast<size_t>(p - row.data()));
   }
   write_file_atomically(path, text);
 }

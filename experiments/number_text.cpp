@@ -57,37 +57,47 @@ char* write_g9(char* first, char* last, double v) {
     digits = 100000000u;
     ++X;
   }
-  char d[9];
-  for (int i = 8; i >= 0; --i) {
-    d[i] = static_cast<char>('0' + digits % 10);
-    digits /= 10;
-  }
+  // The nine digits, two at a time, into d; d has room beyond them, so that the copies below
+  // are of a fixed size (write_g9's buffer has room for them too: 32 characters, 16 at most
+  // here), which the compiler makes a few moves instead of a call to memcpy per number.
+  static constexpr char kPairs[] =
+      "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+      "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+      "8081828384858687888990919293949596979899";
+  char d[24] = {};
+  d[0] = static_cast<char>('0' + digits / 100000000u);
+  const uint32_t rest = digits % 100000000u, hi = rest / 10000u, lo = rest % 10000u;
+  std::memcpy(d + 1, kPairs + 2 * (hi / 100u), 2);
+  std::memcpy(d + 3, kPairs + 2 * (hi % 100u), 2);
+  std::memcpy(d + 5, kPairs + 2 * (lo / 100u), 2);
+  std::memcpy(d + 7, kPairs + 2 * (lo % 100u), 2);
   int nd = 9;  // "%g" drops trailing zeros, and the point with them
   while (nd > 1 && d[nd - 1] == '0') --nd;
   char* p = first;
   if (v < 0) *p++ = '-';
   if (X < -4 || X >= 9) {  // d.ddde+XX
-    *p++ = d[0];
-    if (nd > 1) {
-      *p++ = '.';
-      for (int i = 1; i < nd; ++i) *p++ = d[i];
-    }
-    *p++ = 'e';
-    *p++ = X < 0 ? '-' : '+';
+    p[0] = d[0];
+    p[1] = '.';
+    std::memcpy(p + 2, d + 1, 8);
+    p += nd > 1 ? nd + 1 : 1;
+    p[0] = 'e';
+    p[1] = X < 0 ? '-' : '+';
     const int e = X < 0 ? -X : X;  // at most 30 here (|8 - X| <= 22): two digits, as "%e" writes
-    *p++ = static_cast<char>('0' + e / 10);
-    *p++ = static_cast<char>('0' + e % 10);
+    std::memcpy(p + 2, kPairs + 2 * e, 2);
+    p += 4;
   } else if (X >= 0) {  // ddd.ddd
-    for (int i = 0; i <= X; ++i) *p++ = d[i];
+    std::memcpy(p, d, 9);
     if (nd > X + 1) {
-      *p++ = '.';
-      for (int i = X + 1; i < nd; ++i) *p++ = d[i];
+      p[X + 1] = '.';
+      std::memcpy(p + X + 2, d + X + 1, 8);
+      p += nd + 1;
+    } else {
+      p += X + 1;
     }
   } else {  // 0.000ddd
-    *p++ = '0';
-    *p++ = '.';
-    for (int i = 0; i < -X - 1; ++i) *p++ = '0';
-    for (int i = 0; i < nd; ++i) *p++ = d[i];
+    std::memcpy(p, "0.000", 5);
+    std::memcpy(p + 1 - X, d, 9);  // after "0." and -X - 1 zeros
+    p += 1 - X + nd;
   }
   (void)last;
   return p;
