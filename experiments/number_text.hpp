@@ -4,7 +4,9 @@
 //
 // Why: that std::to_chars computes the nine digits exactly by multi-word arithmetic, about 600
 // instructions a number, and a start-up's history at 1 ms outputs has 205 000 of them: 129M of
-// the 845M instructions of `lpesim run` at its defaults (write_g9: 37M).
+// the 845M instructions of `lpesim run` at its defaults then. write_g9 took 38.7M, and since its
+// digits go two at a time and are copied by fixed-size moves, 27.8M (write_csv, its caller:
+// 52.7M -> 32.6M, a row per append).
 //
 // How: the nine digits come from one correctly rounded double product (or quotient) by an exact
 // power of ten. Its error (at most 2^-53 relative, under 1.2e-7 on a nine-digit integer) cannot
