@@ -133,6 +133,6 @@ TEST(CombustionTableInput, SpacesAndSignsAroundANumberAreTaken) {
   const auto t = CombustionTable::load(p);
   EXPECT_EQ(t.at(1e5, 1).T_K, 1000.0);
   EXPECT_EQ(t.at(1e6, 2).T_K, 2200.0);
-  EXPECT_EQ(load_error(table_file("plusminus", std::string(kHeader7) + "1e5,+-1,1000,1200,1.2,300,20\n")),
-            table_file("plusminus", std::string(kHeader7) + "1e5,+-1,1000,1200,1.2,300,20\n") + ":2: not a number: '+-1'");
+  const std::string q = table_file("plusminus", std::string(kHeader7) + "1e5,+-1,1000,1200,1.2,300,20\n");
+  EXPECT_EQ(load_error(q), q + ":2: not a number: '+-1'");
 }
