@@ -11,6 +11,7 @@
 #include <string>
 
 #include "model/combustion_table.hpp"
+#include "tests/csv_rows.hpp"
 #include "tests/engine_fixture.hpp"
 
 using lpesim::model::CombustionTable;
@@ -99,27 +100,18 @@ TEST(CombustionTableInput, TheShippedTableReadsAsStrtodReadsIt) {
   // last O/F the interpolation weights are exactly 0, which returns the stored value itself.
   const std::string path = lpesim::testing::source_path("model/data/rp1_irfna.csv");
   const auto t = CombustionTable::load(path);
-  std::ifstream in(path);
-  std::string line;
-  int rows = 0;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#' || line[0] == 'p') continue;
-    double v[6];
-    const char* s = line.c_str();
-    for (double& x : v) {
-      char* end = nullptr;
-      x = std::strtod(s, &end);
-      s = *end == ',' ? end + 1 : end;
-    }
-    ++rows;
-    if (v[0] == t.pressures().back() || v[1] == t.mixture_ratios().back()) continue;
-    const auto g = t.at(v[0], v[1]);
-    EXPECT_EQ(g.T_K, v[2]) << line;
-    EXPECT_EQ(g.cstar_m_s, v[3]) << line;
-    EXPECT_EQ(g.gamma, v[4]) << line;
-    EXPECT_EQ(g.R_J_kgK, v[5]) << line;
+  const auto rows = lpesim::testing::csv_rows(path);
+  for (const auto& row : rows) {
+    auto num = [&](const char* column) { return std::strtod(row.at(column).c_str(), nullptr); };
+    const double p = num("p_Pa"), of = num("of");
+    if (p == t.pressures().back() || of == t.mixture_ratios().back()) continue;
+    const auto g = t.at(p, of);
+    EXPECT_EQ(g.T_K, num("T_K")) << p << " " << of;
+    EXPECT_EQ(g.cstar_m_s, num("cstar_m_s")) << p << " " << of;
+    EXPECT_EQ(g.gamma, num("gamma_s")) << p << " " << of;
+    EXPECT_EQ(g.R_J_kgK, num("R_J_kgK")) << p << " " << of;
   }
-  EXPECT_EQ(static_cast<size_t>(rows), t.pressures().size() * t.mixture_ratios().size());
+  EXPECT_EQ(rows.size(), t.pressures().size() * t.mixture_ratios().size());
 }
 
 TEST(CombustionTableInput, SpacesAndSignsAroundANumberAreTaken) {
