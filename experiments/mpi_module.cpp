@@ -4,10 +4,10 @@
 // the few that run under mpirun. The module lies beside the program (the build tree) or in
 // lib/lpesim of an installed tree (LPESIM_MPI_MODULE_RELDIR: from bin/ to there).
 #include <dlfcn.h>
-#include <unistd.h>
 
-#include <climits>
+#include <filesystem>
 #include <string>
+#include <system_error>
 
 #include "experiments/study_mpi.hpp"
 
@@ -18,12 +18,10 @@ namespace {
 const Transport* g_loaded = nullptr;
 std::string g_error;
 
-std::string program_dir() {
-  char buf[PATH_MAX];
-  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0) return ".";
-  std::string p(buf, static_cast<size_t>(n));
-  return p.substr(0, p.find_last_of('/'));
+std::string program_dir() {  // as lpesim_main.cpp finds the program for the study's processes
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
 }
 
 std::string load() {
