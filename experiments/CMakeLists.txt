@@ -4,6 +4,7 @@ add_library(lpesim_experiments STATIC
   history.cpp
   number_text.cpp
   euler_run.cpp
+  time_grid.cpp
   adaptive_run.cpp
   ida_run.cpp
   engine_dae.cpp

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "experiments/engine_system.hpp"
+#include "experiments/time_grid.hpp"
 #include "model/hybrid.hpp"
 #include "solvers/integrators/embedded_rk.hpp"
 #include "solvers/integrators/rosenbrock.hpp"
@@ -112,8 +113,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
   std::vector<double> x = cfg.x0.empty() ? m.initial_unknowns() : cfg.x0;
   if (static_cast<int>(y.size()) != ns || static_cast<int>(x.size()) != nx)
     throw std::invalid_argument("initial states or unknowns of the wrong size for this model");
-  if (cfg.t_end_s < cfg.t_start_s) throw std::invalid_argument("the run ends before it starts (t_end_s < t_start_s)");
-  if (!(cfg.output_interval_s > 0)) throw std::invalid_argument("the output interval must be positive");
+  check_time_grid(cfg, false);
   const std::vector<double> cold = m.initial_unknowns();
   const auto cols = m.history_columns();
   h.columns = history_column_names(m);

@@ -10,6 +10,7 @@
 
 #include "experiments/delay_table.hpp"
 #include "experiments/engine_system.hpp"
+#include "experiments/time_grid.hpp"
 #include "model/hybrid.hpp"
 #include "solvers/registry.hpp"
 
@@ -25,6 +26,7 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
   if (!info || info->kind == solvers::BackendKind::Dae)
     throw std::invalid_argument("'" + cfg.solver + "' is not an algebraic back end for the Euler loop");
+  check_time_grid(cfg, true);
   std::unique_ptr<solvers::AlgebraicSolver> solver = info->make(cfg.options);
   solver->set_timing(false);  // the run is timed as a whole (wall_time_s of the summary)
   const bool nested = info->kind == solvers::BackendKind::Nested;
@@ -58,10 +60,12 @@ RunSummary run_euler(const model::EngineModel& m, const RunConfig& cfg, History&
   std::vector<double> x_prev = x;
   long last_mode_change = 0;
   model::Mode mode;
-  const long n_steps = std::lround((cfg.t_end_s - cfg.t_start_s) / cfg.dt_s);
-  if (n_steps < 0) throw std::invalid_argument("the run ends before it starts (t_end_s < t_start_s)");
+  const long n_steps = std::lround((cfg.t_end_s - cfg.t_start_s) / cfg.dt_s);  // within range: check_time_grid
   long next_output = 0;
-  const long output_every = std::max(1L, std::lround(cfg.output_interval_s / cfg.dt_s));
+  // A row every output_every steps; an interval beyond the run's end gives the first row alone
+  // (rounded in double first: the ratio may exceed what a long holds).
+  const double every = std::round(cfg.output_interval_s / cfg.dt_s);
+  const long output_every = every >= static_cast<double>(n_steps) + 1 ? n_steps + 1 : std::max(1L, static_cast<long>(every));
   // Every row's storage at once: growing it row by row re-allocates and re-faults fresh pages,
   // which costs more than the simulation's output itself (and is slow in sandboxed kernels).
   h.data.reserve(static_cast<size_t>(n_steps / output_every + 2) * (cols.size() + 1));

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "experiments/engine_dae.hpp"
+#include "experiments/time_grid.hpp"
 #include "solvers/backends/ida.hpp"
 
 namespace lpesim::experiments {
@@ -57,6 +58,7 @@ RunSummary run_ida(const model::EngineModel& m, const RunConfig& cfg, History& h
   const std::string reinit = cfg.options.get_string("reinit_guess", "nested");
   if (reinit != "nested" && reinit != "previous")
     throw solvers::OptionError("ida: reinit_guess must be 'nested' or 'previous', got '" + reinit + "'");
+  check_time_grid(cfg, false);
   EngineDae dae(m, h, cfg.t_end_s, reinit == "nested", cfg.y0, cfg.x0, cfg.t_start_s);
   for (auto& c : m.spec().chambers)
     if (c.delay_s > 0) {

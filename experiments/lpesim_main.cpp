@@ -6,6 +6,7 @@
 //   lpesim study ... | nls-suite ... | diagnose ... (see usage())
 //   lpesim solvers
 // Exit codes: 0 done; 1 the simulation failed (summary.json says when and why); 2 bad input.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -57,8 +58,8 @@ int parse_whole(const std::string& flag, const std::string& v, long lo, long hi,
 double parse_positive(const std::string& flag, const std::string& v) {
   char* end = nullptr;
   double d = std::strtod(v.c_str(), &end);
-  if (end == v.c_str() || *end != '\0' || !(d > 0))
-    throw std::invalid_argument(flag + " needs a positive number of seconds, got '" + v + "'");
+  if (end == v.c_str() || *end != '\0' || !(d > 0) || !std::isfinite(d))
+    throw std::invalid_argument(flag + " needs a positive, finite number of seconds, got '" + v + "'");
   return d;
 }
 

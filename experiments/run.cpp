@@ -7,6 +7,7 @@
 #include "experiments/euler_run.hpp"
 #include "experiments/ida_run.hpp"
 #include "experiments/scenario.hpp"
+#include "experiments/time_grid.hpp"
 #include "model/engine_input.hpp"
 #include "model/engine_loader.hpp"
 #include "solvers/integrators/embedded_rk.hpp"
@@ -20,6 +21,9 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
   try {
     Scenario sc;
     const bool scenario = !req.scenario_file.empty();
+    if (!scenario && req.engine_index != 0)
+      throw model::InputError("--engine-index " + std::to_string(req.engine_index) +
+                              " picks an engine of a Monte Carlo scenario: it needs --scenario FILE");
     if (scenario) {
       sc = read_scenario(req.scenario_file);
       ScenarioRun sr = prepare_scenario_run(req.engine_file, sc, req.engine_index);
@@ -48,6 +52,12 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     if (req.integrator == "euler" && (req.rtol > 0 || req.atol > 0 || req.rk_pair != "bs32"))
       throw model::InputError("--rtol, --atol and --rk-pair are the adaptive integrator's (--integrator adaptive)");
     const solvers::BackendInfo* info = solvers::find_backend(cfg.solver);
+    // The grid before anything is written (the loops check it again, for their other callers).
+    try {
+      check_time_grid(cfg, req.integrator == "euler" && !(info && info->kind == solvers::BackendKind::Dae));
+    } catch (const std::invalid_argument& e) {
+      throw model::InputError(e.what());
+    }
     if (info && info->kind == solvers::BackendKind::Dae && req.integrator == "adaptive")
       throw model::InputError("--integrator adaptive drives an algebraic back end; '" + cfg.solver +
                               "' integrates the DAE itself (its tolerances are --solver-option rtol=..., atol=...)");

@@ -33,6 +33,7 @@ add_executable(lpesim_tests
   study_population_test.cpp
   summary_json_test.cpp
   table_input_test.cpp
+  time_grid_test.cpp
 )
 lpesim_layer_include_tree(lpesim_tests PRIVATE tests)
 # nlohmann_json: the tests parse summary.json as a reader would.
