@@ -10,6 +10,7 @@
 
 #include "experiments/delay_table.hpp"
 #include "experiments/engine_system.hpp"
+#include "experiments/time_grid.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/history.hpp"
 #include "model/engine_input.hpp"
@@ -117,6 +118,9 @@ Diagnosis diagnose_step(const model::EngineModel& m, const DiagnoseOptions& o) {
     throw InputError("--guess must be 'extrapolate' or 'previous', got '" + o.guess + "'");
   const double dt = o.dt_s > 0 ? o.dt_s : m.spec().simulation.dt_s;
   if (!(o.t_s >= 0) || !std::isfinite(o.t_s)) throw InputError("--t must be a time >= 0 s");
+  if (!(o.t_s / dt <= kMaxGridSteps))
+    throw InputError("--t " + g(o.t_s, 10) + " s is " + g(o.t_s / dt, 3) + " steps of dt = " + g(dt, 10) +
+                     " s; the Euler loop takes at most " + g(kMaxGridSteps, 10));
   const long k = std::lround(o.t_s / dt);
   if (std::abs(k * dt - o.t_s) > 1e-6 * dt)
     throw InputError("--t " + g(o.t_s, 10) + " s is not a multiple of the step dt = " + g(dt, 10) + " s");

@@ -128,6 +128,8 @@ int linearize_command(const LinearizeRequest& req, std::ostream& out, std::ostre
     std::vector<double> y, x;
     model::Mode mode;
     double t = 0;
+    if (req.steady && req.dt_s > 0)
+      throw std::invalid_argument("--dt is the step of the start-up to --at-time; --steady linearizes at the design point, with none");
     if (req.steady) {
       t = m->design_time();
       y = m->design_states();

@@ -28,6 +28,7 @@
 #include "experiments/study_paths.hpp"
 #include "experiments/study_rows.hpp"
 #include "experiments/study_sweep.hpp"
+#include "experiments/time_grid.hpp"
 #include "model/engine_input.hpp"
 #include "solvers/registry.hpp"
 
@@ -689,6 +690,17 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
         throw model::InputError("--engines: scenario '" + s.name + "' (" + f + ") is not a Monte Carlo scenario (no [monte_carlo])");
       if (s.mc_engines <= 0 || (!req.scenarios.empty() && !named)) continue;
       prepare_scenario_run(p.engine, s, 0);  // its elements exist in this engine
+      // Every engine of a scenario runs on the same time grid: one no run can take is a bad
+      // input of the study, not a failure of each of its runs.
+      for (const StudyConfig& c : cfgs) {
+        ScenarioRun sr = prepare_scenario_run(p.engine, s, 0);
+        const bool euler = c.integrator == "euler" && solvers::find_backend(c.backend())->kind != solvers::BackendKind::Dae;
+        try {
+          check_time_grid(run_config(sr, s, c, req.output_interval_s, 0), euler);
+        } catch (const std::invalid_argument& e) {
+          throw model::InputError("scenario '" + s.name + "', " + c.solver + ": " + e.what());
+        }
+      }
       scs.push_back(std::move(s));
     }
     for (const auto& n : req.scenarios)

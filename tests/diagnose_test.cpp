@@ -191,6 +191,9 @@ TEST(Diagnose, CommandWritesItsFilesAndRejectsBadArguments) {
   EXPECT_EQ(experiments::diagnose_command({engine, "--t", "-1", "--out", dir}, out, err), 2);
   EXPECT_EQ(experiments::diagnose_command({engine, "--t", "1e-3", "--guess", "cold", "--out", dir}, out, err), 2);
   EXPECT_EQ(experiments::diagnose_command({engine, "--t", "1.05e-4", "--out", dir}, out, err), 2);  // not a step
+  std::ostringstream far;  // more steps than the loop counts: said so, not "not a multiple" (lround overflowed)
+  EXPECT_EQ(experiments::diagnose_command({engine, "--t", "1e30", "--out", dir}, out, far), 2);
+  EXPECT_NE(far.str().find("1e+34 steps of dt"), std::string::npos) << far.str();
   EXPECT_EQ(experiments::diagnose_command({engine, "--t", "1e-3", "--bogus", "--out", dir}, out, err), 2);
   EXPECT_EQ(experiments::diagnose_command({"/nonexistent.toml", "--t", "1e-3", "--out", dir}, out, err), 2);
   EXPECT_EQ(experiments::diagnose_command({engine, "--t", "2e-4", "--guess", "previous", "--out", dir}, out, err), 0)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <sstream>
 
 #include "experiments/euler_run.hpp"
 #include "experiments/linearize.hpp"
@@ -46,6 +47,17 @@ TEST(LinearizeEngine, ABadInputOrOutputIsNamed) {
   }
   EXPECT_THROW(steady({"rv.opening"}, {"p_nowhere_Pa"}), std::invalid_argument);
   EXPECT_THROW(steady({"rv.openin"}, {"p_cc_Pa"}), std::invalid_argument);
+  // --dt belongs to --at-time: with --steady it was silently ignored.
+  experiments::LinearizeRequest r;
+  r.engine_file = lpesim::testing::source_path("model/engines/re400.toml");
+  r.out_dir = lpesim::testing::scratch_path("test-out/linearize-steady-dt");
+  r.dt_s = 1e-5;
+  r.inputs = {"rv.opening"};
+  r.outputs = {"p_cc_Pa"};
+  r.plot = false;
+  std::ostringstream out, err;
+  EXPECT_EQ(experiments::linearize_command(r, out, err), 2);
+  EXPECT_NE(err.str().find("--dt is the step of the start-up to --at-time"), std::string::npos) << err.str();
 }
 
 // A step up, not down: the design O/F of both chambers lies on a node of the CEA table, whose

@@ -138,6 +138,18 @@ TEST(Study, EnginesRefusesWhatItCannotRun) {
   mc.req.solvers = {"no_such_method"};
   EXPECT_EQ(mc.run("o5", &e), 2);
   EXPECT_NE(e.find("no [[solver]] entry"), std::string::npos) << e;
+  // A time grid no engine of the scenario can run on is the study's bad input (it was a
+  // failure of every run, exit 1), and nothing is written.
+  mc.req.solvers = {"nested"};
+  mc.req.dt_s = 1e-20;
+  EXPECT_EQ(mc.run("o6", &e), 2);
+  EXPECT_NE(e.find("scenario 'mc', nested: dt_s = 1e-20 s"), std::string::npos) << e;
+  EXPECT_FALSE(fs::exists(mc.dir / "o6"));
+  mc.req.dt_s = 0;
+  mc.req.solvers = {"nested+adaptive"};
+  mc.req.output_interval_s = 1e-30;
+  EXPECT_EQ(mc.run("o7", &e), 2);
+  EXPECT_NE(e.find("history rows"), std::string::npos) << e;
 }
 
 // The program loads its MPI transport (liblpesim_mpi.so, beside it) only for a study under MPI:
