@@ -26,6 +26,9 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
                               " picks an engine of a Monte Carlo scenario: it needs --scenario FILE");
     if (scenario) {
       sc = read_scenario(req.scenario_file);
+      if (req.engine_index != 0 && sc.mc_engines <= 0)
+        throw model::InputError("--engine-index " + std::to_string(req.engine_index) + ": scenario '" + sc.name +
+                                "' has no [monte_carlo] population to pick an engine from");
       ScenarioRun sr = prepare_scenario_run(req.engine_file, sc, req.engine_index);
       m = std::move(sr.model);
       std::move(sr).start(cfg);

@@ -120,6 +120,28 @@ TEST(Input, RunCommandExitsWith2OnBadInputAndBadOptions) {
   EXPECT_NE(e3.str().find("did you mean 'max_iterations'?"), std::string::npos) << e3.str();
 }
 
+// --engine-index picks an engine of a Monte Carlo population: without a scenario, or with one
+// that has no [monte_carlo], it was silently ignored and the nominal engine ran.
+TEST(Input, EngineIndexNeedsAMonteCarloScenario) {
+  experiments::RunRequest r;
+  r.engine_file = lpesim::testing::source_path("model/engines/re400.toml");
+  r.out_dir = lpesim::testing::scratch_path("test-out/engine-index");
+  r.progress = false;
+  r.engine_index = 3;
+  std::ostringstream out, err;
+  EXPECT_EQ(experiments::run_command(r, out, err), 2);
+  EXPECT_NE(err.str().find("--engine-index 3 picks an engine of a Monte Carlo scenario: it needs --scenario FILE"),
+            std::string::npos) << err.str();
+  r.scenario_file = lpesim::testing::source_path("experiments/scenarios/nominal.toml");
+  std::ostringstream err2;
+  EXPECT_EQ(experiments::run_command(r, out, err2), 2);
+  EXPECT_NE(err2.str().find("scenario 'nominal' has no [monte_carlo] population"), std::string::npos) << err2.str();
+  r.scenario_file = lpesim::testing::source_path("experiments/scenarios/monte_carlo.toml");
+  r.t_end_s = 0.01;
+  std::ostringstream err3;
+  EXPECT_EQ(experiments::run_command(r, out, err3), 0) << err3.str();
+}
+
 TEST(Input, EchoReadsBackToTheSameEngine) {
   const auto& m = lpesim::testing::reference_model();
   std::string p = variant("echo", model::echo_engine(m.spec()));

@@ -72,16 +72,6 @@ TEST(TimeGrid, TooManyStepsOrRowsIsABadInputBeforeAnythingIsWritten) {
   }
 }
 
-TEST(TimeGrid, EngineIndexWithoutAScenarioIsABadInput) {
-  experiments::RunRequest r;
-  r.engine_index = 3;
-  r.out_dir = lpesim::testing::scratch_path("test-out/time-grid-index");
-  std::string msg;
-  EXPECT_EQ(run(r, msg), 2);
-  EXPECT_NE(msg.find("--engine-index 3"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("--scenario"), std::string::npos) << msg;
-}
-
 TEST(TimeGrid, EachLimitAndEachNonFiniteTimeIsRefused) {
   experiments::RunConfig cfg;  // 5 s, dt 1e-4, 1 ms outputs: a grid every loop takes
   EXPECT_EQ(grid_error(cfg, true), "");
