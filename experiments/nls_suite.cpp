@@ -783,6 +783,19 @@ int nls_suite_command(const std::vector<std::string>& args, std::ostream& out, s
         }
       if (!found) throw std::invalid_argument("--solver-option for '" + name + "', which is not run");
     }
+    // Where the suite ends is checked before it runs: a folder that is not there, or a baseline
+    // that cannot be read, fails now, not after the suite's minute of work.
+    for (const std::string* p : {&out_path, &write_baseline_path}) {
+      const std::filesystem::path dir = std::filesystem::path(*p).parent_path();
+      if (!p->empty() && !dir.empty() && !std::filesystem::is_directory(dir))
+        throw std::invalid_argument("no folder " + dir.string() + " to write " + *p + " in");
+    }
+    Baseline baseline;
+    if (!baseline_path.empty()) {
+      std::ifstream f(baseline_path);
+      if (!f) throw std::invalid_argument("cannot read the baseline " + baseline_path);
+      baseline = read_baseline_csv(f);
+    }
     o.command_line = cmdline;
     if (!quiet) o.progress = &err;
     SuiteResult r = run_nls_suite(o);
@@ -802,11 +815,8 @@ int nls_suite_command(const std::vector<std::string>& args, std::ostream& out, s
       out << "wrote " << write_baseline_path << "\n";
     }
     if (!baseline_path.empty()) {
-      std::ifstream f(baseline_path);
-      if (!f) throw std::runtime_error("cannot read the baseline " + baseline_path);
-      Baseline b = read_baseline_csv(f);
       std::vector<std::string> notes2;
-      auto reg = compare_to_baseline(r.rows, b, o.root_tolerance, &notes2);
+      auto reg = compare_to_baseline(r.rows, baseline, o.root_tolerance, &notes2);
       for (auto& n : notes2) out << "note: " << n << "\n";
       for (auto& g : reg) out << "REGRESSION: " << g << "\n";
       if (!reg.empty()) return 1;

@@ -159,5 +159,30 @@ TEST(Robustness, BaselineFileRoundTrips) {
   EXPECT_TRUE(compare_to_baseline(rows, base).empty());
 }
 
+// Where the suite ends (its --out folder, its --baseline) is checked before it runs: both were
+// found only after the whole suite (about a minute) had run.
+TEST(Robustness, TheCommandChecksWhereItEndsBeforeItRuns) {
+  const std::vector<std::string> small{"--solvers", "newton", "--problems", "rosenbrock", "--no-engine"};
+  auto run = [&](std::vector<std::string> extra, std::string& text) {
+    std::vector<std::string> a = small;
+    a.insert(a.end(), extra.begin(), extra.end());
+    std::ostringstream out, err;
+    const int rc = nls_suite_command(a, out, err);
+    text = out.str() + err.str();
+    return rc;
+  };
+  std::string t;
+  EXPECT_EQ(run({"--out", "/nonexistent-lpesim-dir/suite.csv"}, t), 2);
+  EXPECT_NE(t.find("no folder /nonexistent-lpesim-dir to write"), std::string::npos) << t;
+  EXPECT_EQ(t.find("solved"), std::string::npos) << t;  // no case ran
+  const std::string ok = ::testing::TempDir() + "lpesim_suite_checks.csv";
+  EXPECT_EQ(run({"--out", ok, "--write-baseline", "/nonexistent-lpesim-dir/b.csv"}, t), 2);
+  EXPECT_NE(t.find("no folder"), std::string::npos) << t;
+  EXPECT_EQ(run({"--out", ok, "--baseline", "/nonexistent-lpesim-baseline.csv"}, t), 2);
+  EXPECT_NE(t.find("cannot read the baseline /nonexistent-lpesim-baseline.csv"), std::string::npos) << t;
+  EXPECT_EQ(t.find("solved"), std::string::npos) << t;
+  EXPECT_EQ(run({"--out", ok}, t), 0) << t;  // and the same suite, written where it can be
+}
+
 }  // namespace
 }  // namespace lpesim::experiments
