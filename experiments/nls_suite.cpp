@@ -789,6 +789,8 @@ int nls_suite_command(const std::vector<std::string>& args, std::ostream& out, s
       const std::filesystem::path dir = std::filesystem::path(*p).parent_path();
       if (!p->empty() && !dir.empty() && !std::filesystem::is_directory(dir))
         throw std::invalid_argument("no folder " + dir.string() + " to write " + *p + " in");
+      if (!p->empty() && std::filesystem::is_directory(*p))
+        throw std::invalid_argument(*p + " is a folder; name the CSV file to write");
     }
     Baseline baseline;
     if (!baseline_path.empty()) {

@@ -175,6 +175,8 @@ TEST(Robustness, TheCommandChecksWhereItEndsBeforeItRuns) {
   EXPECT_EQ(run({"--out", "/nonexistent-lpesim-dir/suite.csv"}, t), 2);
   EXPECT_NE(t.find("no folder /nonexistent-lpesim-dir to write"), std::string::npos) << t;
   EXPECT_EQ(t.find("solved"), std::string::npos) << t;  // no case ran
+  EXPECT_EQ(run({"--out", ::testing::TempDir()}, t), 2);
+  EXPECT_NE(t.find("is a folder; name the CSV file to write"), std::string::npos) << t;
   const std::string ok = ::testing::TempDir() + "lpesim_suite_checks.csv";
   EXPECT_EQ(run({"--out", ok, "--write-baseline", "/nonexistent-lpesim-dir/b.csv"}, t), 2);
   EXPECT_NE(t.find("no folder"), std::string::npos) << t;
