@@ -10,9 +10,9 @@
 
 #include "experiments/delay_table.hpp"
 #include "experiments/engine_system.hpp"
-#include "experiments/time_grid.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/history.hpp"
+#include "experiments/time_grid.hpp"
 #include "model/engine_input.hpp"
 #include "model/engine_loader.hpp"
 #include "solvers/registry.hpp"

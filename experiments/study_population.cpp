@@ -689,9 +689,9 @@ int population_study(const StudyRequest& req, std::ostream& out, std::ostream& e
       if (named && s.mc_engines <= 0)
         throw model::InputError("--engines: scenario '" + s.name + "' (" + f + ") is not a Monte Carlo scenario (no [monte_carlo])");
       if (s.mc_engines <= 0 || (!req.scenarios.empty() && !named)) continue;
-      prepare_scenario_run(p.engine, s, 0);  // its elements exist in this engine
-      // Every engine of a scenario runs on the same time grid: one no run can take is a bad
-      // input of the study, not a failure of each of its runs.
+      // Its elements exist in this engine (prepare_scenario_run), and every engine of it runs
+      // on the same time grid: one no run can take is a bad input of the study, not a failure
+      // of each of its runs.
       for (const StudyConfig& c : cfgs) {
         ScenarioRun sr = prepare_scenario_run(p.engine, s, 0);
         const bool euler = c.integrator == "euler" && solvers::find_backend(c.backend())->kind != solvers::BackendKind::Dae;
