@@ -32,18 +32,29 @@ inline double as_num(const Row& r, const std::string& k) {
 inline std::string csv(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
   std::string o = "\"";
-  for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return o + "\"";
+  for (char c : s) {
+    if (c == '"') o += '"';  // a quote doubled
+    o += c;
+  }
+  return o += '"';
 }
 // header, then the columns' names, then one line per row (written atomically).
 inline void write_csv(const std::string& path, const std::vector<std::string>& cols, const std::vector<Row>& rows,
                       const std::string& header) {
   std::string t = header;
-  for (size_t i = 0; i < cols.size(); ++i) t += (i ? "," : "") + cols[i];
-  t += "\n";
+  // Appended piece by piece: ("," + field) made a temporary per field, and GCC 12 warned about
+  // it (-Wrestrict, a false positive inside libstdc++: GCC bug 105651).
+  for (size_t i = 0; i < cols.size(); ++i) {
+    if (i) t += ',';
+    t += cols[i];
+  }
+  t += '\n';
   for (const Row& r : rows) {
-    for (size_t i = 0; i < cols.size(); ++i) t += (i ? "," : "") + csv(get(r, cols[i]));
-    t += "\n";
+    for (size_t i = 0; i < cols.size(); ++i) {
+      if (i) t += ',';
+      t += csv(get(r, cols[i]));
+    }
+    t += '\n';
   }
   write_file_atomically(path, t);
 }

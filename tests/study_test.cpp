@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "experiments/study.hpp"
+#include "experiments/study_rows.hpp"
 #include "tests/csv_rows.hpp"
 
 namespace fs = std::filesystem;
@@ -70,6 +71,24 @@ std::string counts(const fs::path& runs_csv) {
 }
 
 }  // namespace
+
+// The study's CSV cells: quoted (a quote doubled) only where a comma, a quote or a line break
+// would break the row, and a file of a header, the names and the rows, as a CSV reader takes it.
+TEST(StudyRows, CellsAreQuotedOnlyWhereTheyMustBe) {
+  namespace sr = lpesim::experiments::study_rows;
+  EXPECT_EQ(sr::csv("nested"), "nested");
+  EXPECT_EQ(sr::csv(""), "");
+  EXPECT_EQ(sr::csv("a,b"), "\"a,b\"");
+  EXPECT_EQ(sr::csv("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(sr::csv("two\nlines"), "\"two\nlines\"");
+  const std::string path = ::testing::TempDir() + "lpesim_study_rows.csv";
+  sr::write_csv(path, {"solver", "command"}, {{{"solver", "ida"}, {"command", "run --solver-option rtol=1e-4,x"}}, {{"solver", "nested"}}},
+                "# made by a test\n");
+  std::ifstream f(path);
+  std::stringstream text;
+  text << f.rdbuf();
+  EXPECT_EQ(text.str(), "# made by a test\nsolver,command\nida,\"run --solver-option rtol=1e-4,x\"\nnested,\n");
+}
 
 TEST(Study, TinyStudyWritesItsTablesAndPicksTheConfigurationThatGetsThrough) {
   Tiny t("tables");
