@@ -46,7 +46,7 @@ class EngineStepSystem final : public solvers::AlgebraicSystem,
   // ClosedForms: the model's closed forms; a sequence is the model's PreparedOps for its steps.
   bool solve_one(int eq, int var, double* x) override { return m_.solve_for(eq, var, x, y_, ctx_); }
   std::unique_ptr<solvers::ClosedFormSequence> prepare(const int* eq, const int* var, int n) override;
-  bool defines(int eq, int var) const override { return m_.defines(eq, var); }
+  bool defines(int eq, int var) const override { return m_.defines(eq, var, ctx_.mode); }
   // FlowNetwork: the liquid network in the current mode.
   const solvers::FlowGraph& flow_graph() override;
 

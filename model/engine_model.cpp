@@ -497,10 +497,18 @@ inline bool EngineModel::solve_closed_form(int i, int var, double* x, const doub
   }
 }
 
-bool EngineModel::defines(int i, int var) const {
+bool EngineModel::defines(int i, int var, const Mode* mode) const {
   const Eq& q = eqs_[i];
   switch (q.kind) {  // the laws: residual() writes them out, they define no unknown
-    case EqKind::DpDef: case EqKind::Orifice: case EqKind::PumpRise: case EqKind::NodeBalance: case EqKind::ChMach:
+    case EqKind::NodeBalance: {
+      // Wet, its residual is node_law's net inflow, in - out: exactly zero once node_solve (or
+      // the SeriesNode op) has set out = in, which holds for the one inflow v[1] and the one
+      // outflow v[2] of a series node.
+      const Node& n = nd_[q.comp];
+      return mode && passes_on(q, var, *mode) && q.aux == 1 && q.nv == 3 && q.v[1] == el_[n.in_elem].m_out &&
+             q.v[2] == var;
+    }
+    case EqKind::DpDef: case EqKind::Orifice: case EqKind::PumpRise: case EqKind::ChMach:
     case EqKind::StSpout: case EqKind::StRatio:
       return false;
     default:

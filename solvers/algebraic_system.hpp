@@ -55,8 +55,9 @@ class ClosedForms {
   // True iff the closed form of eq for var is the equation's own definition of var, x[var] =
   // f(x), evaluated as residual eq evaluates it: right after the closed form has set x[var],
   // residual eq is then exactly zero, and stays so while the other unknowns it reads keep their
-  // values. (A nested solve needs not evaluate such rows in its final check when its plan
-  // proves those values final.) False when not known.
+  // values. It may hold in one structure (Capabilities::structure: a mode of a hybrid model)
+  // and not in another; it is asked for the current one. (A nested solve needs not evaluate
+  // such rows in its final check when its plan proves those values final.) False when not known.
   virtual bool defines(int /*eq*/, int /*var*/) const { return false; }
 };
 

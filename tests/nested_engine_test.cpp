@@ -223,6 +223,40 @@ TEST(Startup, PlainNewtonRaphsonLoopsReachTheSameEndState) {
   EXPECT_GT(s.nonlinear_iterations, 10 * d.nonlinear_iterations);
 }
 
+// The contract the final check's skipping rests on (AlgebraicSystem::defines): a row the model
+// says its closed form for var defines is exactly zero right after that closed form has set
+// var, at any point. Checked for every row and every unknown it reads, in the rest mode (every
+// line dry) and at the design point (every line wet, where the balance of each series node,
+// solved for its outflow, is such a row), at points scattered off the solution.
+TEST(ExactRows, EveryRowTheModelDefinesIsExactlyZeroAfterItsClosedForm) {
+  const auto& m = reference_model();
+  for (bool design : {false, true}) {
+    const std::vector<double> y = design ? m.design_states() : m.initial_states();
+    std::vector<double> x0 = design ? m.design_unknowns_at(m.design_time()) : m.initial_unknowns();
+    for (size_t i = 0; i < x0.size(); ++i) x0[i] *= 1.0 + 0.01 * std::sin(3.0 * i + 1.0);  // off the solution
+    model::Mode mode;
+    m.update_mode(y.data(), mode);
+    const std::vector<double> delayed(m.delay_sources().size(), 0.0);
+    experiments::EngineStepSystem sys(m);
+    sys.set_step(y.data(), design ? m.design_time() : 0.0, &mode, delayed.data());
+    const solvers::SparsityPattern& sp = sys.sparsity();
+    int defined = 0, balances = 0;
+    for (int eq = 0; eq < sys.size(); ++eq)
+      for (int j = sp.row_ptr[eq]; j < sp.row_ptr[eq + 1]; ++j) {
+        const int var = sp.col[j];
+        if (!sys.defines(eq, var)) continue;
+        std::vector<double> x = x0;
+        ASSERT_TRUE(sys.solve_one(eq, var, x.data())) << sys.equation_name(eq);
+        EXPECT_EQ(sys.residual_one(eq, x.data()), 0.0) << sys.equation_name(eq) << " for " << sys.variable_name(var);
+        ++defined;
+        balances += sys.equation_name(eq).find("mass balance") != std::string::npos;
+      }
+    EXPECT_GT(defined, 50) << design;
+    if (design) EXPECT_GE(balances, 10);  // the series nodes of both feed lines
+    else EXPECT_EQ(balances, 0);          // dry, a balance sets a pressure: no definition
+  }
+}
+
 // The final check skips the definitions the plan proves exactly zero (skip_exact_rows, by
 // default): the start-up is bit for bit the one that evaluates every row, with most rows
 // skipped. (Every committed scenario verifies the skipped rows: scenario_test.cpp.)
@@ -232,7 +266,7 @@ TEST(Startup, SkippingTheProvedRowsChangesNoBit) {
   const nlohmann::json backend = nlohmann::json::parse(d.to_json()).at("backend");
   const long rows = backend.at("rows").get<long>(), checked = backend.at("checked_rows").get<long>();
   EXPECT_EQ(rows, reference_model().n_unknowns());
-  EXPECT_LT(checked, rows / 2);  // 61 of 180 in the last plan: the laws and inverses (closing rows come from the loops)
+  EXPECT_LT(checked, rows / 2);  // 49 of 180 in the last plan: the laws and inverses (closing rows come from the loops)
   EXPECT_GT(checked, 0);
   experiments::RunConfig cfg;
   cfg.options.set("skip_exact_rows", "false");

@@ -44,10 +44,14 @@ T EngineModel::node_law(const Eq& q, const X& x, const Context& c) const {
 
 // A series node (wet, one outflow) passes its inflow on; otherwise the balance is linear in
 // every flow, and dry in the pressure: solve_node_balance (node.cpp).
-inline bool EngineModel::node_solve(int i, const Eq& q, int var, double* x, const double* y, const Context& c) const {
+inline bool EngineModel::passes_on(const Eq& q, int var, const Mode& mode) const {
   const Node& n = nd_[q.comp];
-  if ((*c.mode).wet[q.comp] && n.in_elems.size() == 1 && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in) {
-    x[var] = x[el_[n.in_elem].m_out];
+  return mode.wet[q.comp] && n.in_elems.size() == 1 && n.out_elems.size() == 1 && var == el_[n.out_elems[0]].m_in;
+}
+
+inline bool EngineModel::node_solve(int i, const Eq& q, int var, double* x, const double* y, const Context& c) const {
+  if (passes_on(q, var, *c.mode)) {
+    x[var] = x[el_[nd_[q.comp].in_elem].m_out];
     return true;
   }
   return solve_node_balance(i, var, x, y, c);
