@@ -61,6 +61,19 @@ int run_command(const RunRequest& req, std::ostream& out, std::ostream& err) {
     } catch (const std::invalid_argument& e) {
       throw model::InputError(e.what());
     }
+    // What only the Euler loop reads is refused where it would be ignored.
+    if (info && info->kind == solvers::BackendKind::Dae) {
+      if (req.dt_s > 0)
+        throw model::InputError("--dt is the Euler step; '" + cfg.solver +
+                                "' chooses its own steps (its accuracy is --solver-option rtol=..., atol=...)");
+      if (req.guess != "auto")
+        throw model::InputError("--guess is the Euler step's initial guess; '" + cfg.solver +
+                                "' finds a consistent start itself (after an event: --solver-option reinit_guess=...)");
+      if (req.events != "locate")
+        throw model::InputError("--events is the Euler loop's; '" + cfg.solver + "' locates every event by its root finding");
+    } else if (req.integrator == "adaptive" && req.dt_s > 0) {
+      throw model::InputError("--dt is the Euler step; the adaptive integrator chooses its own steps (--rtol, --atol)");
+    }
     if (info && info->kind == solvers::BackendKind::Dae && req.integrator == "adaptive")
       throw model::InputError("--integrator adaptive drives an algebraic back end; '" + cfg.solver +
                               "' integrates the DAE itself (its tolerances are --solver-option rtol=..., atol=...)");

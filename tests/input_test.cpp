@@ -142,6 +142,38 @@ TEST(Input, EngineIndexNeedsAMonteCarloScenario) {
   EXPECT_EQ(experiments::run_command(r, out, err3), 0) << err3.str();
 }
 
+// What only the Euler loop reads (--dt, --guess, --events) was silently ignored by IDA, and --dt
+// by the adaptive integrator; it is refused, before anything is written.
+TEST(Input, EulerOnlyOptionsAreRefusedWhereTheyWouldBeIgnored) {
+  struct Case {
+    const char* solver;
+    const char* integrator;
+    double dt;
+    const char* guess;
+    const char* events;
+    const char* says;
+  };
+  for (const Case& c : {Case{"ida", "euler", 1e-4, "auto", "locate", "--dt is the Euler step; 'ida' chooses its own steps"},
+                        Case{"ida", "euler", 0, "cold", "locate", "--guess is the Euler step's initial guess"},
+                        Case{"ida", "euler", 0, "auto", "step", "--events is the Euler loop's"},
+                        Case{"nested", "adaptive", 1e-4, "auto", "locate", "the adaptive integrator chooses its own steps"}}) {
+    experiments::RunRequest r;
+    r.engine_file = lpesim::testing::source_path("model/engines/re400.toml");
+    r.out_dir = lpesim::testing::scratch_path("test-out/euler-only");
+    std::filesystem::remove_all(r.out_dir);
+    r.progress = false;
+    r.solver = c.solver;
+    r.integrator = c.integrator;
+    r.dt_s = c.dt;
+    r.guess = c.guess;
+    r.events = c.events;
+    std::ostringstream out, err;
+    EXPECT_EQ(experiments::run_command(r, out, err), 2) << c.says;
+    EXPECT_NE(err.str().find(c.says), std::string::npos) << err.str();
+    EXPECT_FALSE(std::filesystem::exists(r.out_dir + "/input_echo.toml")) << c.says;
+  }
+}
+
 TEST(Input, EchoReadsBackToTheSameEngine) {
   const auto& m = lpesim::testing::reference_model();
   std::string p = variant("echo", model::echo_engine(m.spec()));
