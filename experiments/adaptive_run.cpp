@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "experiments/engine_system.hpp"
+#include "experiments/number_text.hpp"
 #include "experiments/time_grid.hpp"
 #include "model/hybrid.hpp"
 #include "solvers/integrators/embedded_rk.hpp"
@@ -61,12 +62,6 @@ class StageDelays {
   std::vector<double> out_;
 };
 
-// A time or step size for a message, readable at any magnitude (std::to_string prints 1e-9 as 0.000000).
-std::string sec(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
 
 }  // namespace
 
@@ -76,8 +71,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     throw std::invalid_argument("'" + cfg.solver + "' is not an algebraic back end for the adaptive integrator");
   const solvers::ButcherTableau* tab = solvers::find_tableau(opt.pair);
   if (!tab) throw solvers::OptionError("the Runge-Kutta pair must be 'bs32', 'dp54' or 'ros23', got '" + opt.pair + "'");
-  if (!(opt.rtol > 0 && opt.rtol < 1)) throw solvers::OptionError("--rtol must be in (0, 1), got " + sec(opt.rtol));
-  if (!(opt.atol >= 0 && std::isfinite(opt.atol))) throw solvers::OptionError("--atol must be >= 0, got " + sec(opt.atol));
+  if (!(opt.rtol > 0 && opt.rtol < 1)) throw solvers::OptionError("--rtol must be in (0, 1), got " + short_number(opt.rtol));
+  if (!(opt.atol >= 0 && std::isfinite(opt.atol))) throw solvers::OptionError("--atol must be >= 0, got " + short_number(opt.atol));
   if (cfg.events != "locate")
     throw solvers::OptionError("--events " + cfg.events + " is the Euler loop's; the adaptive integrator always locates events");
   if (cfg.guess != "auto" && cfg.guess != "extrapolate" && cfg.guess != "previous" && cfg.guess != "quadratic" &&
@@ -358,8 +353,8 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
       corner = true;
     }
     if (hstep < opt.h_min_s && !corner) {
-      fail(t, " (adaptive " + tab->name + "): step size underflow, h = " + sec(hstep) + " s < " + sec(opt.h_min_s) + " s" +
-                  (stage_failed >= 0 ? "; the last rejection was a failed stage solve at t = " + sec(failed_stage_t) +
+      fail(t, " (adaptive " + tab->name + "): step size underflow, h = " + short_number(hstep) + " s < " + short_number(opt.h_min_s) + " s" +
+                  (stage_failed >= 0 ? "; the last rejection was a failed stage solve at t = " + short_number(failed_stage_t) +
                                            " s: " + stage_reason
                                      : "; the error estimate keeps rejecting the step"),
            stage_failed >= 0 ? stage_why : solvers::Termination::NoConvergence, stage_failed >= 0 ? stage_residual : 0);
@@ -367,7 +362,7 @@ RunSummary run_adaptive(const model::EngineModel& m, const RunConfig& cfg, const
     }
     if (cfg.max_wall_s > 0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > cfg.max_wall_s) {
-      fail(t, ": wall-time limit of " + sec(cfg.max_wall_s) + " s reached", solvers::Termination::WallTime, 0);
+      fail(t, ": wall-time limit of " + short_number(cfg.max_wall_s) + " s reached", solvers::Termination::WallTime, 0);
       s.failed_steps = 0;
       break;
     }

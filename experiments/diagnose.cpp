@@ -12,6 +12,7 @@
 #include "experiments/engine_system.hpp"
 #include "experiments/euler_run.hpp"
 #include "experiments/history.hpp"
+#include "experiments/study_rows.hpp"
 #include "experiments/time_grid.hpp"
 #include "model/engine_input.hpp"
 #include "model/engine_loader.hpp"
@@ -96,13 +97,6 @@ double max_abs(const Eigen::VectorXd& v, int* where) {
 // The argument of a stage's adiabatic-work smooth_max, as gas::adiabatic_work writes it.
 double work_argument(double k, double R, double T, double p, double p_exit) {
   return k / (k - 1.0) * R * T * (1.0 - std::pow(p_exit / p, (k - 1.0) / k));
-}
-
-std::string csv_quote(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string o = "\"";
-  for (char ch : s) o += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-  return o + "\"";
 }
 
 std::string g(double v, int prec = 6) {
@@ -423,14 +417,14 @@ void write_diagnosis(const model::EngineModel& m, const Diagnosis& d, const std:
     for (auto& w : d.watch_names) o << "," << w;
     o << "\n";
     for (auto& R : d.iterations) {
-      o << R.it << "," << g(R.r_max, 17) << "," << csv_quote(en(R.r_max_eq)) << "," << g(R.r_2, 17) << "," << g(R.merit, 17)
-        << "," << g(R.dist_root, 17) << "," << csv_quote(un(R.dist_root_var));
-      if (R.has_step) o << "," << g(R.dz_max, 17) << "," << csv_quote(un(R.dz_max_var));
+      o << R.it << "," << g(R.r_max, 17) << "," << study_rows::csv(en(R.r_max_eq)) << "," << g(R.r_2, 17) << "," << g(R.merit, 17)
+        << "," << g(R.dist_root, 17) << "," << study_rows::csv(un(R.dist_root_var));
+      if (R.has_step) o << "," << g(R.dz_max, 17) << "," << study_rows::csv(un(R.dz_max_var));
       else o << ",,";
-      for (int q = 0; q < 3; ++q) o << "," << csv_quote(en(R.top_eq[q])) << "," << g(R.top_r[q], 17);
+      for (int q = 0; q < 3; ++q) o << "," << study_rows::csv(en(R.top_eq[q])) << "," << g(R.top_r[q], 17);
       if (R.has_step)
         o << "," << g(R.cond, 17) << "," << g(R.sigma_max, 17) << "," << g(R.sigma_min, 17) << ","
-          << csv_quote(un(R.smin_right_var)) << "," << g(R.smin_right_comp, 6) << "," << csv_quote(en(R.smin_left_eq)) << ","
+          << study_rows::csv(un(R.smin_right_var)) << "," << g(R.smin_right_comp, 6) << "," << study_rows::csv(en(R.smin_left_eq)) << ","
           << g(R.smin_left_comp, 6);
       else o << ",,,,,,,";
       for (double w : R.watch) o << "," << g(w, 17);
@@ -444,7 +438,7 @@ void write_diagnosis(const model::EngineModel& m, const Diagnosis& d, const std:
     for (auto& p : d.merit_line) {
       const double f0 = d.iterations[p.it].merit;
       o << p.it << "," << g(p.lambda, 17) << "," << g(p.merit, 17) << "," << g(p.merit / f0, 17) << "," << g(p.r_max, 17)
-        << "," << csv_quote(en(p.r_max_eq)) << "," << (p.armijo_ok ? 1 : 0) << "," << g(p.theta, 17) << ","
+        << "," << study_rows::csv(en(p.r_max_eq)) << "," << (p.armijo_ok ? 1 : 0) << "," << g(p.theta, 17) << ","
         << (p.natural_ok ? 1 : 0) << "," << g(p.mu, 17) << "\n";
     }
     write_file_atomically(dir + "/merit_line.csv", o.str());
@@ -455,7 +449,7 @@ void write_diagnosis(const model::EngineModel& m, const Diagnosis& d, const std:
     for (auto& w : d.watch_names) o << "," << w;
     o << "\n";
     for (auto& P : d.trace) {
-      o << csv_quote(P.spec) << "," << P.iterations << "," << g(P.r_max, 17) << "," << g(P.dist_root, 17);
+      o << study_rows::csv(P.spec) << "," << P.iterations << "," << g(P.r_max, 17) << "," << g(P.dist_root, 17);
       for (double w : P.watch) o << "," << g(w, 17);
       o << "\n";
     }
@@ -467,8 +461,8 @@ void write_diagnosis(const model::EngineModel& m, const Diagnosis& d, const std:
     for (auto& w : d.watch_names) o << "," << w;
     o << "\n";
     for (auto& T : d.backends) {
-      o << csv_quote(T.spec) << "," << (T.converged ? 1 : 0) << "," << T.iterations << "," << g(T.r_max, 17) << ","
-        << g(T.dist_root, 17) << "," << csv_quote(T.reason);
+      o << study_rows::csv(T.spec) << "," << (T.converged ? 1 : 0) << "," << T.iterations << "," << g(T.r_max, 17) << ","
+        << g(T.dist_root, 17) << "," << study_rows::csv(T.reason);
       for (double w : T.watch) o << "," << g(w, 17);
       o << "\n";
     }

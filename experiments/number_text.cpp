@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 
 namespace lpesim::experiments {
@@ -101,6 +102,12 @@ char* write_g9(char* first, char* last, double v) {
   }
   (void)last;
   return p;
+}
+
+std::string short_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
 }
 
 }  // namespace lpesim::experiments

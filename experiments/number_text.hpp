@@ -13,7 +13,13 @@
 // move the rounding unless the scaled value lies within 1e-6 of a tie or of 1e9. Those, and
 // every number whose power of ten is not exact in a double (beyond 1e22), go to std::to_chars
 // itself.
+#include <string>
+
 namespace lpesim::experiments {
+
+// "%.6g": a number for labels, file names and messages, readable at any magnitude
+// (std::to_string prints 1e-9 as 0.000000).
+std::string short_number(double v);
 
 // Writes v into [first, last) and returns the end of what it wrote; last - first must be at
 // least 32 (what "%.9g" of any double needs, with room).

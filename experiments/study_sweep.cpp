@@ -7,12 +7,6 @@
 
 namespace lpesim::experiments {
 
-std::string short_number(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
-
 std::vector<std::string> StudyConfig::args() const {
   std::vector<std::string> a{"--solver", backend()};
   if (integrator != "euler") a.insert(a.end(), {"--integrator", integrator});

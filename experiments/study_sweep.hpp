@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "experiments/number_text.hpp"  // short_number, for the sweep's labels
+
 namespace lpesim::experiments {
 
 // One way of running a back end: its options, the Euler loop's guess and step.
@@ -52,8 +54,5 @@ struct SweepFile {
 
 // Throws model::InputError naming file, line and key.
 SweepFile read_sweep(const std::string& path);
-
-// "%.6g" without trailing noise, for labels and file names.
-std::string short_number(double v);
 
 }  // namespace lpesim::experiments
