@@ -198,10 +198,10 @@ class EngineModel {
   // True iff solving equation i for var evaluates the equation's own definition U(v[0]) = f
   // (var is v[0], and i is no law): the value solve_for or a prepared step assigns is then the f
   // that residual i subtracts, computed by the same op from the same operands, so residual i is
-  // exactly zero there while the unknowns it reads keep their values. With the mode (mode not
-  // null), also the balance of a series node that is wet there, solved for its outflow: the
-  // outflow is set to the inflow, and the balance, inflow minus outflow, is then x - x = 0.
-  bool defines(int i, int var, const Mode* mode = nullptr) const;
+  // exactly zero there while the unknowns it reads keep their values. Also, in mode (null: not
+  // known), the balance of a series node that is wet there, solved for its outflow: the outflow
+  // is set to the inflow, and the balance, inflow minus outflow, is then x - x = 0.
+  bool defines(int i, int var, const Mode* mode) const;
   // Per equation: 1 if its partials with respect to the unknowns (states = false) or to the
   // states (states = true) are the same at every point of c's mode, x, y and t alike, so a
   // Jacobian may keep them from one evaluation to the next while the mode holds. Proved by an
