@@ -11,7 +11,8 @@
 #
 # Usage: scripts/layout_ab.sh A_BUILD_DIR B_BUILD_DIR [FILTER] [ROUNDS]
 #   the build trees are Ninja trees (scripts/build.sh makes one) with lpesim_bench built;
-#   FILTER a --benchmark_filter (default 'BM_StartupNested/'); ROUNDS default 2; CORE default 0.
+#   FILTER a --benchmark_filter that selects one benchmark (default 'BM_StartupNested/');
+#   ROUNDS default 2; CORE default 0.
 set -euo pipefail
 if [ $# -lt 2 ]; then
   echo "usage: $0 A_BUILD_DIR B_BUILD_DIR [FILTER] [ROUNDS]" >&2
@@ -26,6 +27,12 @@ for b in "$1" "$2"; do
     exit 2
   fi
 done
+# One benchmark: the medians below are of the first line a run prints.
+n="$("$1/lpesim_bench" --benchmark_list_tests --benchmark_filter="$filter" 2>/dev/null | grep -c . || true)"
+if [ "$n" != 1 ]; then
+  echo "$0: FILTER '$filter' matches $n benchmarks of $1/lpesim_bench; give one" >&2
+  exit 2
+fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 pads=(0 16 32 48 64 80 96 112)
