@@ -33,8 +33,29 @@ target_link_libraries(lpesim_experiments
   PUBLIC lpesim::model lpesim::solvers
   PRIVATE Ceres::ceres Eigen3::Eigen nlohmann_json::nlohmann_json)
 
+# Compiled sequences (model/compiled_sequences.hpp): lpesim_codegen runs these engines' nominal
+# start-ups and writes their nested plans' sequences as straight-line C++, which the programs
+# link (an OBJECT library, so that the table's registration comes with it). Sequences of other
+# shapes (other engines, modes these start-ups do not visit) run through the interpreter, with
+# the same bits.
+set(LPESIM_COMPILED_ENGINES
+    "${PROJECT_SOURCE_DIR}/model/engines/re400.toml;${PROJECT_SOURCE_DIR}/model/engines/re400_pc_control.toml;${PROJECT_SOURCE_DIR}/model/engines/re400_regulator.toml;${PROJECT_SOURCE_DIR}/model/engines/pressure_fed.toml;${PROJECT_SOURCE_DIR}/model/engines/twin_chamber.toml"
+    CACHE STRING "Engine files whose start-ups' nested sequences are compiled into the programs")
+add_executable(lpesim_codegen codegen_main.cpp)
+target_link_libraries(lpesim_codegen PRIVATE lpesim::experiments)
+set(compiled_sequences_cpp ${PROJECT_BINARY_DIR}/generated/compiled_sequences.cpp)
+add_custom_command(
+  OUTPUT ${compiled_sequences_cpp}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/generated
+  COMMAND lpesim_codegen ${compiled_sequences_cpp} ${LPESIM_COMPILED_ENGINES}
+  DEPENDS lpesim_codegen ${LPESIM_COMPILED_ENGINES}
+  COMMENT "Compiling the nested plans' sequences of the engines' start-ups"
+  VERBATIM)
+add_library(lpesim_compiled_sequences OBJECT ${compiled_sequences_cpp})
+target_link_libraries(lpesim_compiled_sequences PRIVATE lpesim::model)
+
 add_executable(lpesim lpesim_main.cpp)
-target_link_libraries(lpesim PRIVATE lpesim::experiments)
+target_link_libraries(lpesim PRIVATE lpesim::experiments lpesim_compiled_sequences)
 # The study's defaults (engine, scenarios, sweep, plot script) are the source tree's.
 target_compile_definitions(lpesim_experiments PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(lpesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
@@ -61,9 +82,10 @@ if(LPESIM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(lpesim_bench benchmarks/bench_engine.cpp)
   # SUNDIALS::KLU: BM_KluRefactor and BM_KluTransposedSolve call KLU beside its replay.
-  target_link_libraries(lpesim_bench PRIVATE lpesim::experiments benchmark::benchmark_main SUNDIALS::KLU)
+  target_link_libraries(lpesim_bench PRIVATE lpesim::experiments lpesim_compiled_sequences benchmark::benchmark_main
+                        SUNDIALS::KLU)
   add_executable(lpesim_bench_backends benchmarks/bench_backends.cpp)
-  target_link_libraries(lpesim_bench_backends PRIVATE lpesim::experiments benchmark::benchmark)
+  target_link_libraries(lpesim_bench_backends PRIVATE lpesim::experiments lpesim_compiled_sequences benchmark::benchmark)
   foreach(b lpesim_bench lpesim_bench_backends)
     target_compile_definitions(${b} PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     set_target_properties(${b} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

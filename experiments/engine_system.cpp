@@ -4,6 +4,8 @@
 #include <cmath>
 #include <ceres/jet.h>
 
+#include "model/compiled_sequences.hpp"
+
 namespace lpesim::experiments {
 namespace {
 
@@ -219,14 +221,18 @@ namespace {
 class PreparedSteps final : public solvers::ClosedFormSequence {
  public:
   // ops ends in the model's end_op (the model's solve runs to it).
-  PreparedSteps(const EngineStepSystem& s, std::vector<model::PreparedOp> ops) : s_(s), ops_(std::move(ops)) {}
+  // compiled: the sequence's generated code if the program holds one for its shape.
+  PreparedSteps(const EngineStepSystem& s, std::vector<model::PreparedOp> ops, model::CompiledSequence compiled)
+      : s_(s), ops_(std::move(ops)), compiled_(compiled) {}
   int solve(int first, double* x) override {
+    if (compiled_) return compiled_(s_.model(), ops_.data(), first, x, s_.states(), s_.context());
     return s_.model().solve_prepared_to_end(ops_.data() + first, x, s_.states(), s_.context());
   }
 
  private:
   const EngineStepSystem& s_;
   std::vector<model::PreparedOp> ops_;
+  model::CompiledSequence compiled_;
 };
 
 // A set of rows as the model's RowSet, evaluated at the system's current step.
@@ -253,8 +259,10 @@ std::unique_ptr<solvers::ClosedFormSequence> EngineStepSystem::prepare(const int
   ops.reserve(n + 1);
   for (int k = 0; k < n; ++k) ops.push_back(m_.prepare(eq[k], var[k]));
   model::EngineModel::link_lookups(ops.data(), n);
+  model::record_sequence(ops.data(), n);
+  const model::CompiledSequence compiled = model::find_compiled_sequence(model::sequence_shape(ops.data(), n));
   ops.push_back(model::EngineModel::end_op());
-  return std::make_unique<PreparedSteps>(*this, std::move(ops));
+  return std::make_unique<PreparedSteps>(*this, std::move(ops), compiled);
 }
 
 solvers::Capabilities EngineStepSystem::capabilities() {

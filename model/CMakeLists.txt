@@ -7,6 +7,7 @@ add_library(lpesim_model STATIC
   engine_model.cpp
   prepare_ops.cpp
   prepared_ops.cpp
+  compiled_sequences.cpp
   constant_partials.cpp
   hybrid.cpp
   controller.cpp

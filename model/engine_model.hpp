@@ -341,6 +341,8 @@ class EngineModel {
   T w_eff(const X& x) const;  // the shaft speed in the torques, bounded below (shaft_residual.hpp)
   void prepare_definition(const Eq& q, PreparedOp& op) const;  // the Defined forms of prepare
   struct OpScratch;  // what one pass over prepared ops reads of the mode (parts.hpp)
+  // The generated straight-line sequences (compiled_sequences.hpp) call op_value with OpScratch.
+  friend struct CompiledSequences;
   template <OpKind K>
   bool op_value(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s, double& v) const;
   template <OpKind K>

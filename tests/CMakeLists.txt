@@ -37,7 +37,8 @@ add_executable(lpesim_tests
 )
 lpesim_layer_include_tree(lpesim_tests PRIVATE tests)
 # nlohmann_json: the tests parse summary.json as a reader would.
-target_link_libraries(lpesim_tests PRIVATE lpesim::experiments GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(lpesim_tests PRIVATE lpesim::experiments lpesim_compiled_sequences GTest::gtest_main
+                      nlohmann_json::nlohmann_json)
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself

@@ -1,0 +1,120 @@
+#include "model/compiled_sequences.hpp"
+
+#include <cstdlib>
+#include <cstring>
+#include <unordered_map>
+
+#include "model/prepared_op_value.hpp"
+
+namespace lpesim::model {
+
+namespace {
+
+struct Registry {
+  std::unordered_map<uint64_t, std::vector<CompiledSequenceEntry>> by_hash;
+  int count = 0;
+  bool on = [] {
+    const char* e = std::getenv("LPESIM_COMPILED_SEQUENCES");
+    return !(e && std::strcmp(e, "0") == 0);
+  }();
+  SequenceRecorder recorder;
+};
+
+Registry& registry() {
+  static Registry r;
+  return r;
+}
+
+uint64_t hash_shape(const int* s, int n) {  // FNV-1a over the ints
+  uint64_t h = 1469598103934665603ull;
+  for (int i = 0; i < n; ++i) {
+    h ^= static_cast<uint32_t>(s[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+const char* kind_name(OpKind k) {
+  switch (k) {
+#define LPESIM_NAME(K) \
+  case OpKind::K:      \
+    return #K;
+    LPESIM_ASSIGN_KINDS(LPESIM_NAME)
+#undef LPESIM_NAME
+    default:
+      return nullptr;  // General: no closed form held, the general path
+  }
+}
+
+}  // namespace
+
+std::vector<int> sequence_shape(const PreparedOp* ops, int n) {
+  std::vector<int> s;
+  s.reserve(static_cast<size_t>(n) * kShapeFields);
+  for (int i = 0; i < n; ++i) {
+    const PreparedOp& o = ops[i];
+    s.insert(s.end(), {static_cast<int>(o.kind), o.a, o.b, o.c, o.d, o.out, o.comp, o.a_src, o.b_src, o.eq});
+  }
+  return s;
+}
+
+void register_compiled_sequences(const CompiledSequenceEntry* entries, int n) {
+  Registry& r = registry();
+  for (int i = 0; i < n; ++i) {
+    r.by_hash[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
+    ++r.count;
+  }
+}
+
+CompiledSequence find_compiled_sequence(const std::vector<int>& shape) {
+  const Registry& r = registry();
+  if (!r.on || r.count == 0) return nullptr;
+  const int n = static_cast<int>(shape.size());
+  auto it = r.by_hash.find(hash_shape(shape.data(), n));
+  if (it == r.by_hash.end()) return nullptr;
+  for (const CompiledSequenceEntry& e : it->second)
+    if (e.shape_size == n && std::equal(shape.begin(), shape.end(), e.shape)) return e.run;
+  return nullptr;
+}
+
+int compiled_sequence_count() { return registry().count; }
+void set_compiled_sequences(bool on) { registry().on = on; }
+bool compiled_sequences_on() { return registry().on; }
+void set_sequence_recorder(SequenceRecorder rec) { registry().recorder = std::move(rec); }
+void record_sequence(const PreparedOp* ops, int n) {
+  if (registry().recorder) registry().recorder(ops, n);
+}
+
+// What run_prepared<true> does on these ops, unrolled: each op its op_value on a copy of its
+// record whose structural fields are constants (the compiler folds them), the general path
+// (solve_for) where op_value has no closed form; `first` enters the run midway, as the
+// interpreter's ops + first does.
+std::string sequence_source(const PreparedOp* ops, int n, const std::string& name) {
+  auto num = [](int v) { return std::to_string(v); };
+  std::string s = "static int " + name +
+                  "(const EngineModel& m, const PreparedOp* ops, int first, double* x, const double* y, "
+                  "const Context& c) {\n"
+                  "  EngineModel::OpScratch s(*c.mode);\n"
+                  "  double v;\n"
+                  "  switch (first) {\n";
+  for (int i = 0; i < n; ++i) {
+    const PreparedOp& o = ops[i];
+    const std::string I = num(i), out = num(o.out);
+    const std::string general = "m.solve_for(" + num(o.eq) + ", " + out + ", x, y, c)";
+    s += "    case " + I + ": {\n";
+    if (const char* kn = kind_name(o.kind)) {
+      s += "      PreparedOp o = ops[" + I + "];\n      o.a = " + num(o.a) + "; o.b = " + num(o.b) + "; o.c = " + num(o.c) +
+           "; o.d = " + num(o.d) + "; o.out = " + out + "; o.comp = " + num(o.comp) + "; o.a_src = " + num(o.a_src) +
+           "; o.b_src = " + num(o.b_src) + "; o.eq = " + num(o.eq) + ";\n";
+      s += std::string("      if (m.op_value<OpKind::") + kn + ">(o, x, y, c, s, v)) x[" + out + "] = v;\n";
+      s += "      else if (!" + general + ") return " + I + " - first;\n";
+    } else {
+      s += "      if (!" + general + ") return " + I + " - first;\n";
+    }
+    s += "    }\n      [[fallthrough]];\n";
+  }
+  s += "    default:\n      break;\n  }\n  (void)v;\n  return " + num(n) + " - first;\n}\n";
+  return s;
+}
+
+}  // namespace lpesim::model

@@ -1,0 +1,55 @@
+#pragma once
+// Compiled sequences: a nested plan's prepared sequence (EngineModel::prepare, one record per
+// step "solve equation e for unknown v") as straight-line C++, generated at build time for the
+// sequences of the engines it is given (experiments/codegen_main.cpp; CMake's
+// LPESIM_COMPILED_ENGINES) and linked into the programs. A compiled function holds what the
+// records' structure fixes as constants: each op's kind, its indices and its sources. The laws'
+// constants it reads from the records at run time, and each op calls EngineModel::op_value, the
+// function the interpreter (prepared_ops.cpp) calls: so it runs the same floating-point
+// operations on the same operands, bit for bit, for any record of its shape (the tests check
+// it). It saves the interpreter's dispatch and its loads of indices, about a third of the
+// sequences' instructions. A sequence of another shape runs through the interpreter.
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "model/engine_model.hpp"
+
+namespace lpesim::model {
+
+// The structure of n ops: per op its kind, a, b, c, d, out, comp, a_src, b_src and eq, the
+// fields a compiled sequence holds as constants.
+std::vector<int> sequence_shape(const PreparedOp* ops, int n);
+inline constexpr int kShapeFields = 10;
+
+// Runs ops[first], ..., up to the end of its sequence, as EngineModel::solve_prepared_to_end on
+// ops + first; returns what that returns.
+using CompiledSequence = int (*)(const EngineModel& m, const PreparedOp* ops, int first, double* x, const double* y,
+                                 const Context& c);
+struct CompiledSequenceEntry {
+  const int* shape;
+  int shape_size;
+  CompiledSequence run;
+};
+// The generated translation unit registers its table at static initialisation.
+void register_compiled_sequences(const CompiledSequenceEntry* entries, int n);
+// The compiled function of a sequence of exactly this shape; null if there is none or compiled
+// sequences are off.
+CompiledSequence find_compiled_sequence(const std::vector<int>& shape);
+int compiled_sequence_count();  // how many are registered
+// On unless the environment has LPESIM_COMPILED_SEQUENCES=0 (for A/B timing); tests switch it.
+void set_compiled_sequences(bool on);
+bool compiled_sequences_on();
+
+// While set, every sequence an engine system prepares is passed to it (the generator records
+// the sequences of a start-up this way).
+using SequenceRecorder = std::function<void(const PreparedOp* ops, int n)>;
+void set_sequence_recorder(SequenceRecorder r);
+void record_sequence(const PreparedOp* ops, int n);
+
+// The C++ source of a static member function `name` of struct CompiledSequences (a friend of
+// EngineModel) that runs n ops of this shape from `first`, as a CompiledSequence.
+std::string sequence_source(const PreparedOp* ops, int n, const std::string& name);
+
+}  // namespace lpesim::model
