@@ -25,6 +25,7 @@ add_executable(lpesim_tests
   number_text_test.cpp
   regulator_test.cpp
   residual_ops_test.cpp
+  compiled_sequences_test.cpp
   robustness_test.cpp
   scenario_test.cpp
   sparse_lu_engine_test.cpp
