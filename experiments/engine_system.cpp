@@ -238,14 +238,20 @@ class PreparedSteps final : public solvers::ClosedFormSequence {
 // A set of rows as the model's RowSet, evaluated at the system's current step.
 class PreparedRowSet final : public solvers::PreparedRows {
  public:
-  PreparedRowSet(const EngineStepSystem& s, model::EngineModel::RowSet set) : s_(s), set_(std::move(set)) {}
+  PreparedRowSet(const EngineStepSystem& s, model::EngineModel::RowSet set) : s_(s), set_(std::move(set)) {
+    const int n = static_cast<int>(set_.ops.size());
+    model::record_rows(set_.ops.data(), set_.pos.data(), n);
+    compiled_ = model::find_compiled_rows(model::rows_shape(set_.ops.data(), set_.pos.data(), n));
+  }
   void evaluate(const double* x, double* r) override {
+    if (compiled_) return compiled_(s_.model(), set_.ops.data(), x, s_.states(), s_.context(), r);
     s_.model().residual_set(set_, x, s_.states(), s_.context(), r);
   }
 
  private:
   const EngineStepSystem& s_;
   model::EngineModel::RowSet set_;
+  model::CompiledRows compiled_ = nullptr;  // the set's generated code, if the program holds its shape
 };
 
 }  // namespace

@@ -12,12 +12,14 @@ namespace {
 
 struct Registry {
   std::unordered_map<uint64_t, std::vector<CompiledSequenceEntry>> by_hash;
+  std::unordered_map<uint64_t, std::vector<CompiledRowsEntry>> rows_by_hash;
   int count = 0;
   bool on = [] {
     const char* e = std::getenv("LPESIM_COMPILED_SEQUENCES");
     return !(e && std::strcmp(e, "0") == 0);
   }();
   SequenceRecorder recorder;
+  RowsRecorder rows_recorder;
 };
 
 Registry& registry() {
@@ -46,15 +48,99 @@ const char* kind_name(OpKind k) {
   }
 }
 
+const char* residual_kind_name(OpKind k) {
+  switch (k) {
+#define LPESIM_NAME(K) \
+  case OpKind::K:      \
+    return #K;
+    LPESIM_RESIDUAL_KINDS(LPESIM_NAME)
+#undef LPESIM_NAME
+    default:
+      return nullptr;  // End: the templated residual
+  }
+}
+
+template <class Entry>
+const Entry* find_in(const std::unordered_map<uint64_t, std::vector<Entry>>& map, const std::vector<int>& shape) {
+  const int n = static_cast<int>(shape.size());
+  auto it = map.find(hash_shape(shape.data(), n));
+  if (it == map.end()) return nullptr;
+  for (const Entry& e : it->second)
+    if (e.shape_size == n && std::equal(shape.begin(), shape.end(), e.shape)) return &e;
+  return nullptr;
+}
+
+// The structural fields of op o, in the shapes' order.
+void push_fields(std::vector<int>& s, const PreparedOp& o) {
+  s.insert(s.end(), {static_cast<int>(o.kind), o.a, o.b, o.c, o.d, o.out, o.comp, o.a_src, o.b_src, o.eq});
+}
+
+// A copy of record i with its structural fields as constants, named o.
+std::string record_with_constants(const PreparedOp& o, int i) {
+  auto num = [](int v) { return std::to_string(v); };
+  return "      PreparedOp o = ops[" + num(i) + "];\n      o.a = " + num(o.a) + "; o.b = " + num(o.b) + "; o.c = " +
+         num(o.c) + "; o.d = " + num(o.d) + "; o.out = " + num(o.out) + "; o.comp = " + num(o.comp) +
+         "; o.a_src = " + num(o.a_src) + "; o.b_src = " + num(o.b_src) + "; o.eq = " + num(o.eq) + ";\n";
+}
+
 }  // namespace
 
 std::vector<int> sequence_shape(const PreparedOp* ops, int n) {
   std::vector<int> s;
   s.reserve(static_cast<size_t>(n) * kShapeFields);
+  for (int i = 0; i < n; ++i) push_fields(s, ops[i]);
+  return s;
+}
+
+std::vector<int> rows_shape(const PreparedOp* ops, const int* dest, int n) {
+  std::vector<int> s;
+  s.reserve(static_cast<size_t>(n) * (kShapeFields + 1));
+  for (int i = 0; i < n; ++i) {
+    push_fields(s, ops[i]);
+    s.push_back(dest[i]);
+  }
+  return s;
+}
+
+void register_compiled_rows(const CompiledRowsEntry* entries, int n) {
+  Registry& r = registry();
+  for (int i = 0; i < n; ++i) {
+    r.rows_by_hash[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
+    ++r.count;
+  }
+}
+
+CompiledRows find_compiled_rows(const std::vector<int>& shape) {
+  const Registry& r = registry();
+  if (!r.on || r.count == 0) return nullptr;
+  const CompiledRowsEntry* e = find_in(r.rows_by_hash, shape);
+  return e ? e->run : nullptr;
+}
+
+void set_rows_recorder(RowsRecorder rec) { registry().rows_recorder = std::move(rec); }
+void record_rows(const PreparedOp* ops, const int* dest, int n) {
+  if (registry().rows_recorder) registry().rows_recorder(ops, dest, n);
+}
+
+// What EngineModel::residual_groups does on these rows, unrolled in the set's order (one
+// scratch for the set, so a chamber's linked lookups share their cell as there).
+std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std::string& name) {
+  std::string s = "static void " + name +
+                  "(const EngineModel& m, const PreparedOp* ops, const double* x, const double* y, const Context& c, "
+                  "double* r) {\n  EngineModel::OpScratch s(*c.mode);\n";
   for (int i = 0; i < n; ++i) {
     const PreparedOp& o = ops[i];
-    s.insert(s.end(), {static_cast<int>(o.kind), o.a, o.b, o.c, o.d, o.out, o.comp, o.a_src, o.b_src, o.eq});
+    const std::string d = std::to_string(dest[i]);
+    s += "    {\n";
+    if (const char* kn = residual_kind_name(o.kind)) {
+      s += record_with_constants(o, i);
+      s += std::string("      r[") + d + "] = m.residual_of<OpKind::" + kn + ">(o, x, y, c, s);\n";
+    } else {
+      s += "      r[" + d + "] = m.reference_residual(" + std::to_string(o.eq) + ", x, y, c);\n";
+    }
+    s += "    }\n";
   }
+  s += "  (void)m; (void)ops; (void)x; (void)y; (void)r; (void)s;\n}\n";
   return s;
 }
 
@@ -69,12 +155,8 @@ void register_compiled_sequences(const CompiledSequenceEntry* entries, int n) {
 CompiledSequence find_compiled_sequence(const std::vector<int>& shape) {
   const Registry& r = registry();
   if (!r.on || r.count == 0) return nullptr;
-  const int n = static_cast<int>(shape.size());
-  auto it = r.by_hash.find(hash_shape(shape.data(), n));
-  if (it == r.by_hash.end()) return nullptr;
-  for (const CompiledSequenceEntry& e : it->second)
-    if (e.shape_size == n && std::equal(shape.begin(), shape.end(), e.shape)) return e.run;
-  return nullptr;
+  const CompiledSequenceEntry* e = find_in(r.by_hash, shape);
+  return e ? e->run : nullptr;
 }
 
 int compiled_sequence_count() { return registry().count; }
@@ -103,9 +185,7 @@ std::string sequence_source(const PreparedOp* ops, int n, const std::string& nam
     const std::string general = "m.solve_for(" + num(o.eq) + ", " + out + ", x, y, c)";
     s += "    case " + I + ": {\n";
     if (const char* kn = kind_name(o.kind)) {
-      s += "      PreparedOp o = ops[" + I + "];\n      o.a = " + num(o.a) + "; o.b = " + num(o.b) + "; o.c = " + num(o.c) +
-           "; o.d = " + num(o.d) + "; o.out = " + out + "; o.comp = " + num(o.comp) + "; o.a_src = " + num(o.a_src) +
-           "; o.b_src = " + num(o.b_src) + "; o.eq = " + num(o.eq) + ";\n";
+      s += record_with_constants(o, i);
       s += std::string("      if (m.op_value<OpKind::") + kn + ">(o, x, y, c, s, v)) x[" + out + "] = v;\n";
       s += "      else if (!" + general + ") return " + I + " - first;\n";
     } else {

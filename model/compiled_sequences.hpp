@@ -48,6 +48,21 @@ using SequenceRecorder = std::function<void(const PreparedOp* ops, int n)>;
 void set_sequence_recorder(SequenceRecorder r);
 void record_sequence(const PreparedOp* ops, int n);
 
+// The same for a set of rows (EngineModel::RowSet): r[dest[j]] = the residual of ops[j], as
+// EngineModel::residual_set (dest = the set's pos) or residuals (dest = each op's eq) compute it.
+std::vector<int> rows_shape(const PreparedOp* ops, const int* dest, int n);
+struct CompiledRowsEntry {
+  const int* shape;
+  int shape_size;
+  CompiledRows run;
+};
+void register_compiled_rows(const CompiledRowsEntry* entries, int n);
+CompiledRows find_compiled_rows(const std::vector<int>& shape);
+using RowsRecorder = std::function<void(const PreparedOp* ops, const int* dest, int n)>;
+void set_rows_recorder(RowsRecorder r);
+void record_rows(const PreparedOp* ops, const int* dest, int n);
+std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std::string& name);
+
 // The C++ source of a static member function `name` of struct CompiledSequences (a friend of
 // EngineModel) that runs n ops of this shape from `first`, as a CompiledSequence.
 std::string sequence_source(const PreparedOp* ops, int n, const std::string& name);

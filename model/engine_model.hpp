@@ -99,6 +99,11 @@ struct Context {
   const double* delayed = nullptr;  // value at t - tau of each delayed quantity (delay slots)
 };
 
+class EngineModel;
+// A row set's generated code (compiled_sequences.hpp): r[dest[j]] = the residual of ops[j].
+using CompiledRows = void (*)(const EngineModel& m, const PreparedOp* ops, const double* x, const double* y,
+                              const Context& c, double* r);
+
 // The liquid network as a graph, for solvers that follow the liquid (no physics in it).
 struct NetworkElement {
   std::string name;
@@ -194,6 +199,7 @@ class EngineModel {
     }
   };
   RowSet prepare_rows(const int* rows, int n) const;
+  const RowSet& every_row() const { return res_; }  // residuals()' set (each op's row is its eq)
   void residual_set(const RowSet& s, const double* x, const double* y, const Context& c, double* r) const;
   // True iff solving equation i for var evaluates the equation's own definition U(v[0]) = f
   // (var is v[0], and i is no law): the value solve_for or a prepared step assigns is then the f
@@ -364,6 +370,7 @@ class EngineModel {
   // reference they reproduce bit for bit.
   RowSet res_;
   std::vector<int> res_pos_;  // equation i's op is res_.ops[res_pos_[i]]
+  CompiledRows res_compiled_ = nullptr;  // res_ as generated code, if the program holds its shape
   std::vector<std::string> eq_names_;
   std::vector<int> rate_var_;
   std::vector<uint8_t> network_eq_;

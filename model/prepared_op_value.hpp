@@ -177,4 +177,35 @@ template <OpKind K>
   return true;
 }
 
+// The residual of an op of kind K, (x[out] - value) / scale as its rs says; an op without a
+// form for the mode falls back to the templated residual.
+template <OpKind K>
+[[gnu::always_inline]] inline double EngineModel::residual_of(const PreparedOp& o, const double* x, const double* y,
+                                                              const Context& c, OpScratch& s) const {
+  using P = OpKind;
+  if constexpr (K == P::ROrifice) {  // as line_law
+    if (!s.active[o.comp]) return orifice::closed_residual(x[o.a], o.ka, o.k[1]) * o.rs;
+    return orifice::residual(x[o.a], x[o.b], o.c >= 0 ? x[o.c] : o.k[2], o.k[0], o.k[1]) * o.rs;
+  } else if constexpr (K == P::RSpout) {  // as turbine_law
+    return turbine::spout_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
+  } else if constexpr (K == P::RRatio) {
+    return turbine::ratio_residual(x[o.a], x[o.b], x[o.c]) * o.rs;
+  } else if constexpr (K == P::RMach) {  // as chamber_law
+    return chamber::mach_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
+  } else if constexpr (K == P::RNodeWet) {  // as node_law
+    if (s.wet[o.comp]) {  // node::net_inflow on at most two outflows
+      double v = x[o.a];
+      if (o.b >= 0) v = node::drain(v, x[o.b]);
+      if (o.c >= 0) v = node::drain(v, x[o.c]);
+      return v * o.rs;
+    }
+  } else {
+    double v;
+    if (op_value<K>(o, x, y, c, s, v)) return o.rs > 0 ? (x[o.out] - v) * o.rs : (v - x[o.out]) * -o.rs;
+  }
+  return reference_residual(o.eq, x, y, c);
+}
+
+#define LPESIM_RESIDUAL_KINDS(X) LPESIM_ASSIGN_KINDS(X) X(General) X(ROrifice) X(RNodeWet) X(RSpout) X(RRatio) X(RMach)
+
 }  // namespace lpesim::model

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "model/compiled_sequences.hpp"
 #include "model/engine_model.hpp"
 #include "model/plain_x.hpp"
 #include "model/prepared_op_value.hpp"
@@ -62,41 +63,11 @@ int EngineModel::solve_prepared_to_end(const PreparedOp* ops, double* x, const d
   return run_prepared<true>(ops, nullptr, x, y, c);
 }
 
-// The residual of an op of kind K, (x[out] - value) / scale as its rs says; an op without a
-// form for the mode falls back to the templated residual.
-template <OpKind K>
-[[gnu::always_inline]] inline double EngineModel::residual_of(const PreparedOp& o, const double* x, const double* y,
-                                                              const Context& c, OpScratch& s) const {
-  using P = OpKind;
-  if constexpr (K == P::ROrifice) {  // as line_law
-    if (!s.active[o.comp]) return orifice::closed_residual(x[o.a], o.ka, o.k[1]) * o.rs;
-    return orifice::residual(x[o.a], x[o.b], o.c >= 0 ? x[o.c] : o.k[2], o.k[0], o.k[1]) * o.rs;
-  } else if constexpr (K == P::RSpout) {  // as turbine_law
-    return turbine::spout_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
-  } else if constexpr (K == P::RRatio) {
-    return turbine::ratio_residual(x[o.a], x[o.b], x[o.c]) * o.rs;
-  } else if constexpr (K == P::RMach) {  // as chamber_law
-    return chamber::mach_residual(x[o.a], x[o.b], o.k[0]) * o.rs;
-  } else if constexpr (K == P::RNodeWet) {  // as node_law
-    if (s.wet[o.comp]) {  // node::net_inflow on at most two outflows
-      double v = x[o.a];
-      if (o.b >= 0) v = node::drain(v, x[o.b]);
-      if (o.c >= 0) v = node::drain(v, x[o.c]);
-      return v * o.rs;
-    }
-  } else {
-    double v;
-    if (op_value<K>(o, x, y, c, s, v)) return o.rs > 0 ? (x[o.out] - v) * o.rs : (v - x[o.out]) * -o.rs;
-  }
-  return reference_residual(o.eq, x, y, c);
-}
-
-#define LPESIM_RESIDUAL_KINDS(X) LPESIM_ASSIGN_KINDS(X) X(General) X(ROrifice) X(RNodeWet) X(RSpout) X(RRatio) X(RMach)
-
 // The set of every row (prepare_residuals sorts the ops by kind). Flattened, and writing through
 // each op's own eq: BM_ResidualEvaluation 384 ns against 398 ns before the two loops were one;
 // through pos[j], or as a call, 410 ns.
 [[gnu::flatten]] void EngineModel::residuals(const double* x, const double* y, const Context& c, double* r) const {
+  if (res_compiled_) return res_compiled_(*this, res_.ops.data(), x, y, c, r);
   residual_groups<true>(res_, x, y, c, r);
 }
 
@@ -263,6 +234,10 @@ void EngineModel::prepare_residuals() {
     res_.push(ops[j], ops[j].eq);
     res_pos_[ops[j].eq] = j;
   }
+  std::vector<int> dest(ops.size());
+  for (size_t j = 0; j < ops.size(); ++j) dest[j] = ops[j].eq;
+  record_rows(ops.data(), dest.data(), static_cast<int>(ops.size()));
+  res_compiled_ = find_compiled_rows(rows_shape(ops.data(), dest.data(), static_cast<int>(ops.size())));
 }
 
 }  // namespace lpesim::model
