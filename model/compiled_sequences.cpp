@@ -13,6 +13,7 @@ namespace {
 struct Registry {
   std::unordered_map<uint64_t, std::vector<CompiledSequenceEntry>> by_hash;
   std::unordered_map<uint64_t, std::vector<CompiledRowsEntry>> rows_by_hash;
+  std::unordered_map<uint64_t, std::vector<CompiledRowTableEntry>> tables_by_hash;
   int count = 0;
   bool on = [] {
     const char* e = std::getenv("LPESIM_COMPILED_SEQUENCES");
@@ -115,6 +116,36 @@ CompiledRows find_compiled_rows(const std::vector<int>& shape) {
   if (!r.on || r.count == 0) return nullptr;
   const CompiledRowsEntry* e = find_in(r.rows_by_hash, shape);
   return e ? e->run : nullptr;
+}
+
+void register_compiled_row_tables(const CompiledRowTableEntry* entries, int n) {
+  Registry& r = registry();
+  for (int i = 0; i < n; ++i) {
+    r.tables_by_hash[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
+    ++r.count;
+  }
+}
+
+const CompiledRow* find_compiled_row_table(const std::vector<int>& shape) {
+  const Registry& r = registry();
+  if (!r.on || r.count == 0) return nullptr;
+  const CompiledRowTableEntry* e = find_in(r.tables_by_hash, shape);
+  return e ? e->table : nullptr;
+}
+
+// What EngineModel::residual(i) does on its row's op, with the op's structure as constants.
+std::string row_source(const PreparedOp& o, const std::string& name) {
+  std::string s = "static double " + name +
+                  "(const EngineModel& m, const PreparedOp& rec, const double* x, const double* y, const Context& c) {\n";
+  if (const char* kn = residual_kind_name(o.kind)) {
+    std::string rec = record_with_constants(o, 0);
+    rec.replace(rec.find("ops[0]"), 6, "rec");
+    s += "  EngineModel::OpScratch s(*c.mode);\n" + rec;
+    s += std::string("  return m.residual_of<OpKind::") + kn + ">(o, x, y, c, s);\n}\n";
+  } else {
+    s += "  (void)rec;\n  return m.reference_residual(" + std::to_string(o.eq) + ", x, y, c);\n}\n";
+  }
+  return s;
 }
 
 void set_rows_recorder(RowsRecorder rec) { registry().rows_recorder = std::move(rec); }

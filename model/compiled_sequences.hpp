@@ -63,6 +63,17 @@ void set_rows_recorder(RowsRecorder r);
 void record_rows(const PreparedOp* ops, const int* dest, int n);
 std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std::string& name);
 
+// Per row of an every-row set (EngineModel::residual(i)): table[i] is the code of row i, the op
+// whose eq is i. Keyed by the set's rows_shape (dest = each op's eq).
+struct CompiledRowTableEntry {
+  const int* shape;
+  int shape_size;
+  const CompiledRow* table;
+};
+void register_compiled_row_tables(const CompiledRowTableEntry* entries, int n);
+const CompiledRow* find_compiled_row_table(const std::vector<int>& shape);
+std::string row_source(const PreparedOp& o, const std::string& name);
+
 // The C++ source of a static member function `name` of struct CompiledSequences (a friend of
 // EngineModel) that runs n ops of this shape from `first`, as a CompiledSequence.
 std::string sequence_source(const PreparedOp* ops, int n, const std::string& name);

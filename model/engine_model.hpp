@@ -103,6 +103,9 @@ class EngineModel;
 // A row set's generated code (compiled_sequences.hpp): r[dest[j]] = the residual of ops[j].
 using CompiledRows = void (*)(const EngineModel& m, const PreparedOp* ops, const double* x, const double* y,
                               const Context& c, double* r);
+// One row's generated code: the residual of its op o.
+using CompiledRow = double (*)(const EngineModel& m, const PreparedOp& o, const double* x, const double* y,
+                               const Context& c);
 
 // The liquid network as a graph, for solvers that follow the liquid (no physics in it).
 struct NetworkElement {
@@ -371,6 +374,7 @@ class EngineModel {
   RowSet res_;
   std::vector<int> res_pos_;  // equation i's op is res_.ops[res_pos_[i]]
   CompiledRows res_compiled_ = nullptr;  // res_ as generated code, if the program holds its shape
+  const CompiledRow* row_compiled_ = nullptr;  // per equation, its row of res_ as generated code
   std::vector<std::string> eq_names_;
   std::vector<int> rate_var_;
   std::vector<uint8_t> network_eq_;

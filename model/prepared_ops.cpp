@@ -72,8 +72,9 @@ int EngineModel::solve_prepared_to_end(const PreparedOp* ops, double* x, const d
 }
 
 [[gnu::flatten]] double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
-  OpScratch s(*c.mode);
   const PreparedOp& o = res_.ops[res_pos_[i]];
+  if (row_compiled_) return row_compiled_[i](*this, o, x, y, c);
+  OpScratch s(*c.mode);
   switch (o.kind) {
 #define LPESIM_CASE(K) case OpKind::K: return residual_of<OpKind::K>(o, x, y, c, s);
     LPESIM_RESIDUAL_KINDS(LPESIM_CASE)
@@ -237,7 +238,9 @@ void EngineModel::prepare_residuals() {
   std::vector<int> dest(ops.size());
   for (size_t j = 0; j < ops.size(); ++j) dest[j] = ops[j].eq;
   record_rows(ops.data(), dest.data(), static_cast<int>(ops.size()));
-  res_compiled_ = find_compiled_rows(rows_shape(ops.data(), dest.data(), static_cast<int>(ops.size())));
+  const std::vector<int> shape = rows_shape(ops.data(), dest.data(), static_cast<int>(ops.size()));
+  res_compiled_ = find_compiled_rows(shape);
+  row_compiled_ = find_compiled_row_table(shape);
 }
 
 }  // namespace lpesim::model
