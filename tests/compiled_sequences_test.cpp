@@ -16,16 +16,32 @@ namespace {
 
 using Sequence = std::vector<model::PreparedOp>;
 
-// Records every sequence the nested plans prepare while it lives (by shape, once each).
+// Records every sequence and row set the nested plans prepare while it lives (by shape, once each).
 struct Recorder {
   std::map<std::vector<int>, Sequence> seqs;
+  std::map<std::vector<int>, model::EngineModel::RowSet> rows;
   Recorder() {
     model::set_sequence_recorder([this](const model::PreparedOp* ops, int n) {
       seqs.emplace(model::sequence_shape(ops, n), Sequence(ops, ops + n));
     });
+    model::set_rows_recorder([this](const model::PreparedOp* ops, const int* dest, int n) {
+      model::EngineModel::RowSet set;
+      for (int j = 0; j < n; ++j) set.push(ops[j], dest[j]);
+      rows.emplace(model::rows_shape(ops, dest, n), std::move(set));
+    });
   }
-  ~Recorder() { model::set_sequence_recorder(nullptr); }
+  ~Recorder() {
+    model::set_sequence_recorder(nullptr);
+    model::set_rows_recorder(nullptr);
+  }
 };
+
+std::vector<int> every_row_shape(const model::EngineModel& m) {
+  const auto& all = m.every_row();
+  std::vector<int> dest;
+  for (const auto& o : all.ops) dest.push_back(o.eq);
+  return model::rows_shape(all.ops.data(), dest.data(), static_cast<int>(dest.size()));
+}
 
 experiments::RunSummary start_up(double t_end, experiments::History& h,
                                  decltype(experiments::RunConfig::observer) observer = nullptr) {
@@ -45,6 +61,13 @@ TEST(CompiledSequences, EverySequenceOfTheReferenceStartUpIsCompiledIn) {
   int missing = 0;
   for (const auto& [shape, ops] : rec.seqs) missing += model::find_compiled_sequence(shape) == nullptr;
   EXPECT_EQ(missing, 0) << "of " << rec.seqs.size() << " sequences";
+  ASSERT_GT(rec.rows.size(), 5u);  // the final checks of the plans
+  int rows_missing = 0;
+  for (const auto& [shape, set] : rec.rows) rows_missing += model::find_compiled_rows(shape) == nullptr;
+  EXPECT_EQ(rows_missing, 0) << "of " << rec.rows.size() << " row sets";
+  const auto& m = lpesim::testing::reference_model();
+  EXPECT_NE(model::find_compiled_rows(every_row_shape(m)), nullptr);
+  EXPECT_NE(model::find_compiled_row_table(every_row_shape(m)), nullptr);
   // A shape that differs in one index has no compiled code: it runs through the interpreter.
   std::vector<int> other = rec.seqs.begin()->first;
   other[1] += 1000;
@@ -101,6 +124,27 @@ TEST(CompiledSequences, SolveBitForBitWhatTheInterpreterSolvesOnAndOffTheSolutio
     ++points;
     return true;
   });
+  // The row sets (each plan's final check) the same way: against the interpreter's residual_set.
+  long row_runs = 0, row_bad = 0;
+  start_up(5.0, h, [&](long k, double t, const double* yp, const double* xp, const model::Mode& mode) {
+    if (k % 2500 != 0) return true;
+    std::vector<double> y(yp, yp + m.n_states()), x(xp, xp + m.n_unknowns());
+    for (int i = 0; i < m.n_unknowns(); ++i) x[i] += (k % 5000 ? 1.5 : 0.0) * m.unknowns()[i].scale * std::sin(0.7 * i + k);
+    std::vector<double> delayed(m.delay_sources().size(), 0.0);
+    const model::Context c{&mode, t, delayed.data()};
+    for (const auto& [shape, set] : rec.rows) {
+      model::CompiledRows f = model::find_compiled_rows(shape);
+      if (!f) continue;
+      std::vector<double> ri(m.n_unknowns(), -1.0), rc(m.n_unknowns(), -1.0);
+      m.residual_set(set, x.data(), y.data(), c, ri.data());
+      f(m, set.ops.data(), x.data(), y.data(), c, rc.data());
+      ++row_runs;
+      row_bad += std::memcmp(ri.data(), rc.data(), ri.size() * sizeof(double)) != 0;
+    }
+    return true;
+  });
+  EXPECT_GT(row_runs, 100);
+  EXPECT_EQ(row_bad, 0) << row_bad << " of " << row_runs << " row-set evaluations differ";
   EXPECT_GE(points, 20);
   EXPECT_GT(runs, 1000);
   EXPECT_GT(stopped, 0) << "no sequence met a step without its closed form (the general path went untested)";
