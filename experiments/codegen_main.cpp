@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <exception>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -136,10 +137,19 @@ int main(int argc, char** argv) {
   std::vector<RowSet> rows, tables;
   for (auto& [shape, set] : tables_by_shape) tables.push_back(std::move(set));
   for (auto& [shape, set] : rows_by_shape) rows.push_back(std::move(set));
+  const std::string text = generated_source(seqs, rows, tables, engines);
+  {  // unchanged: left as it is, so that the build does not compile it again (Ninja's restat)
+    std::ifstream old(out, std::ios::binary);
+    const std::string was((std::istreambuf_iterator<char>(old)), std::istreambuf_iterator<char>());
+    if (old && was == text) {
+      std::printf("lpesim_codegen: %s is up to date\n", out.c_str());
+      return 0;
+    }
+  }
   const std::string tmp = out + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary);
-    f << generated_source(seqs, rows, tables, engines);
+    f << text;
     if (!f) {
       std::fprintf(stderr, "lpesim_codegen: cannot write %s\n", tmp.c_str());
       return 2;

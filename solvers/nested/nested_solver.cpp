@@ -317,16 +317,23 @@ bool NestedSolver::assign_by_newton(int eq, int var, AlgebraicSystem& sys, doubl
   return false;
 }
 
-// Each step in closed form where the system has one, else by assign_by_newton.
+// Each step in closed form where the system has one, else by assign_by_newton. Most blocks are
+// solved whole by their sequence: that path saves no registers for the rest (run_assigns_from),
+// which it runs about ten times a time step.
 bool NestedSolver::run_assigns(const Block& b, AlgebraicSystem& sys, double* x) {
+  equation_evals_ += b.count;
+  const int k = b.seq >= 0 ? seqs_[b.seq]->solve(0, x) : 0;
+  return k >= b.count || run_assigns_from(b, k, sys, x);
+}
+
+bool NestedSolver::run_assigns_from(const Block& b, int k, AlgebraicSystem& sys, double* x) {
   const int* eq = eq_.data() + b.first;
   const int* var = var_.data() + b.first;
-  equation_evals_ += b.count;
   bool ok = true;
   ClosedFormSequence* seq = b.seq >= 0 ? seqs_[b.seq].get() : nullptr;
-  for (int k = 0; k < b.count; ++k) {
-    if (seq) k += seq->solve(k, x);
-    if (k < b.count) ok = assign_by_newton(eq[k], var[k], sys, x) && ok;
+  for (; k < b.count; ++k) {
+    ok = assign_by_newton(eq[k], var[k], sys, x) && ok;
+    if (seq && k + 1 < b.count) k += seq->solve(k + 1, x);
   }
   return ok;
 }

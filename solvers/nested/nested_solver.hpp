@@ -91,6 +91,7 @@ class NestedSolver final : public AlgebraicSolver {
   bool planned_for(const AlgebraicSystem& sys) const;
   bool run(const Blocks& blocks, AlgebraicSystem& sys, double* x);
   bool run_assigns(const Block& b, AlgebraicSystem& sys, double* x);
+  [[gnu::noinline]] bool run_assigns_from(const Block& b, int k, AlgebraicSystem& sys, double* x);  // its step k on
   bool run_loop(int loop, AlgebraicSystem& sys, double* x);
   [[gnu::noinline]] bool assign_by_newton(int eq, int var, AlgebraicSystem& sys, double* x);
 
