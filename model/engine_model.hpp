@@ -357,6 +357,8 @@ class EngineModel {
   template <OpKind K>
   double residual_of(const PreparedOp& o, const double* x, const double* y, const Context& c, OpScratch& s) const;
   void prepare_residuals();  // res_, res_pos_
+  [[gnu::noinline]] double residual_dispatched(int i, const PreparedOp& o, const double* x, const double* y,
+                                               const Context& c) const;  // residual(i) without generated code
   template <bool to_end>  // solve_prepared (to_end false: n ops) and solve_prepared_to_end
   int run_prepared(const PreparedOp* ops, const PreparedOp* end, double* x, const double* y, const Context& c) const;
   template <bool by_eq>  // residuals and residual_set (prepared_ops.cpp)

@@ -71,9 +71,16 @@ int EngineModel::solve_prepared_to_end(const PreparedOp* ops, double* x, const d
   residual_groups<true>(res_, x, y, c, r);
 }
 
-[[gnu::flatten]] double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
+// A row's generated code where the program holds it: then no registers are saved for the
+// dispatch below (the loops' closing rows call this some eight times a time step).
+double EngineModel::residual(int i, const double* x, const double* y, const Context& c) const {
   const PreparedOp& o = res_.ops[res_pos_[i]];
   if (row_compiled_) return row_compiled_[i](*this, o, x, y, c);
+  return residual_dispatched(i, o, x, y, c);
+}
+
+[[gnu::flatten]] double EngineModel::residual_dispatched(int i, const PreparedOp& o, const double* x, const double* y,
+                                                         const Context& c) const {
   OpScratch s(*c.mode);
   switch (o.kind) {
 #define LPESIM_CASE(K) case OpKind::K: return residual_of<OpKind::K>(o, x, y, c, s);
