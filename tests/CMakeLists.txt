@@ -91,3 +91,9 @@ add_test(NAME Arrows.by_text COMMAND ${CMAKE_COMMAND} -DLPESIM_SOURCE_DIR=${PROJ
 # Listed sources, kept complete: a .cpp in no CMakeLists.txt fails this test.
 add_test(NAME Sources.all_listed COMMAND ${CMAKE_COMMAND} -DLPESIM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
                                          -P ${PROJECT_SOURCE_DIR}/cmake/check_sources.cmake)
+# The build's generator of compiled sequences (experiments/codegen_main.cpp) refuses, exit 2 and
+# nothing written, a call without engines and an engine file that does not load.
+add_test(NAME Codegen.RefusesWhatItCannotCompile
+         COMMAND sh -c "out=\"$1\"; rm -f \"$out\"; \"$0\" \"$out\"; a=$?; \"$0\" \"$out\" /nonexistent/engine.toml; b=$?; \
+test $a -eq 2 && test $b -eq 2 && test ! -e \"$out\""
+                 $<TARGET_FILE:lpesim_codegen> ${CMAKE_CURRENT_BINARY_DIR}/codegen_refused.cpp)
