@@ -71,15 +71,30 @@ const Entry* find_in(const std::unordered_map<uint64_t, std::vector<Entry>>& map
   return nullptr;
 }
 
+template <class Entry>
+void add_to(std::unordered_map<uint64_t, std::vector<Entry>>& map, const Entry* entries, int n) {
+  for (int i = 0; i < n; ++i) map[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
+  registry().count += n;
+}
+
+// The code of a shape in map, or null (none, or compiled code is off).
+template <class Entry>
+auto code_of(const std::unordered_map<uint64_t, std::vector<Entry>>& map, const std::vector<int>& shape)
+    -> decltype(Entry::run) {
+  if (!registry().on) return nullptr;
+  const Entry* e = find_in(map, shape);
+  return e ? e->run : nullptr;
+}
+
 // The structural fields of op o, in the shapes' order.
 void push_fields(std::vector<int>& s, const PreparedOp& o) {
   s.insert(s.end(), {static_cast<int>(o.kind), o.a, o.b, o.c, o.d, o.out, o.comp, o.a_src, o.b_src, o.eq});
 }
 
-// A copy of record i with its structural fields as constants, named o.
-std::string record_with_constants(const PreparedOp& o, int i) {
+// A copy of the record `from` (o's) with its structural fields as constants, named o.
+std::string record_with_constants(const PreparedOp& o, const std::string& from) {
   auto num = [](int v) { return std::to_string(v); };
-  return "      PreparedOp o = ops[" + num(i) + "];\n      o.a = " + num(o.a) + "; o.b = " + num(o.b) + "; o.c = " +
+  return "      PreparedOp o = " + from + ";\n      o.a = " + num(o.a) + "; o.b = " + num(o.b) + "; o.c = " +
          num(o.c) + "; o.d = " + num(o.d) + "; o.out = " + num(o.out) + "; o.comp = " + num(o.comp) +
          "; o.a_src = " + num(o.a_src) + "; o.b_src = " + num(o.b_src) + "; o.eq = " + num(o.eq) + ";\n";
 }
@@ -103,34 +118,16 @@ std::vector<int> rows_shape(const PreparedOp* ops, const int* dest, int n) {
   return s;
 }
 
-void register_compiled_rows(const CompiledRowsEntry* entries, int n) {
-  Registry& r = registry();
-  for (int i = 0; i < n; ++i) {
-    r.rows_by_hash[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
-    ++r.count;
-  }
-}
+void register_compiled_rows(const CompiledRowsEntry* entries, int n) { add_to(registry().rows_by_hash, entries, n); }
 
-CompiledRows find_compiled_rows(const std::vector<int>& shape) {
-  const Registry& r = registry();
-  if (!r.on || r.count == 0) return nullptr;
-  const CompiledRowsEntry* e = find_in(r.rows_by_hash, shape);
-  return e ? e->run : nullptr;
-}
+CompiledRows find_compiled_rows(const std::vector<int>& shape) { return code_of(registry().rows_by_hash, shape); }
 
 void register_compiled_row_tables(const CompiledRowTableEntry* entries, int n) {
-  Registry& r = registry();
-  for (int i = 0; i < n; ++i) {
-    r.tables_by_hash[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
-    ++r.count;
-  }
+  add_to(registry().tables_by_hash, entries, n);
 }
 
 const CompiledRow* find_compiled_row_table(const std::vector<int>& shape) {
-  const Registry& r = registry();
-  if (!r.on || r.count == 0) return nullptr;
-  const CompiledRowTableEntry* e = find_in(r.tables_by_hash, shape);
-  return e ? e->table : nullptr;
+  return code_of(registry().tables_by_hash, shape);
 }
 
 // What EngineModel::residual(i) does on its row's op, with the op's structure as constants.
@@ -138,9 +135,7 @@ std::string row_source(const PreparedOp& o, const std::string& name) {
   std::string s = "static double " + name +
                   "(const EngineModel& m, const PreparedOp& rec, const double* x, const double* y, const Context& c) {\n";
   if (const char* kn = residual_kind_name(o.kind)) {
-    std::string rec = record_with_constants(o, 0);
-    rec.replace(rec.find("ops[0]"), 6, "rec");
-    s += "  EngineModel::OpScratch s(*c.mode);\n" + rec;
+    s += "  EngineModel::OpScratch s(*c.mode);\n" + record_with_constants(o, "rec");
     s += std::string("  return m.residual_of<OpKind::") + kn + ">(o, x, y, c, s);\n}\n";
   } else {
     s += "  (void)rec;\n  return m.reference_residual(" + std::to_string(o.eq) + ", x, y, c);\n}\n";
@@ -164,7 +159,7 @@ std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std
     const std::string d = std::to_string(dest[i]);
     s += "    {\n";
     if (const char* kn = residual_kind_name(o.kind)) {
-      s += record_with_constants(o, i);
+      s += record_with_constants(o, "ops[" + std::to_string(i) + "]");
       s += std::string("      r[") + d + "] = m.residual_of<OpKind::" + kn + ">(o, x, y, c, s);\n";
     } else {
       s += "      r[" + d + "] = m.reference_residual(" + std::to_string(o.eq) + ", x, y, c);\n";
@@ -175,20 +170,9 @@ std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std
   return s;
 }
 
-void register_compiled_sequences(const CompiledSequenceEntry* entries, int n) {
-  Registry& r = registry();
-  for (int i = 0; i < n; ++i) {
-    r.by_hash[hash_shape(entries[i].shape, entries[i].shape_size)].push_back(entries[i]);
-    ++r.count;
-  }
-}
+void register_compiled_sequences(const CompiledSequenceEntry* entries, int n) { add_to(registry().by_hash, entries, n); }
 
-CompiledSequence find_compiled_sequence(const std::vector<int>& shape) {
-  const Registry& r = registry();
-  if (!r.on || r.count == 0) return nullptr;
-  const CompiledSequenceEntry* e = find_in(r.by_hash, shape);
-  return e ? e->run : nullptr;
-}
+CompiledSequence find_compiled_sequence(const std::vector<int>& shape) { return code_of(registry().by_hash, shape); }
 
 int compiled_sequence_count() { return registry().count; }
 void set_compiled_sequences(bool on) { registry().on = on; }
@@ -216,7 +200,7 @@ std::string sequence_source(const PreparedOp* ops, int n, const std::string& nam
     const std::string general = "m.solve_for(" + num(o.eq) + ", " + out + ", x, y, c)";
     s += "    case " + I + ": {\n";
     if (const char* kn = kind_name(o.kind)) {
-      s += record_with_constants(o, i);
+      s += record_with_constants(o, "ops[" + I + "]");
       s += std::string("      if (m.op_value<OpKind::") + kn + ">(o, x, y, c, s, v)) x[" + out + "] = v;\n";
       s += "      else if (!" + general + ") return " + I + " - first;\n";
     } else {

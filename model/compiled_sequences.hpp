@@ -68,7 +68,7 @@ std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std
 struct CompiledRowTableEntry {
   const int* shape;
   int shape_size;
-  const CompiledRow* table;
+  const CompiledRow* run;  // the table
 };
 void register_compiled_row_tables(const CompiledRowTableEntry* entries, int n);
 const CompiledRow* find_compiled_row_table(const std::vector<int>& shape);
