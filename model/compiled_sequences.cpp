@@ -37,18 +37,7 @@ uint64_t hash_shape(const int* s, int n) {  // FNV-1a over the ints
   return h;
 }
 
-const char* kind_name(OpKind k) {
-  switch (k) {
-#define LPESIM_NAME(K) \
-  case OpKind::K:      \
-    return #K;
-    LPESIM_ASSIGN_KINDS(LPESIM_NAME)
-#undef LPESIM_NAME
-    default:
-      return nullptr;  // General: no closed form held, the general path
-  }
-}
-
+// The name of kind k in the generated code (the residual kinds: every kind but End).
 const char* residual_kind_name(OpKind k) {
   switch (k) {
 #define LPESIM_NAME(K) \
@@ -59,6 +48,12 @@ const char* residual_kind_name(OpKind k) {
     default:
       return nullptr;  // End: the templated residual
   }
+}
+
+// The same of an assigning kind (they come first in OpKind, as run_prepared's table has them);
+// null for General, which holds no closed form (the general path).
+const char* kind_name(OpKind k) {
+  return static_cast<int>(k) < static_cast<int>(kOpGeneral) ? residual_kind_name(k) : nullptr;
 }
 
 template <class Entry>

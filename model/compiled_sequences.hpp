@@ -27,11 +27,14 @@ inline constexpr int kShapeFields = 10;
 // ops + first; returns what that returns.
 using CompiledSequence = int (*)(const EngineModel& m, const PreparedOp* ops, int first, double* x, const double* y,
                                  const Context& c);
-struct CompiledSequenceEntry {
+// A generated function (or table) and the shape it was generated for.
+template <class Code>
+struct CompiledEntry {
   const int* shape;
   int shape_size;
-  CompiledSequence run;
+  Code run;
 };
+using CompiledSequenceEntry = CompiledEntry<CompiledSequence>;
 // The generated translation unit registers its table at static initialisation.
 void register_compiled_sequences(const CompiledSequenceEntry* entries, int n);
 // The compiled function of a sequence of exactly this shape; null if there is none or compiled
@@ -51,11 +54,7 @@ void record_sequence(const PreparedOp* ops, int n);
 // The same for a set of rows (EngineModel::RowSet): r[dest[j]] = the residual of ops[j], as
 // EngineModel::residual_set (dest = the set's pos) or residuals (dest = each op's eq) compute it.
 std::vector<int> rows_shape(const PreparedOp* ops, const int* dest, int n);
-struct CompiledRowsEntry {
-  const int* shape;
-  int shape_size;
-  CompiledRows run;
-};
+using CompiledRowsEntry = CompiledEntry<CompiledRows>;
 void register_compiled_rows(const CompiledRowsEntry* entries, int n);
 CompiledRows find_compiled_rows(const std::vector<int>& shape);
 using RowsRecorder = std::function<void(const PreparedOp* ops, const int* dest, int n)>;
@@ -65,11 +64,7 @@ std::string rows_source(const PreparedOp* ops, const int* dest, int n, const std
 
 // Per row of an every-row set (EngineModel::residual(i)): table[i] is the code of row i, the op
 // whose eq is i. Keyed by the set's rows_shape (dest = each op's eq).
-struct CompiledRowTableEntry {
-  const int* shape;
-  int shape_size;
-  const CompiledRow* run;  // the table
-};
+using CompiledRowTableEntry = CompiledEntry<const CompiledRow*>;  // run: the table
 void register_compiled_row_tables(const CompiledRowTableEntry* entries, int n);
 const CompiledRow* find_compiled_row_table(const std::vector<int>& shape);
 std::string row_source(const PreparedOp& o, const std::string& name);
