@@ -27,6 +27,11 @@ include(CTest)
 include(CMakeDependentOption)
 cmake_dependent_option(LPESIM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON "BUILD_TESTING" OFF)
 option(LPESIM_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+# The nested plans' sequences of LPESIM_COMPILED_ENGINES generated as C++ and linked into the
+# programs (model/compiled_sequences.hpp): the same results, a sixth less time. OFF: every
+# sequence runs through the interpreter (the sanitizer build of CI: the generated file takes some
+# three minutes to compile under AddressSanitizer, against 13 s at -O3).
+option(LPESIM_COMPILED_SEQUENCES "Compile the engines' nested sequences into the programs" ON)
 
 include(GNUInstallDirs)
 include(cmake/lpesimDependencies.cmake)

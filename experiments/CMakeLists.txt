@@ -41,18 +41,22 @@ target_link_libraries(lpesim_experiments
 set(LPESIM_COMPILED_ENGINES
     "${PROJECT_SOURCE_DIR}/model/engines/re400.toml;${PROJECT_SOURCE_DIR}/model/engines/re400_pc_control.toml;${PROJECT_SOURCE_DIR}/model/engines/re400_regulator.toml;${PROJECT_SOURCE_DIR}/model/engines/pressure_fed.toml;${PROJECT_SOURCE_DIR}/model/engines/twin_chamber.toml"
     CACHE STRING "Engine files whose start-ups' nested sequences are compiled into the programs")
-add_executable(lpesim_codegen codegen_main.cpp)
-target_link_libraries(lpesim_codegen PRIVATE lpesim::experiments)
-set(compiled_sequences_cpp ${PROJECT_BINARY_DIR}/generated/compiled_sequences.cpp)
-add_custom_command(
-  OUTPUT ${compiled_sequences_cpp}
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/generated
-  COMMAND lpesim_codegen ${compiled_sequences_cpp} ${LPESIM_COMPILED_ENGINES}
-  DEPENDS lpesim_codegen ${LPESIM_COMPILED_ENGINES}
-  COMMENT "Compiling the nested plans' sequences of the engines' start-ups"
-  VERBATIM)
-add_library(lpesim_compiled_sequences OBJECT ${compiled_sequences_cpp})
-target_link_libraries(lpesim_compiled_sequences PRIVATE lpesim::model)
+if(LPESIM_COMPILED_SEQUENCES)
+  add_executable(lpesim_codegen codegen_main.cpp)
+  target_link_libraries(lpesim_codegen PRIVATE lpesim::experiments)
+  set(compiled_sequences_cpp ${PROJECT_BINARY_DIR}/generated/compiled_sequences.cpp)
+  add_custom_command(
+    OUTPUT ${compiled_sequences_cpp}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/generated
+    COMMAND lpesim_codegen ${compiled_sequences_cpp} ${LPESIM_COMPILED_ENGINES}
+    DEPENDS lpesim_codegen ${LPESIM_COMPILED_ENGINES}
+    COMMENT "Compiling the nested plans' sequences of the engines' start-ups"
+    VERBATIM)
+  add_library(lpesim_compiled_sequences OBJECT ${compiled_sequences_cpp})
+  target_link_libraries(lpesim_compiled_sequences PRIVATE lpesim::model)
+else()
+  add_library(lpesim_compiled_sequences INTERFACE)  # nothing: the interpreter runs every sequence
+endif()
 
 add_executable(lpesim lpesim_main.cpp)
 target_link_libraries(lpesim PRIVATE lpesim::experiments lpesim_compiled_sequences)

@@ -50,7 +50,11 @@ for step in "${steps[@]}"; do
     san="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
     # -O1 -g1 (line tables: what a sanitizer report's stack needs), not RelWithDebInfo's -O2 -g:
     # the build is most of this step's time on 2 cores, and ASan's own advice is -O1.
+    # LPESIM_COMPILED_SEQUENCES=OFF: the generated sequences take about three minutes to compile
+    # under ASan; they call the interpreter's own laws, which the tests here run, and the Release
+    # build's tests check them against the interpreter bit for bit.
     cmake -S "$root" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLPESIM_WERROR=ON \
+      -DLPESIM_COMPILED_SEQUENCES=OFF \
       -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
       -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
       >/dev/null

@@ -41,7 +41,8 @@ lpesim_layer_include_tree(lpesim_tests PRIVATE tests)
 target_link_libraries(lpesim_tests PRIVATE lpesim::experiments lpesim_compiled_sequences GTest::gtest_main
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(lpesim_tests PRIVATE LPESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                               LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+                                               LPESIM_BINARY_DIR="${PROJECT_BINARY_DIR}"
+                                               LPESIM_COMPILED_SEQUENCES=$<BOOL:${LPESIM_COMPILED_SEQUENCES}>)
 add_dependencies(lpesim_tests lpesim)  # the study tests run the program itself
 if(LPESIM_MPI AND MPIEXEC_EXECUTABLE)
   # study_population_test.cpp runs `mpirun -n 2 lpesim study --engines ...`.
@@ -93,7 +94,9 @@ add_test(NAME Sources.all_listed COMMAND ${CMAKE_COMMAND} -DLPESIM_SOURCE_DIR=${
                                          -P ${PROJECT_SOURCE_DIR}/cmake/check_sources.cmake)
 # The build's generator of compiled sequences (experiments/codegen_main.cpp) refuses, exit 2 and
 # nothing written, a call without engines and an engine file that does not load.
-add_test(NAME Codegen.RefusesWhatItCannotCompile
-         COMMAND sh -c "out=\"$1\"; rm -f \"$out\"; \"$0\" \"$out\"; a=$?; \"$0\" \"$out\" /nonexistent/engine.toml; b=$?; \
-test $a -eq 2 && test $b -eq 2 && test ! -e \"$out\""
-                 $<TARGET_FILE:lpesim_codegen> ${CMAKE_CURRENT_BINARY_DIR}/codegen_refused.cpp)
+if(TARGET lpesim_codegen)
+  add_test(NAME Codegen.RefusesWhatItCannotCompile
+           COMMAND sh -c "out=\"$1\"; rm -f \"$out\"; \"$0\" \"$out\"; a=$?; \"$0\" \"$out\" /nonexistent/engine.toml; b=$?; \
+  test $a -eq 2 && test $b -eq 2 && test ! -e \"$out\""
+                   $<TARGET_FILE:lpesim_codegen> ${CMAKE_CURRENT_BINARY_DIR}/codegen_refused.cpp)
+endif()

@@ -52,6 +52,7 @@ experiments::RunSummary start_up(double t_end, experiments::History& h,
 }
 
 TEST(CompiledSequences, EverySequenceOfTheReferenceStartUpIsCompiledIn) {
+  if (!LPESIM_COMPILED_SEQUENCES) GTEST_SKIP() << "built with LPESIM_COMPILED_SEQUENCES=OFF";
   ASSERT_TRUE(model::compiled_sequences_on());
   ASSERT_GT(model::compiled_sequence_count(), 0) << "the programs link no compiled sequences";
   Recorder rec;
@@ -78,6 +79,7 @@ TEST(CompiledSequences, EverySequenceOfTheReferenceStartUpIsCompiledIn) {
 }
 
 TEST(CompiledSequences, SolveBitForBitWhatTheInterpreterSolvesOnAndOffTheSolution) {
+  if (!LPESIM_COMPILED_SEQUENCES) GTEST_SKIP() << "built with LPESIM_COMPILED_SEQUENCES=OFF";
   const model::EngineModel& m = lpesim::testing::reference_model();
   Recorder rec;
   experiments::History h;
@@ -152,6 +154,7 @@ TEST(CompiledSequences, SolveBitForBitWhatTheInterpreterSolvesOnAndOffTheSolutio
 }
 
 TEST(CompiledSequences, TheStartUpIsTheSameWithAndWithoutThem) {
+  if (!LPESIM_COMPILED_SEQUENCES) GTEST_SKIP() << "built with LPESIM_COMPILED_SEQUENCES=OFF";
   experiments::History a, b;
   model::set_compiled_sequences(false);
   const auto sa = start_up(1.5, a);
