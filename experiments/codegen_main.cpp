@@ -18,10 +18,20 @@
 
 namespace {
 
-struct RowSet {
-  std::vector<lpesim::model::PreparedOp> ops;
-  std::vector<int> dest;
-};
+// prefix followed by i (appended: "literal" + std::string draws GCC 12's false -Wrestrict).
+std::string named(const char* prefix, size_t i) {
+  std::string s = prefix;
+  s += std::to_string(i);
+  return s;
+}
+
+using RowSet = lpesim::model::EngineModel::RowSet;  // its pos: the row each op writes
+
+RowSet row_set(const lpesim::model::PreparedOp* ops, const int* dest, int n) {
+  RowSet set;
+  for (int j = 0; j < n; ++j) set.push(ops[j], dest[j]);
+  return set;
+}
 
 std::string generated_source(const std::vector<std::vector<lpesim::model::PreparedOp>>& seqs,
                              const std::vector<RowSet>& rows, const std::vector<RowSet>& tables,
@@ -34,24 +44,27 @@ std::string generated_source(const std::vector<std::vector<lpesim::model::Prepar
        "#include \"model/compiled_sequences.hpp\"\n#include \"model/prepared_op_value.hpp\"\n\n"
        "namespace lpesim::model {\n\nstruct CompiledSequences {\n";
   for (size_t i = 0; i < seqs.size(); ++i)
-    s += lpesim::model::sequence_source(seqs[i].data(), static_cast<int>(seqs[i].size()), "s" + std::to_string(i));
+    s += lpesim::model::sequence_source(seqs[i].data(), static_cast<int>(seqs[i].size()), named("s", i));
   for (size_t i = 0; i < rows.size(); ++i)
-    s += lpesim::model::rows_source(rows[i].ops.data(), rows[i].dest.data(), static_cast<int>(rows[i].ops.size()),
-                                    "r" + std::to_string(i));
+    s += lpesim::model::rows_source(rows[i].ops.data(), rows[i].pos.data(), static_cast<int>(rows[i].ops.size()),
+                                    named("r", i));
   for (size_t i = 0; i < tables.size(); ++i)
     for (size_t j = 0; j < tables[i].ops.size(); ++j)
-      s += lpesim::model::row_source(tables[i].ops[j], "q" + std::to_string(i) + "_" + std::to_string(tables[i].ops[j].eq));
+      s += lpesim::model::row_source(tables[i].ops[j], named(named("q", i).append("_").c_str(), tables[i].ops[j].eq));
   s += "};\n\nnamespace {\n\n";
   auto ints = [](const std::string& name, const std::vector<int>& v) {
     std::string t = "const int " + name + "[] = {";
-    for (size_t k = 0; k < v.size(); ++k) t += (k ? "," : "") + std::to_string(v[k]);
+    for (size_t k = 0; k < v.size(); ++k) {
+      if (k) t += ',';
+      t += std::to_string(v[k]);
+    }
     return t + "};\n";
   };
   for (size_t i = 0; i < rows.size(); ++i)
-    s += ints("rows_shape" + std::to_string(i),
-              lpesim::model::rows_shape(rows[i].ops.data(), rows[i].dest.data(), static_cast<int>(rows[i].ops.size())));
+    s += ints(named("rows_shape", i),
+              lpesim::model::rows_shape(rows[i].ops.data(), rows[i].pos.data(), static_cast<int>(rows[i].ops.size())));
   for (size_t i = 0; i < seqs.size(); ++i)
-    s += ints("shape" + std::to_string(i), sequence_shape(seqs[i].data(), static_cast<int>(seqs[i].size())));
+    s += ints(named("shape", i), sequence_shape(seqs[i].data(), static_cast<int>(seqs[i].size())));
   s += "\nconst CompiledSequenceEntry entries[] = {\n";
   for (size_t i = 0; i < seqs.size(); ++i) {
     const std::string k = std::to_string(i);
@@ -66,10 +79,13 @@ std::string generated_source(const std::vector<std::vector<lpesim::model::Prepar
   s += "};\n\n";
   for (size_t i = 0; i < tables.size(); ++i) {
     const std::string k = std::to_string(i);
-    s += ints("table_shape" + k, lpesim::model::rows_shape(tables[i].ops.data(), tables[i].dest.data(),
+    s += ints("table_shape" + k, lpesim::model::rows_shape(tables[i].ops.data(), tables[i].pos.data(),
                                                              static_cast<int>(tables[i].ops.size())));
     s += "const CompiledRow table" + k + "[] = {";
-    for (size_t e = 0; e < tables[i].ops.size(); ++e) s += (e ? ", " : "") + std::string("&CompiledSequences::q") + k + "_" + std::to_string(e);
+    for (size_t e = 0; e < tables[i].ops.size(); ++e) {
+      if (e) s += ", ";
+      s += named(("&CompiledSequences::q" + k + "_").c_str(), e);
+    }
     s += "};\n";
   }
   s += "\nconst CompiledRowTableEntry table_entries[] = {\n";
@@ -101,8 +117,7 @@ int main(int argc, char** argv) {
   });
   std::map<std::vector<int>, RowSet> rows_by_shape, tables_by_shape;
   lpesim::model::set_rows_recorder([&](const lpesim::model::PreparedOp* ops, const int* dest, int n) {
-    rows_by_shape.emplace(lpesim::model::rows_shape(ops, dest, n),
-                          RowSet{std::vector<lpesim::model::PreparedOp>(ops, ops + n), std::vector<int>(dest, dest + n)});
+    rows_by_shape.emplace(lpesim::model::rows_shape(ops, dest, n), row_set(ops, dest, n));
   });
   lpesim::model::set_compiled_sequences(false);  // (none are linked in; the interpreter runs)
   for (const std::string& path : engines) {
@@ -114,11 +129,9 @@ int main(int argc, char** argv) {
       return 2;
     }
     {  // its every-row set, for a table of one function per row (EngineModel::residual(i))
-      const auto& all = m->every_row();
-      std::vector<int> dest(all.ops.size());
-      for (size_t j = 0; j < dest.size(); ++j) dest[j] = all.ops[j].eq;
-      tables_by_shape.emplace(lpesim::model::rows_shape(all.ops.data(), dest.data(), static_cast<int>(dest.size())),
-                              RowSet{all.ops, dest});
+      const auto& all = m->every_row();  // its pos: each op's eq
+      tables_by_shape.emplace(lpesim::model::rows_shape(all.ops.data(), all.pos.data(), static_cast<int>(all.ops.size())),
+                              all);
     }
     lpesim::experiments::RunConfig cfg;
     cfg.dt_s = m->spec().simulation.dt_s;

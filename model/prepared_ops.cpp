@@ -242,10 +242,10 @@ void EngineModel::prepare_residuals() {
     res_.push(ops[j], ops[j].eq);
     res_pos_[ops[j].eq] = j;
   }
-  std::vector<int> dest(ops.size());
-  for (size_t j = 0; j < ops.size(); ++j) dest[j] = ops[j].eq;
-  record_rows(ops.data(), dest.data(), static_cast<int>(ops.size()));
-  const std::vector<int> shape = rows_shape(ops.data(), dest.data(), static_cast<int>(ops.size()));
+  // res_.pos holds each op's eq: the row each writes.
+  const int n = static_cast<int>(res_.ops.size());
+  record_rows(res_.ops.data(), res_.pos.data(), n);
+  const std::vector<int> shape = rows_shape(res_.ops.data(), res_.pos.data(), n);
   res_compiled_ = find_compiled_rows(shape);
   row_compiled_ = find_compiled_row_table(shape);
 }

@@ -37,10 +37,8 @@ struct Recorder {
 };
 
 std::vector<int> every_row_shape(const model::EngineModel& m) {
-  const auto& all = m.every_row();
-  std::vector<int> dest;
-  for (const auto& o : all.ops) dest.push_back(o.eq);
-  return model::rows_shape(all.ops.data(), dest.data(), static_cast<int>(dest.size()));
+  const auto& all = m.every_row();  // its pos: each op's eq
+  return model::rows_shape(all.ops.data(), all.pos.data(), static_cast<int>(all.ops.size()));
 }
 
 experiments::RunSummary start_up(double t_end, experiments::History& h,
