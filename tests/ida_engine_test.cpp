@@ -70,12 +70,14 @@ TEST(StartupIda, WorkIsOneAnalysisAndOneRestartPerEventOrBreakpoint) {
   EXPECT_EQ(reinits, events + breakpoints);
   EXPECT_EQ(backend_count(s, "consistent_ic"), reinits + 1);
   // KLU: the pattern (the union over the modes) is analysed once; every Jacobian is factored
-  // once, mostly on the previous pivots.
+  // once, mostly on the previous pivots, also across the restarts: new pivots at the first
+  // Jacobian and where the old order became unsound only (11 of the 22 restarts, 2026-12-24).
   EXPECT_EQ(backend_count(s, "klu_symbolic_analyses"), 1);
   const long f = backend_count(s, "klu_factorizations"), rf = backend_count(s, "klu_refactorizations"),
              fresh = backend_count(s, "klu_pivot_refreshes");
   EXPECT_EQ(f + rf - fresh, s.jacobian_evaluations);
-  EXPECT_GE(f, reinits + 1);
+  EXPECT_EQ(f, 1 + fresh);
+  EXPECT_LT(f, reinits);
   EXPECT_GT(rf, 10 * f);
   // With the rates tested relative to their value alone (rate_floor = 0), the error test failed
   // at every step from 1.3 to 2.0 s (about 800 failures in 4200 steps); with the floor, about 1

@@ -137,9 +137,9 @@ namespace {
 // starter's burn-out).
 //
 // Here the numeric factorisation is klu_refactor on the previous pivot order (no partial
-// pivoting search, no allocation) while it stays sound, and klu_factor (pivots chosen anew on
-// the same analysis) when it is not: after every (re-)initialisation, i.e. in a new mode; when
-// klu_refactor meets a zero pivot; and when KLU's cheap estimate of the reciprocal condition
+// pivoting search, no allocation) while it stays sound, also across (re-)initialisations, and
+// klu_factor (pivots chosen anew on the same analysis) when it is not: at the first Jacobian;
+// when klu_refactor meets a zero pivot; and when KLU's cheap estimate of the reciprocal condition
 // number (smallest over largest |U_kk|) falls below kMinRcond, SUNDIALS' own test
 // (unit roundoff^(2/3), sunlinsol_klu.c), which there only triggers a condition-number
 // estimate first.
@@ -147,10 +147,10 @@ namespace {
 // The matrix is CSR (the model's pattern); KLU reads it as the CSC matrix of A^T, factors that,
 // and klu_tsolve solves A x = b with it (what SUNLinSol_KLU does for CSR).
 //
-// Between two klu_factor calls, the refactorisations and the solves are KluReplay's: KLU's own
-// arithmetic, read off the factorisation once and replayed without KLU's interpretation
-// (klu_replay.hpp), the same results bit for bit. Where the replay cannot be built the calls
-// are KLU's.
+// Between two klu_factor calls, the refactorisations and the solves are KluReplay's: KLU's
+// operations, read off the factorisation once and replayed without KLU's interpretation, with
+// its divisions done as multiplications by reciprocals (klu_replay.hpp). Where the replay
+// cannot be built the calls are KLU's.
 static_assert(std::is_same_v<sunindextype, SuiteSparse_long>, "SUNDIALS and KLU index types differ");
 
 struct Klu {
@@ -176,12 +176,13 @@ Klu& klu_of(SUNLinearSolver S) { return *static_cast<Klu*>(S->content); }
 SUNLinearSolver_Type klu_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
 SUNLinearSolver_ID klu_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
 
-// IDA calls this at IDAInit/IDAReInit (through IDACalcIC or the first IDASolve): a new mode, so
-// the first factorisation chooses its pivots; the analysis of the pattern is kept.
-int klu_initialize(SUNLinearSolver S) {
-  klu_of(S).fresh_pivots = true;
-  return klu_of(S).last_flag = SUNLS_SUCCESS;
-}
+// IDA calls this at IDAInit/IDAReInit (through IDACalcIC or the first IDASolve). The analysis
+// and the pivot order are kept: the pattern is the union over the modes, and the new mode's
+// first Jacobian is refactored on the old order, or factored with new pivots where that order
+// is unsound (a zero pivot, or the condition test below). On the reference start-up at rtol
+// 1e-4 that takes 12 factorisations with pivoting instead of 62 (one per restart), for the same
+// steps and accuracy; the pivot search and the replay's reading of a new order were 4 % of it.
+int klu_initialize(SUNLinearSolver S) { return klu_of(S).last_flag = SUNLS_SUCCESS; }
 
 int klu_setup(SUNLinearSolver S, SUNMatrix A) {
   Klu& k = klu_of(S);

@@ -4,8 +4,9 @@
 #include <climits>
 #include <cmath>
 
-// The replay must round as KLU does: one rounding per multiply and per subtract, never a fused
-// multiply-add (Debian's libklu is built for baseline x86-64, without FMA).
+// The replay rounds as KLU does, one rounding per multiply and per subtract, never a fused
+// multiply-add (Debian's libklu is built for baseline x86-64, without FMA), so that it differs
+// from KLU by the reciprocals' roundings only.
 #pragma GCC optimize("fp-contract=off")
 
 namespace lpesim::solvers {
@@ -87,6 +88,9 @@ bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_co
     for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) *l++ = e.Lx[p];
   }
   for (long k = 0; k < n; ++k) rs_[e.P[k]] = e.Rs[k];  // KLU keeps them in pivotal order
+  inv_rs_.resize(n);
+  for (long i = 0; i < n; ++i) inv_rs_[i] = 1.0 / rs_[i];
+  invert_pivots();
   built_ = true;
   return true;
 }
@@ -231,11 +235,14 @@ bool KluReplay::refactor(const double* values) {
     double& r = rs[row[p]];
     r = r > a ? r : a;
   }
-  for (int i = 0; i < n; ++i)
+  double* __restrict inv_rs = inv_rs_.data();
+  for (int i = 0; i < n; ++i) {
     if (rs[i] == 0.0) rs[i] = 1.0;
+    inv_rs[i] = 1.0 / rs[i];
+  }
   for (int s : p_.fill) st[s] = 0.0;
   const int* __restrict dest = p_.dest.data();
-  for (int p = 0; p < nz; ++p) st[dest[p]] = values[p] / rs[row[p]];
+  for (int p = 0; p < nz; ++p) st[dest[p]] = values[p] * inv_rs[row[p]];
   // Column by column: every U entry u (final when reached) updates the column's entries under
   // the L column it multiplies; then the pivot, and L's column divided by it.
   const int* s = p_.steps.data();
@@ -251,10 +258,19 @@ bool KluReplay::refactor(const double* values) {
     } else {
       const double d = st[-1 - a];
       if (d == 0.0) return false;  // KLU halts at a zero pivot of a block (halt_if_singular)
-      for (int t = lb; t < lb + cnt; ++t) st[t] = st[t] / d;
+      const double inv_d = 1.0 / d;
+      for (int t = lb; t < lb + cnt; ++t) st[t] = st[t] * inv_d;
     }
   }
+  invert_pivots();
   return true;
+}
+
+void KluReplay::invert_pivots() {
+  const double* __restrict u = p_.store.data() + p_.diag;
+  inv_diag_.resize(n_);
+  double* __restrict inv = inv_diag_.data();
+  for (long k = 0; k < n_; ++k) inv[k] = 1.0 / u[k];
 }
 
 double KluReplay::rcond() const {
@@ -276,7 +292,7 @@ double KluReplay::rcond() const {
 void KluReplay::tsolve(const double* b, double* x) {
   double* __restrict X = x_.data();
   const double* __restrict st = p_.store.data();
-  const double* __restrict diag = st + p_.diag;
+  const double* __restrict inv_diag = inv_diag_.data();
   const int* __restrict fp = p_.fwd_ptr.data();
   const int* __restrict fx = p_.fwd_x.data();
   const int* __restrict lp = p_.l_ptr.data();
@@ -289,7 +305,7 @@ void KluReplay::tsolve(const double* b, double* x) {
       for (int k = a; k < z; ++k) {
         double v = b[q[k]];
         for (int e = fp[k], end = fp[k + 1]; e < end; ++e) v -= st[e] * X[fx[e]];
-        X[k] = v / diag[k];
+        X[k] = v * inv_diag[k];
       }
     } else {
       // L^T (unit diagonal) of one block, backwards.
@@ -302,34 +318,34 @@ void KluReplay::tsolve(const double* b, double* x) {
   }
   const long n = n_;
   const int* __restrict pn = p_.pnum.data();
-  const double* __restrict rs = rs_.data();
-  for (long k = 0; k < n; ++k) x[pn[k]] = X[k] / rs[pn[k]];
+  const double* __restrict inv_rs = inv_rs_.data();
+  for (long k = 0; k < n; ++k) x[pn[k]] = X[k] * inv_rs[pn[k]];
 }
 
 void KluReplay::solve(const double* b, double* x) {
   double* __restrict X = x_.data();
   const double* __restrict st = p_.store.data();
-  const double* __restrict diag = st + p_.diag;
+  const double* __restrict inv_diag = inv_diag_.data();
   const int* __restrict fx = p_.fwd_x.data();
   const int* __restrict fp = p_.fwd_ptr.data();
   const int* __restrict oc = p_.off_cnt.data();
   const int* __restrict lp = p_.l_ptr.data();
   const int* __restrict lx = p_.l_x.data();
   const int* __restrict pn = p_.pnum.data();
-  const double* __restrict rs = rs_.data();
+  const double* __restrict inv_rs = inv_rs_.data();
   const int n = static_cast<int>(n_);
-  for (int k = 0; k < n; ++k) X[k] = b[pn[k]] / rs[pn[k]];  // X = P (R \ b)
+  for (int k = 0; k < n; ++k) X[k] = b[pn[k]] * inv_rs[pn[k]];  // X = P (R \ b)
   for (int bl = static_cast<int>(p_.blocks.size()) - 2; bl >= 0; --bl) {
     const int k1 = p_.blocks[bl], k2 = p_.blocks[bl + 1];
     if (k2 - k1 == 1) {
-      X[k1] = X[k1] / diag[k1];
+      X[k1] = X[k1] * inv_diag[k1];
     } else {
       for (int k = k1; k < k2; ++k) {  // L, unit diagonal, by columns
         const double v = X[k];
         for (int t = lp[k], end = lp[k + 1]; t < end; ++t) X[lx[t]] -= st[t] * v;
       }
       for (int k = k2 - 1; k >= k1; --k) {  // U, by columns, backwards
-        const double v = X[k] / diag[k];
+        const double v = X[k] * inv_diag[k];
         X[k] = v;
         for (int e = fp[k] + oc[k], end = fp[k + 1]; e < end; ++e) X[fx[e]] -= st[e] * v;
       }

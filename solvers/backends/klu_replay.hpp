@@ -7,11 +7,16 @@
 // its packed per-column index/value records and its workspace, and recomputing the row scales
 // through klu_l_scale's input checks. KluReplay reads the sequences once, after the
 // factorisation (klu_l_extract), and replays them: the same operations on the same operands in
-// the same order, so its factors, reciprocal condition estimate, pivot growth and solutions are
-// bit for bit KLU's (SuiteSparse 5.12's klu_refactor.c, klu_scale.c with scale = 2,
+// the same order (SuiteSparse 5.12's klu_refactor.c, klu_scale.c with scale = 2,
 // klu_diagnostics.c's klu_rcond and klu_rgrowth, klu_tsolve.c and klu_solve.c, klu.c's utsolve,
-// ltsolve, usolve and lsolve). tests/solvers/klu_replay_test.cpp
-// checks that against KLU itself.
+// ltsolve, usolve and lsolve), with one difference: where KLU divides by a row scale or by a
+// pivot, the replay multiplies by its reciprocal, computed once per factorisation. A solve
+// divided by each of the 203 pivots and row scales of the engine's DAE, 400 divisions, which
+// were a fifth of its time (the refactorisations' divisions a third of theirs); a
+// multiplication by a reciprocal rounds twice, so the factors and the solutions differ from
+// KLU's in the last bits. The factors build() takes are KLU's own; the reciprocal condition
+// estimate and the pivot growth are computed as KLU computes them, on the replay's factors.
+// tests/solvers/klu_replay_test.cpp checks all of it against KLU itself.
 //
 // The IDA back end uses it for every factorisation on an old pivot order and for every solve
 // (where KLU's refactorisations and solves were a third of a start-up's instructions), and so
@@ -106,6 +111,9 @@ class KluReplay {
     std::vector<double> Lx, Ux, Fx, Rs;
   } ex_;
   std::vector<double> rs_;  // row scales, original order
+  // Their reciprocals, and those of U's diagonal: the replay multiplies where KLU divides.
+  std::vector<double> inv_rs_, inv_diag_;
+  void invert_pivots();  // inv_diag_ from the factors' diagonal
   std::vector<double> x_;   // the solve's workspace
 };
 

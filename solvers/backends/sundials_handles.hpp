@@ -135,26 +135,40 @@ inline realtype max_norm(N_Vector x) {
   for (sunindextype i = 0; i < n; ++i) m = std::max(m, std::abs(d(x)[i]));
   return m;
 }
-inline realtype wsqr_sum(N_Vector x, N_Vector w) {
-  realtype s = 0;
-  const realtype *xd = d(x), *wd = d(w);
-  const sunindextype n = len(x);
-  for (sunindextype i = 0; i < n; ++i) {
-    const realtype p = xd[i] * wd[i];
-    s += p * p;
+// The weighted sums of squares behind IDA's norms (about five a step) in four interleaved
+// partial sums, element i into sum i mod 4, added pairwise at the end. One running sum, as
+// SUNDIALS' serial vector adds, is a chain of n dependent additions: on the engine's 203 unknowns
+// that chain was 4 % of an IDA start-up's wall time. The order of a sum is the implementation's
+// (SUNDIALS' parallel vectors add in other orders); the result differs from the running sum's
+// in the last bits only.
+template <class Term>
+[[gnu::always_inline]] inline realtype sum4(sunindextype n, Term term) {
+  realtype s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  sunindextype i = 0;
+  for (; i + 4 <= n; i += 4) {
+    s0 += term(i);
+    s1 += term(i + 1);
+    s2 += term(i + 2);
+    s3 += term(i + 3);
   }
-  return s;
+  if (i < n) s0 += term(i++);
+  if (i < n) s1 += term(i++);
+  if (i < n) s2 += term(i);
+  return (s0 + s1) + (s2 + s3);
+}
+inline realtype wsqr_sum(N_Vector x, N_Vector w) {
+  const realtype *xd = d(x), *wd = d(w);
+  return sum4(len(x), [&](sunindextype i) {
+    const realtype p = xd[i] * wd[i];
+    return p * p;
+  });
 }
 inline realtype wsqr_sum_mask(N_Vector x, N_Vector w, N_Vector id) {
-  realtype s = 0;
   const realtype *xd = d(x), *wd = d(w), *md = d(id);
-  const sunindextype n = len(x);
-  for (sunindextype i = 0; i < n; ++i)
-    if (md[i] > 0.0) {
-      const realtype p = xd[i] * wd[i];
-      s += p * p;
-    }
-  return s;
+  return sum4(len(x), [&](sunindextype i) {
+    const realtype p = xd[i] * wd[i];
+    return md[i] > 0.0 ? p * p : 0.0;
+  });
 }
 inline realtype wrms_norm(N_Vector x, N_Vector w) {
   return std::sqrt(wsqr_sum(x, w) / static_cast<realtype>(len(x)));

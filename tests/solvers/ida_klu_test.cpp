@@ -65,8 +65,9 @@ OptionMap tight() {
 
 }  // namespace
 
-// One analysis for the run, whatever the restarts; a fresh factorisation after each of them;
-// every Jacobian factored exactly once (on the old pivots, or afresh).
+// One analysis for the run, whatever the restarts; one factorisation with pivoting, whose
+// pivot order the restarts keep while it stays sound; every Jacobian factored exactly once (on
+// the old pivots, or afresh).
 TEST(IdaKlu, OneSymbolicAnalysisPerPatternAcrossRestarts) {
   PivotDae dae({0.2, 0.4, 0.6});
   std::vector<double> w = {0.0, 0.0, 0.0};
@@ -77,8 +78,9 @@ TEST(IdaKlu, OneSymbolicAnalysisPerPatternAcrossRestarts) {
   EXPECT_EQ(r.reinitialisations, 3);
   EXPECT_EQ(work.consistent_ic, 4);
   EXPECT_EQ(work.symbolic_analyses, 1);
-  // klu_initialize at each of the 4 (re-)initialisations asks for fresh pivots.
-  EXPECT_GE(work.factorizations, work.consistent_ic);
+  // The restarts keep the pivot order (this system's pivots stay sound until t = 1).
+  EXPECT_EQ(work.factorizations, 1);
+  EXPECT_EQ(work.pivot_refreshes, 0);
   EXPECT_GT(work.refactorizations, 0);
   EXPECT_EQ(work.factorizations + work.refactorizations - work.pivot_refreshes, r.jacobian_evaluations);
   EXPECT_EQ(work.root_evaluations, 0);

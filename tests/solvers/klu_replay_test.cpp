@@ -1,12 +1,16 @@
 // KluReplay against KLU itself: on random sparse matrices with a block triangular form (single
 // and larger diagonal blocks, off-diagonal blocks, rows and columns shuffled), its
 // refactorisation, reciprocal condition estimate, pivot growth and solves must equal
-// klu_l_refactor's, klu_l_rcond's, klu_l_rgrowth's, klu_l_tsolve's and klu_l_solve's bit for bit,
-// and it must fail where klu_l_refactor fails.
+// klu_l_refactor's, klu_l_rcond's, klu_l_rgrowth's, klu_l_tsolve's and klu_l_solve's up to the
+// roundings of its reciprocals (it multiplies where KLU divides: a relative 1e-12 here, where
+// any slip in the programs is of order one), and it must fail where klu_l_refactor fails.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <string>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -74,6 +78,25 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
 }
 
+// The largest difference over the largest magnitude of KLU's result a (0 for two zero vectors).
+double relative_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return 1.0;
+  double diff = 0.0, size = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    diff = std::max(diff, std::fabs(a[i] - b[i]));
+    size = std::max(size, std::fabs(a[i]));
+  }
+  return diff == 0.0 ? 0.0 : diff / size;
+}
+constexpr double kRoundings = 1e-12;
+double largest_seen = 0.0;  // the largest relative difference met, reported by the first test
+bool close(const std::vector<double>& a, const std::vector<double>& b) {
+  const double d = relative_difference(a, b);
+  largest_seen = std::max(largest_seen, d);
+  return d <= kRoundings;
+}
+bool close(double a, double b) { return close(std::vector<double>{a}, std::vector<double>{b}); }
+
 // x with M^T x = b (transposed) or M x = b: by KLU, and by the replay.
 std::vector<double> klu_solution(Klu& k, const Csc& m, std::vector<double> b, bool transposed) {
   EXPECT_TRUE(transposed ? klu_l_tsolve(k.s, k.num, m.n, 1, b.data(), &k.c)
@@ -90,14 +113,14 @@ std::vector<double> replay_tsolve(KluReplay& r, const std::vector<double>& b) { 
 std::vector<double> klu_solve(Klu& k, const Csc& m, const std::vector<double>& b) { return klu_solution(k, m, b, false); }
 std::vector<double> replay_solve(KluReplay& r, const std::vector<double>& b) { return replay_solution(r, b, false); }
 
-// klu_l_rgrowth against the replay's, bit for bit.
+// klu_l_rgrowth against the replay's.
 void expect_same_growth(Klu& k, Csc& m, const std::vector<double>& v, KluReplay& r) {
   ASSERT_TRUE(klu_l_rgrowth(m.ptr.data(), m.idx.data(), const_cast<double*>(v.data()), k.s, k.num, &k.c));
   const double g = r.rgrowth(v.data());
-  EXPECT_EQ(std::memcmp(&k.c.rgrowth, &g, sizeof g), 0) << k.c.rgrowth << " against " << g;
+  EXPECT_TRUE(close(k.c.rgrowth, g)) << k.c.rgrowth << " against " << g;
 }
 
-TEST(KluReplay, EqualsKluBitForBit) {
+TEST(KluReplay, EqualsKluUpToItsReciprocals) {
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   long multi_block = 0, eliminations = 0;
@@ -116,8 +139,8 @@ TEST(KluReplay, EqualsKluBitForBit) {
       eliminations += r.eliminations();
       std::vector<double> b(n);
       for (auto& v : b) v = u(rng);
-      EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "after the factorisation, n " << n;
-      EXPECT_TRUE(same_bits(klu_solve(k, m, b), replay_solve(r, b))) << "after the factorisation, n " << n;
+      EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "after the factorisation, n " << n;
+      EXPECT_TRUE(close(klu_solve(k, m, b), replay_solve(r, b))) << "after the factorisation, n " << n;
       expect_same_growth(k, m, m.val, r);
       for (int round = 0; round < 5; ++round) {
         std::vector<double> v = m.val;
@@ -126,10 +149,10 @@ TEST(KluReplay, EqualsKluBitForBit) {
         ASSERT_TRUE(r.refactor(v.data()));
         ASSERT_TRUE(klu_l_rcond(k.s, k.num, &k.c));
         const double rc = r.rcond();
-        EXPECT_EQ(std::memcmp(&k.c.rcond, &rc, sizeof rc), 0) << k.c.rcond << " against " << rc;
+        EXPECT_TRUE(close(k.c.rcond, rc)) << k.c.rcond << " against " << rc;
         for (auto& x : b) x = u(rng) * 1e3;
-        EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "n " << n << ", round " << round;
-        EXPECT_TRUE(same_bits(klu_solve(k, m, b), replay_solve(r, b))) << "n " << n << ", round " << round;
+        EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "n " << n << ", round " << round;
+        EXPECT_TRUE(close(klu_solve(k, m, b), replay_solve(r, b))) << "n " << n << ", round " << round;
         expect_same_growth(k, m, v, r);
         std::vector<double> same = b;  // b and x the same array
         r.tsolve(same.data(), same.data());
@@ -142,6 +165,10 @@ TEST(KluReplay, EqualsKluBitForBit) {
   }
   EXPECT_GT(multi_block, 5);    // the matrices did have block structure
   EXPECT_GT(eliminations, 100);  // and blocks larger than one to eliminate
+  // The reciprocals do round: the replay is not KLU bit for bit, and differs from it by little.
+  EXPECT_GT(largest_seen, 0.0);
+  RecordProperty("largest_relative_difference", std::to_string(largest_seen));
+  std::printf("largest relative difference from KLU: %.3g\n", largest_seen);
 }
 
 // A column of zeros: in a block larger than one, klu_l_refactor halts on the zero pivot and so
@@ -164,7 +191,8 @@ TEST(KluReplay, FailsWhereKluFails) {
     ASSERT_EQ(klu_ok, r.refactor(v.data())) << "column " << col;
     if (klu_ok) {
       klu_l_rcond(k.s, k.num, &k.c);
-      EXPECT_EQ(k.c.rcond, r.rcond());
+      EXPECT_TRUE(close(k.c.rcond, r.rcond())) << k.c.rcond << " against " << r.rcond();
+      EXPECT_EQ(k.c.rcond == 0.0, r.rcond() == 0.0);
       zero_rcond += r.rcond() == 0.0;
     }
     failures += !klu_ok;
@@ -175,7 +203,7 @@ TEST(KluReplay, FailsWhereKluFails) {
   ASSERT_TRUE(klu_l_refactor(m.ptr.data(), m.idx.data(), m.val.data(), k.s, k.num, &k.c));
   ASSERT_TRUE(r.refactor(m.val.data()));
   std::vector<double> b(m.n, 1.0);
-  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b)));
 }
 
 // A fresh factorisation of other values on the same pivot order reuses the programs and takes
@@ -197,7 +225,7 @@ TEST(KluReplay, ReusesItsProgramsForTheSameStructure) {
     if (k.num) klu_l_free_numeric(&k.num, &k.c);
     k.num = klu_l_factor(m.ptr.data(), m.idx.data(), v.data(), k.s, &k.c);
     ASSERT_TRUE(r.build(k.s, k.num, &k.c, m.n, m.ptr.data(), m.idx.data(), why)) << why;
-    EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "round " << round;
+    EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b))) << "round " << round;
   }
   EXPECT_EQ(r.programs_read(), 1);
   // Every entry but a column's last a millionth of before: other pivots.
@@ -209,11 +237,11 @@ TEST(KluReplay, ReusesItsProgramsForTheSameStructure) {
   ASSERT_NE(k.num, nullptr);
   ASSERT_TRUE(r.build(k.s, k.num, &k.c, m.n, m.ptr.data(), m.idx.data(), why)) << why;
   EXPECT_EQ(r.programs_read(), 2);
-  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b)));
   for (auto& x : v) x *= 1.0 + 0.1 * u(rng);
   ASSERT_TRUE(klu_l_refactor(m.ptr.data(), m.idx.data(), v.data(), k.s, k.num, &k.c));
   ASSERT_TRUE(r.refactor(v.data()));
-  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b)));
   // Back to the first pivot order: its programs come back from the ones kept, also after an
   // invalidate (what the IDA adapter does before each klu_factor).
   r.invalidate();
@@ -222,12 +250,12 @@ TEST(KluReplay, ReusesItsProgramsForTheSameStructure) {
   k.num = klu_l_factor(m.ptr.data(), m.idx.data(), m.val.data(), k.s, &k.c);
   ASSERT_TRUE(r.build(k.s, k.num, &k.c, m.n, m.ptr.data(), m.idx.data(), why)) << why;
   EXPECT_EQ(r.programs_read(), 2);
-  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b)));
   v = m.val;
   for (auto& x : v) x *= 1.0 + 0.1 * u(rng);
   ASSERT_TRUE(klu_l_refactor(m.ptr.data(), m.idx.data(), v.data(), k.s, k.num, &k.c));
   ASSERT_TRUE(r.refactor(v.data()));
-  EXPECT_TRUE(same_bits(klu_tsolve(k, m, b), replay_tsolve(r, b)));
+  EXPECT_TRUE(close(klu_tsolve(k, m, b), replay_tsolve(r, b)));
   // clear() keeps nothing.
   r.clear();
   ASSERT_TRUE(r.build(k.s, k.num, &k.c, m.n, m.ptr.data(), m.idx.data(), why)) << why;
