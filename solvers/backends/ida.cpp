@@ -299,6 +299,15 @@ struct Callbacks {
   std::vector<double> jac_values;
   std::string exception;
   std::string last_message;  // IDA's last error or warning text, silenced from stderr
+  // The latest time the system is asked about in this segment: the double just before its stop
+  // time when the stop is a breakpoint (an input's corner or step), else unbounded. IDA steps
+  // to a stop time with h = (tstop - tn)(1 - 4 u), and tn + h can round to tstop itself; the
+  // residual there must still see the segment's inputs, their left limit at a step. Seeing the
+  // next segment's instead, IDA's attempts to land on the stop failed one after the other and
+  // drove h to hmin (re400_regulator.toml at its 3 s setpoint step, after a last-bit change of
+  // the linear solves). The next segment, restarted at the breakpoint, sees its right limit.
+  double t_last = std::numeric_limits<double>::infinity();
+  double at(double t) const { return t < t_last ? t : t_last; }
 };
 
 void remember_exception(Callbacks& c, const char* where) {
@@ -334,7 +343,7 @@ int residual_fn(realtype t, N_Vector yy, N_Vector yp, N_Vector rr, void* user_da
   auto& c = *static_cast<Callbacks*>(user_data);
   double* F = N_VGetArrayPointer(rr);
   try {
-    c.dae->residual(t, N_VGetArrayPointer(yy), N_VGetArrayPointer(yp), F);
+    c.dae->residual(c.at(t), N_VGetArrayPointer(yy), N_VGetArrayPointer(yp), F);
   } catch (...) {
     remember_exception(c, "DaeSystem::residual");
     return -1;
@@ -351,7 +360,7 @@ int jacobian_fn(realtype t, realtype cj, N_Vector yy, N_Vector, N_Vector, SUNMat
   // IDA's SUNMatZero leaves alone (keep_structure); dense: through jac_values.
   double* values = c.dense ? c.jac_values.data() : SUNSparseMatrix_Data(J);
   try {
-    c.dae->jacobian(t, N_VGetArrayPointer(yy), cj, values);
+    c.dae->jacobian(c.at(t), N_VGetArrayPointer(yy), cj, values);
   } catch (...) {
     remember_exception(c, "DaeSystem::jacobian");
     return -1;
@@ -374,7 +383,7 @@ int keep_structure(SUNMatrix) { return 0; }
 int root_fn(realtype t, N_Vector yy, N_Vector, realtype* g, void* user_data) {
   auto& c = *static_cast<Callbacks*>(user_data);
   try {
-    c.dae->events(t, N_VGetArrayPointer(yy), g);
+    c.dae->events(c.at(t), N_VGetArrayPointer(yy), g);
   } catch (...) {
     remember_exception(c, "DaeSystem::events");
     return -1;
@@ -615,6 +624,8 @@ class Run {
   bool start_segment(double t) {
     tstop_ = next_stop(t);
     if (!check("IDASetStopTime", IDASetStopTime(ida_, tstop_))) return false;
+    cb_.t_last = tstop_ < t_end_ ? std::nextafter(tstop_, -std::numeric_limits<double>::infinity())
+                                 : std::numeric_limits<double>::infinity();
     // tout1 only gives IDACalcIC the direction and a time scale (its Newton's pseudo-step is
     // 0.001 |tout1 - t|, bounded by the size of y'). The segment's end, not the next output
     // time: the work must not depend on how often the caller wants outputs. It differs from t

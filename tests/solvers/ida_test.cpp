@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -104,6 +105,40 @@ class KinkDae : public SmallDae {
     v[2] = 1;
   }
   std::vector<double> breakpoints() const override { return {1.0, 5.0}; }  // 5 lies beyond t_end
+};
+
+// y' = x, 0 = x - u(t) with u stepping from 1 to 1000 at each breakpoint b (u = 1 + 999 k after
+// the k-th): the integrator must ask about a segment's times only up to the double just below
+// its stop, so that every call before the restart at b sees u's left limit. Records the latest
+// time asked about before each restart.
+class StepDae : public SmallDae {
+ public:
+  explicit StepDae(std::vector<double> breaks) : SmallDae(1, 1, {{0, 1}, {1}}), breaks_(std::move(breaks)) {}
+  double u(double t) const {
+    int k = 0;
+    for (double b : breaks_) k += t >= b;
+    return 1.0 + 999.0 * k;
+  }
+  void note(double t) { latest = std::max(latest, t); }
+  void residual(double t, const double* w, const double* wp, double* F) override {
+    note(t);
+    F[0] = wp[0] - w[1];
+    F[1] = w[1] - u(t);
+  }
+  void jacobian(double t, const double*, double cj, double* v) override {
+    note(t);
+    v[0] = cj;
+    v[1] = -1;
+    v[2] = 1;
+  }
+  void on_event(double t, double* w) override {
+    SmallDae::on_event(t, w);
+    latest_before.push_back(latest);
+  }
+  std::vector<double> breakpoints() const override { return breaks_; }
+
+  std::vector<double> breaks_, latest_before;
+  double latest = -1.0;  // the latest time asked about so far
 };
 
 // 0 = x^2 + 1 has no real solution: IDACalcIC must fail.
@@ -262,6 +297,33 @@ TEST(Ida, BreakpointStopsExactlyAndRestarts) {
   EXPECT_EQ(r.reinitialisations, 1);
   EXPECT_NEAR(w[0], 1.5, 1e-6);
   EXPECT_NEAR(w[1], 1.0, 1e-9);
+}
+
+// IDA steps to a stop time with h = (tstop - tn)(1 - 4 u), and tn + h can round to tstop; the
+// back end asks the system about the segment's last double instead. Before it did not, the
+// engine's regulator start-up failed at its 3 s setpoint step with h at hmin (IDA's attempts
+// to land on the stop saw the next segment's input and failed one after the other).
+TEST(Ida, ASegmentSeesItsInputsUpToTheLeftLimitAtItsStop) {
+  const std::vector<double> breaks = {0.1, 0.3, 1.0 / 3.0, 0.7, 0.9, 1.1, 1.3, 1.7};
+  StepDae dae(breaks);
+  std::vector<double> w = {0.0, 1.0};
+  SolveReport r = integrate_ida(dae, 0.0, 2.0, 0.05, w, opt("rtol", "1e-8"));
+  ASSERT_TRUE(r.converged) << r.reason;
+  ASSERT_EQ(dae.latest_before.size(), breaks.size());
+  for (size_t k = 0; k < breaks.size(); ++k) {
+    EXPECT_DOUBLE_EQ(dae.event_calls[k], breaks[k]);
+    EXPECT_LT(dae.latest_before[k], breaks[k]) << "the segment before the restart at " << breaks[k];
+  }
+  // y(2) = sum over the segments of u times their length.
+  double y = 0.0, t0 = 0.0;
+  std::vector<double> ends = breaks;
+  ends.push_back(2.0);
+  for (size_t k = 0; k < ends.size(); ++k) {
+    y += (1.0 + 999.0 * static_cast<double>(k)) * (ends[k] - t0);
+    t0 = ends[k];
+  }
+  EXPECT_NEAR(w[0], y, 1e-6 * y);
+  EXPECT_DOUBLE_EQ(w[1], 1.0 + 999.0 * static_cast<double>(breaks.size()));
 }
 
 TEST(Ida, OnlyEndPointsWithoutOutputInterval) {
