@@ -49,8 +49,9 @@ struct SparseJacobianLU::Klu {
   std::unique_ptr<klu_l_numeric, FreeNumeric> numeric{nullptr, FreeNumeric{&common}};
   std::vector<long> ap, ai;            // A_'s column pointers and row indices, as KLU's longs
   // From the first refactorisation after a klu_factor to the next klu_factor, the
-  // refactorisations, their pivot growth and the solves are KLU's own arithmetic replayed
-  // (klu_replay.hpp), bit for bit; before it, and where it cannot be built, KLU's.
+  // refactorisations, their pivot growth and the solves are KLU's operations replayed
+  // (klu_replay.hpp, its divisions by multiplications with reciprocals); before it, and where it
+  // cannot be built, KLU's.
   KluReplay replay;
   bool replay_refused = false;         // KluReplay::build failed on this klu_factor's objects
   std::string analyze_error;           // non-empty: klu_analyze failed on this pattern

@@ -12,9 +12,9 @@
 //    growth below kMinGrowthRatio times the fresh one's). Every other factorisation is
 //    klu_refactor (the old pivot sequence, no search): the cheap case of Newton iterations on one
 //    mode. counts() says how often each happened. From the first refactorisation on a pivot
-//    order, the refactorisations, their pivot growth and the solves are KLU's arithmetic replayed
-//    by KluReplay (klu_replay.hpp), the same results bit for bit (KLU's long-index interface,
-//    klu_l_*).
+//    order, the refactorisations, their pivot growth and the solves are KLU's operations replayed
+//    by KluReplay (klu_replay.hpp), with its divisions as multiplications by reciprocals: KLU's
+//    results to the last bits (KLU's long-index interface, klu_l_*).
 //  - Eigen: Eigen::SparseLU (COLAMD), analyzePattern once per pattern, factorize per Jacobian:
 //    the previous method, kept as the `linear_solver = eigen` option and as a cross-check.
 //
