@@ -71,7 +71,8 @@ TEST(StartupIda, WorkIsOneAnalysisAndOneRestartPerEventOrBreakpoint) {
   EXPECT_EQ(backend_count(s, "consistent_ic"), reinits + 1);
   // KLU: the pattern (the union over the modes) is analysed once; every Jacobian is factored
   // once, mostly on the previous pivots, also across the restarts: new pivots at the first
-  // Jacobian and where the old order became unsound only (11 of the 22 restarts, 2026-12-24).
+  // Jacobian and where the old order became unsound only (12 factorisations for 29 restarts at
+  // rtol 1e-4, 2026-12-24).
   EXPECT_EQ(backend_count(s, "klu_symbolic_analyses"), 1);
   const long f = backend_count(s, "klu_factorizations"), rf = backend_count(s, "klu_refactorizations"),
              fresh = backend_count(s, "klu_pivot_refreshes");

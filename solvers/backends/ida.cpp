@@ -180,8 +180,9 @@ SUNLinearSolver_ID klu_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
 // and the pivot order are kept: the pattern is the union over the modes, and the new mode's
 // first Jacobian is refactored on the old order, or factored with new pivots where that order
 // is unsound (a zero pivot, or the condition test below). On the reference start-up at rtol
-// 1e-4 that takes 12 factorisations with pivoting instead of 62 (one per restart), for the same
-// steps and accuracy; the pivot search and the replay's reading of a new order were 4 % of it.
+// 1e-4 that takes 12 factorisations with pivoting for its 29 restarts instead of 62, for the same
+// steps (within 1 %) and accuracy; the pivot searches and the replay's readings of new orders were
+// about 4 % of its wall time.
 int klu_initialize(SUNLinearSolver S) { return klu_of(S).last_flag = SUNLS_SUCCESS; }
 
 int klu_setup(SUNLinearSolver S, SUNMatrix A) {
