@@ -88,8 +88,7 @@ bool KluReplay::build(klu_l_symbolic* symbolic, klu_l_numeric* numeric, klu_l_co
     for (long p = e.Lp[k] + 1; p < e.Lp[k + 1]; ++p) *l++ = e.Lx[p];
   }
   for (long k = 0; k < n; ++k) rs_[e.P[k]] = e.Rs[k];  // KLU keeps them in pivotal order
-  inv_rs_.resize(n);
-  for (long i = 0; i < n; ++i) inv_rs_[i] = 1.0 / rs_[i];
+  invert_row_scales();
   invert_pivots();
   built_ = true;
   return true;
@@ -235,11 +234,10 @@ bool KluReplay::refactor(const double* values) {
     double& r = rs[row[p]];
     r = r > a ? r : a;
   }
-  double* __restrict inv_rs = inv_rs_.data();
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < n; ++i)
     if (rs[i] == 0.0) rs[i] = 1.0;
-    inv_rs[i] = 1.0 / rs[i];
-  }
+  invert_row_scales();
+  const double* __restrict inv_rs = inv_rs_.data();
   for (int s : p_.fill) st[s] = 0.0;
   const int* __restrict dest = p_.dest.data();
   for (int p = 0; p < nz; ++p) st[dest[p]] = values[p] * inv_rs[row[p]];
@@ -264,6 +262,13 @@ bool KluReplay::refactor(const double* values) {
   }
   invert_pivots();
   return true;
+}
+
+void KluReplay::invert_row_scales() {
+  inv_rs_.resize(n_);
+  const double* __restrict rs = rs_.data();
+  double* __restrict inv = inv_rs_.data();
+  for (long i = 0; i < n_; ++i) inv[i] = 1.0 / rs[i];
 }
 
 void KluReplay::invert_pivots() {

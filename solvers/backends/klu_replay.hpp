@@ -66,6 +66,8 @@ class KluReplay {
 
  private:
   bool read_programs(const long* ptr, const long* idx, std::string& why);
+  void invert_row_scales();  // inv_rs_ from rs_
+  void invert_pivots();      // inv_diag_ from the factors' diagonal
 
   // What one pivot order's replay reads and runs.
   struct Program {
@@ -113,7 +115,6 @@ class KluReplay {
   std::vector<double> rs_;  // row scales, original order
   // Their reciprocals, and those of U's diagonal: the replay multiplies where KLU divides.
   std::vector<double> inv_rs_, inv_diag_;
-  void invert_pivots();  // inv_diag_ from the factors' diagonal
   std::vector<double> x_;   // the solve's workspace
 };
 
